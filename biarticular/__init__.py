@@ -1,0 +1,34 @@
+"""biarticular: dynamics, adaptive control and muscle-force distribution of a
+muscle-driven two-link arm (Dong, Luo & Nagano 2011), verified against Pinocchio.
+
+Layout, top-down (each module depends only on those above it):
+
+    errors, model -> dynamics -> verification
+    -> muscles (geometry), hill (muscle model) -> distribution
+    -> trajectory, control, adaptation -> scenario, simulation -> reproduce
+    -> viz -> cli
+
+Units are SI and radians everywhere.
+"""
+
+from . import dynamics
+from .errors import InfeasibleTorque, ModelError, SimulationDiverged
+from .model import Arm, ArmParams, default_urdf, example_robot_urdf, load_arm
+from .verification import VerificationReport, verify
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Arm",
+    "ArmParams",
+    "InfeasibleTorque",
+    "ModelError",
+    "SimulationDiverged",
+    "VerificationReport",
+    "__version__",
+    "default_urdf",
+    "dynamics",
+    "example_robot_urdf",
+    "load_arm",
+    "verify",
+]

@@ -1,0 +1,47 @@
+"""Input checks shared by the public functions.
+
+They turn bad arrays into a ``ValueError`` that names the argument, before
+numpy broadcasting or Pinocchio can fail somewhere deep (or silently return
+NaN).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def as_array(name: str, value, trailing: tuple[int, ...] = ()) -> np.ndarray:
+    """Return ``value`` as a finite float array whose last axes are ``trailing``.
+
+    Args:
+        name: the argument's name, used in the error message.
+        value: anything numpy can turn into a float array.
+        trailing: the required trailing shape, e.g. ``(2,)`` for joint vectors
+            (leading batch dimensions are free).
+
+    Raises:
+        ValueError: not numeric, wrong trailing shape, NaN or infinite entries.
+    """
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a numeric array, got {value!r}") from exc
+    k = len(trailing)
+    if arr.ndim < k or (k and arr.shape[arr.ndim - k :] != tuple(trailing)):
+        want = "(..., " + ", ".join(str(t) for t in trailing) + ")" if k else "any shape"
+        raise ValueError(f"{name} must have shape {want}, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        idx = tuple(int(i) for i in bad)
+        raise ValueError(f"{name} has a non-finite entry {arr[idx]} at index {idx}")
+    return arr
+
+
+def batch_shape(*arrays: np.ndarray, trailing: int = 1, names: tuple[str, ...] = ()) -> tuple:
+    """Broadcast the leading (batch) shapes of ``arrays``, naming them on failure."""
+    shapes = [a.shape[: a.ndim - trailing] for a in arrays]
+    try:
+        return np.broadcast_shapes(*shapes)
+    except ValueError as exc:
+        desc = ", ".join(f"{n}: {a.shape}" for n, a in zip(names, arrays, strict=False))
+        raise ValueError(f"batch shapes do not broadcast ({desc})") from exc

@@ -1,0 +1,91 @@
+"""Command-line interface: ``biarticular verify | reproduce | simulate | view``.
+
+Each sub-command's work lives in the module that owns the concept; this module
+only parses arguments and maps errors to exit status 1 with a clear message.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="biarticular",
+        description="Dynamics, adaptive control and muscle-force distribution of a "
+        "muscle-driven two-link arm (Dong, Luo & Nagano 2011).",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("verify", help="check the closed-form dynamics against Pinocchio")
+    p.add_argument("--urdf", default=None, help="URDF of a planar two-link arm (default: ours)")
+    p.add_argument("--n", type=int, default=1000, help="number of random states (default 1000)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--no-gravity", action="store_true", help="horizontal-plane mode (g = 0)")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.set_defaults(handler=_verify)
+
+    p = sub.add_parser("reproduce", help="reproduce the paper's Fig. 4 (pinv and QP)")
+    p.add_argument("--out", default="results", help="output directory (default results/)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(handler=_reproduce)
+
+    p = sub.add_parser("simulate", help="run a scenario TOML file and save the result")
+    p.add_argument("scenario", help="scenario TOML file")
+    p.add_argument("--out", default="results", help="output directory (default results/)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(handler=_simulate)
+
+    p = sub.add_parser("view", help="show the arm, its muscles or a result in meshcat")
+    p.add_argument("result", nargs="?", default=None, help="a result .npz written by simulate")
+    p.add_argument("--scenario", default=None, help="'paper' or a scenario TOML: simulate, then show")
+    p.add_argument("--html", default=None, help="write a self-contained HTML page and exit")
+    p.add_argument("--port", type=int, default=None, help="port for a new meshcat server")
+    p.add_argument("--url", default=None, help="zmq URL of an existing meshcat server")
+    p.set_defaults(handler=_view)
+    return parser
+
+
+def _verify(args: argparse.Namespace) -> int:
+    from .model import load_arm
+    from .verification import verify
+
+    arm = load_arm(args.urdf, gravity=not args.no_gravity)
+    report = verify(arm, n=args.n, seed=args.seed)
+    print(report.to_json() if args.json else report.table())
+    return 0 if report.ok else 1
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from .reproduce import cli_reproduce
+
+    return cli_reproduce(args)
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from .reproduce import cli_simulate
+
+    return cli_simulate(args)
+
+
+def _view(args: argparse.Namespace) -> int:
+    from .viz import cli_view
+
+    return cli_view(args)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``biarticular`` command; returns the exit status."""
+    from .errors import InfeasibleTorque, ModelError, SimulationDiverged
+
+    args = _build_parser().parse_args(argv)
+    try:
+        return int(args.handler(args))
+    except (ModelError, InfeasibleTorque, SimulationDiverged, FileNotFoundError, ValueError) as exc:
+        print(f"biarticular {args.command}: error: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

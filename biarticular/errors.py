@@ -1,0 +1,49 @@
+"""Exceptions raised by biarticular.
+
+Every error names what is wrong (which file, which joint, which muscle, which
+value) so that a user never has to read a traceback from inside numpy or
+Pinocchio.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class ModelError(ValueError):
+    """A robot or muscle description that biarticular cannot use.
+
+    The message names the file and the problem (missing file, XML error, a joint
+    that is not revolute, non-parallel axes, a centre of mass off the link
+    line, ...).
+    """
+
+
+class InfeasibleTorque(ValueError):
+    """A joint torque that the muscles cannot produce with 0 <= F <= F_max.
+
+    Attributes:
+        forces: (6,) least-violation muscle forces in N (within the bounds).
+        shortfall: (2,) tau - R^T forces in N m, per joint.
+        tau: (2,) the requested torque in N m.
+    """
+
+    def __init__(self, message: str, *, forces, shortfall, tau) -> None:
+        super().__init__(message)
+        self.forces = np.asarray(forces, dtype=float)
+        self.shortfall = np.asarray(shortfall, dtype=float)
+        self.tau = np.asarray(tau, dtype=float)
+
+
+class SimulationDiverged(RuntimeError):
+    """A simulation whose state left the finite numbers or a sane range.
+
+    Attributes:
+        time: simulated time in s at which the divergence was detected.
+        state: dict of the offending quantities at that time.
+    """
+
+    def __init__(self, message: str, *, time: float, state: dict | None = None) -> None:
+        super().__init__(message)
+        self.time = float(time)
+        self.state = dict(state or {})
