@@ -39,7 +39,9 @@ def _build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("view", help="show the arm, its muscles or a result in meshcat")
     p.add_argument("result", nargs="?", default=None, help="a result .npz written by simulate")
-    p.add_argument("--scenario", default=None, help="'paper' or a scenario TOML: simulate, then show")
+    p.add_argument(
+        "--scenario", default=None, help="'paper' or a scenario TOML: simulate, then show"
+    )
     p.add_argument("--html", default=None, help="write a self-contained HTML page and exit")
     p.add_argument("--port", type=int, default=None, help="port for a new meshcat server")
     p.add_argument("--url", default=None, help="zmq URL of an existing meshcat server")

@@ -36,7 +36,12 @@ _REVOLUTE = {
     "JointModelRY": np.array([0.0, 1.0, 0.0]),
     "JointModelRZ": np.array([0.0, 0.0, 1.0]),
 }
-_CONTINUOUS = {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ", "JointModelRevoluteUnboundedUnaligned"}
+_CONTINUOUS = {
+    "JointModelRUBX",
+    "JointModelRUBY",
+    "JointModelRUBZ",
+    "JointModelRevoluteUnboundedUnaligned",
+}
 
 #: Geometric tolerance (m, or rad for directions) for "on the line" / "parallel".
 GEOMETRY_TOL = 1e-9
@@ -165,7 +170,9 @@ def data_file(name: str) -> Path:
     candidate = Path(__file__).resolve().parent.parent / "urdf" / name
     if candidate.is_file():
         return candidate
-    raise FileNotFoundError(f"biarticular data file {name!r} not found (looked in the package and urdf/)")
+    raise FileNotFoundError(
+        f"biarticular data file {name!r} not found (looked in the package and urdf/)"
+    )
 
 
 def example_robot_urdf(relative: str) -> Path:
@@ -268,7 +275,9 @@ def load_arm(urdf: str | Path | None = None, *, gravity: bool = True) -> Arm:
     link = in_plane(o2.translation - o1.translation)
     d1 = float(np.linalg.norm(link))
     if d1 <= GEOMETRY_TOL:
-        raise ModelError(f"{path}: joint {names[1]!r} lies on the axis of joint {names[0]!r} (d1 = 0)")
+        raise ModelError(
+            f"{path}: joint {names[1]!r} lies on the axis of joint {names[0]!r} (d1 = 0)"
+        )
     e1 = link / d1
     e2 = np.cross(n, e1)
 
@@ -324,7 +333,9 @@ def load_arm(urdf: str | Path | None = None, *, gravity: bool = True) -> Arm:
 
     lo = np.asarray(model.lowerPositionLimit, dtype=float).copy()
     hi = np.asarray(model.upperPositionLimit, dtype=float).copy()
-    has_limits = bool(np.all(hi - lo > 1e-12) and np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)))
+    has_limits = bool(
+        np.all(hi - lo > 1e-12) and np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))
+    )
     if not has_limits:
         lo, hi = np.full(2, -math.pi), np.full(2, math.pi)
 

@@ -1,0 +1,262 @@
+"""Closed-form rigid-body dynamics of the planar two-link arm (eq. 1-8 of the paper).
+
+    H(q) q'' + C(q, q') q' + G(q) = tau                                (eq. 1)
+
+All functions are pure functions of ``ArmParams`` and arrays. Joint vectors have
+shape ``(..., 2)``: any leading batch dimensions broadcast, so one call can
+evaluate a million states. Units: rad, rad/s, rad/s^2, N m, kg m^2.
+
+Elbow axes antiparallel to the shoulder axis (``p.elbow_sign = -1``) are handled
+by evaluating the equations in the canonical coordinates (q1, s q2) and mapping
+back with T = diag(1, s): H = T H_c T, C = T C_c T, G = T G_c, Y = T Y_c.
+
+Pinocchio is the ground truth; ``biarticular.verify`` and the tests check every
+function here against it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._validation import as_array
+from .model import ArmParams
+
+__all__ = [
+    "base_parameters",
+    "base_regressor",
+    "coriolis_matrix",
+    "gravity_torque",
+    "inverse_dynamics",
+    "mass_matrix",
+    "mass_matrix_derivative",
+    "matrix_entries",
+    "paper_regressor",
+    "slotine_li_regressor",
+]
+
+CORIOLIS_FORMS = ("paper", "christoffel")
+
+
+def _joint(name: str, x) -> np.ndarray:
+    return as_array(name, x, (2,))
+
+
+def _canonical(p: ArmParams, x: np.ndarray) -> np.ndarray:
+    """Map a joint vector to canonical coordinates (x1, s x2); T is its own inverse."""
+    if p.elbow_sign == 1.0:
+        return x
+    return x * np.array([1.0, p.elbow_sign])
+
+
+def _apply_sign_matrix(p: ArmParams, M: np.ndarray) -> np.ndarray:
+    """T M T for (..., 2, 2) matrices."""
+    if p.elbow_sign == 1.0:
+        return M
+    t = np.array([1.0, p.elbow_sign])
+    return M * t[:, None] * t[None, :]
+
+
+def mass_matrix(p: ArmParams, q) -> np.ndarray:
+    """Joint-space inertia matrix H(q), eq. (2), shape (..., 2, 2), kg m^2.
+
+        H11 = J1 + J2 + m2 d1^2 + 2 m2 d1 c2 cos q2
+        H12 = H21 = J2 + m2 d1 c2 cos q2
+        H22 = J2
+
+    with J_i = m_i c_i^2 + I_i (the paper prints m_i d_i^2; EQUATIONS.md §2).
+    """
+    q = _canonical(p, _joint("q", q))
+    k = p.m2 * p.d1 * p.c2 * np.cos(q[..., 1])
+    H = np.empty(q.shape[:-1] + (2, 2))
+    H[..., 0, 0] = p.J1 + p.J2 + p.m2 * p.d1**2 + 2.0 * k
+    H[..., 0, 1] = H[..., 1, 0] = p.J2 + k
+    H[..., 1, 1] = p.J2
+    return _apply_sign_matrix(p, H)
+
+
+def mass_matrix_derivative(p: ArmParams, q, v) -> np.ndarray:
+    """Time derivative H'(q, q') = sum_j dH/dq_j q'_j, shape (..., 2, 2), kg m^2/s."""
+    q = _canonical(p, _joint("q", q))
+    v = _canonical(p, _joint("v", v))
+    h = p.m2 * p.d1 * p.c2 * np.sin(q[..., 1])
+    shape = np.broadcast_shapes(q.shape, v.shape)[:-1]
+    dH = np.zeros(shape + (2, 2))
+    dH[..., 0, 0] = -2.0 * h * v[..., 1]
+    dH[..., 0, 1] = dH[..., 1, 0] = -h * v[..., 1]
+    return _apply_sign_matrix(p, dH)
+
+
+def coriolis_matrix(p: ArmParams, q, v, form: str = "paper") -> np.ndarray:
+    """Coriolis/centrifugal matrix C(q, q'), shape (..., 2, 2), N m s.
+
+    With h = m2 d1 c2 sin q2:
+
+    * ``form="paper"`` (eq. 2 as printed): C11 = -2 h q2', C12 = -h q2',
+      C21 = h q1', C22 = 0. Its product C q' is the true Coriolis/centrifugal
+      torque, but H' - 2C is *not* skew-symmetric.
+    * ``form="christoffel"`` (Christoffel symbols of the first kind, what
+      Pinocchio's computeCoriolisMatrix returns): C11 = -h q2',
+      C12 = -h (q1' + q2'), C21 = h q1', C22 = 0; H' - 2C is skew-symmetric,
+      the property the adaptive law's Lyapunov proof uses.
+    """
+    if form not in CORIOLIS_FORMS:
+        raise ValueError(f"form must be one of {CORIOLIS_FORMS}, got {form!r}")
+    q = _canonical(p, _joint("q", q))
+    v = _canonical(p, _joint("v", v))
+    h = p.m2 * p.d1 * p.c2 * np.sin(q[..., 1])
+    shape = np.broadcast_shapes(q.shape, v.shape)[:-1]
+    C = np.zeros(shape + (2, 2))
+    v1, v2 = v[..., 0], v[..., 1]
+    if form == "paper":
+        C[..., 0, 0] = -2.0 * h * v2
+        C[..., 0, 1] = -h * v2
+    else:
+        C[..., 0, 0] = -h * v2
+        C[..., 0, 1] = -h * (v1 + v2)
+    C[..., 1, 0] = h * v1
+    return _apply_sign_matrix(p, C)
+
+
+def gravity_torque(p: ArmParams, q) -> np.ndarray:
+    """Gravity torque G(q), eq. (2), shape (..., 2), N m.
+
+        G1 = g (m1 c1 + m2 d1) cos(q1 + phi) + g m2 c2 cos(q1 + q2 + phi)
+        G2 = g m2 c2 cos(q1 + q2 + phi)
+
+    phi = ``p.gravity_angle`` (0 for the project's arm: q = 0 horizontal).
+    """
+    q = _canonical(p, _joint("q", q))
+    a1 = q[..., 0] + p.gravity_angle
+    a12 = a1 + q[..., 1]
+    G = np.empty(q.shape)
+    g2 = p.g * p.m2 * p.c2 * np.cos(a12)
+    G[..., 0] = p.g * (p.m1 * p.c1 + p.m2 * p.d1) * np.cos(a1) + g2
+    G[..., 1] = g2
+    return _sign_vector(p, G)
+
+
+def _sign_vector(p: ArmParams, x: np.ndarray) -> np.ndarray:
+    if p.elbow_sign == 1.0:
+        return x
+    return x * np.array([1.0, p.elbow_sign])
+
+
+def inverse_dynamics(p: ArmParams, q, v, a) -> np.ndarray:
+    """Joint torque tau = H(q) a + C(q, v) v + G(q), eq. (1), shape (..., 2), N m."""
+    q, v, a = _joint("q", q), _joint("v", v), _joint("a", a)
+    H = mass_matrix(p, q)
+    C = coriolis_matrix(p, q, v, form="christoffel")
+    return (
+        np.einsum("...ij,...j->...i", H, a)
+        + np.einsum("...ij,...j->...i", C, v)
+        + gravity_torque(p, q)
+    )
+
+
+def matrix_entries(p: ArmParams, q, v, form: str = "paper") -> np.ndarray:
+    """The paper's "parameter" vector P, eq. (3)-(4) and (10), shape (..., 10).
+
+        P = [H11 H12 H21 H22 | C11 C12 C21 C22 | G1 G2]
+
+    These are matrix *entries*: they change with the posture (q) and, for C,
+    with the velocity. ``paper_regressor(v, a) @ P`` is the inverse dynamics.
+    """
+    q, v = _joint("q", q), _joint("v", v)
+    H = mass_matrix(p, q)
+    C = coriolis_matrix(p, q, v, form=form)
+    G = gravity_torque(p, q)
+    shape = np.broadcast_shapes(H.shape[:-2], C.shape[:-2], G.shape[:-1])
+    return np.concatenate(
+        [
+            np.broadcast_to(H.reshape(H.shape[:-2] + (4,)), shape + (4,)),
+            np.broadcast_to(C.reshape(C.shape[:-2] + (4,)), shape + (4,)),
+            np.broadcast_to(G, shape + (2,)),
+        ],
+        axis=-1,
+    )
+
+
+def paper_regressor(v, a) -> np.ndarray:
+    """The paper's regressor S(q', q''), eq. (13), shape (..., 2, 10).
+
+        S = [[a1 a2  0  0  v1 v2  0  0  1 0],
+             [ 0  0 a1 a2   0  0 v1 v2  0 1]]
+
+    so that S P = H a + C v + G for P = ``matrix_entries``.
+    """
+    v, a = _joint("v", v), _joint("a", a)
+    shape = np.broadcast_shapes(v.shape, a.shape)[:-1]
+    S = np.zeros(shape + (2, 10))
+    S[..., 0, 0:2] = a
+    S[..., 1, 2:4] = a
+    S[..., 0, 4:6] = v
+    S[..., 1, 6:8] = v
+    S[..., 0, 8] = 1.0
+    S[..., 1, 9] = 1.0
+    return S
+
+
+def base_parameters(p: ArmParams) -> np.ndarray:
+    """Constant base parameters theta, shape (5,) (EQUATIONS.md §3, eq. 5).
+
+        theta = [J1 + J2 + m2 d1^2,  m2 d1 c2,  J2,  g (m1 c1 + m2 d1),  g m2 c2]
+
+    Units: kg m^2, kg m^2, kg m^2, N m, N m.
+    """
+    return np.array(
+        [
+            p.J1 + p.J2 + p.m2 * p.d1**2,
+            p.m2 * p.d1 * p.c2,
+            p.J2,
+            p.g * (p.m1 * p.c1 + p.m2 * p.d1),
+            p.g * p.m2 * p.c2,
+        ]
+    )
+
+
+def slotine_li_regressor(p: ArmParams, q, v, v_r, a_r) -> np.ndarray:
+    """Slotine-Li regressor Y_r, shape (..., 2, 5), linear in theta:
+
+        Y_r(q, q', q_r', q_r'') theta = H(q) q_r'' + C(q, q') q_r' + G(q)
+
+    with the Christoffel C (so that H' - 2C is skew-symmetric). With
+    c = cos q2, s = sin q2:
+
+        row 1: [ar1, c (2 ar1 + ar2) - s (v2 vr1 + (v1 + v2) vr2), ar2,
+                cos(q1 + phi), cos(q1 + q2 + phi)]
+        row 2: [0, c ar1 + s v1 vr1, ar1 + ar2, 0, cos(q1 + q2 + phi)]
+
+    ``p`` is used only for the geometry (gravity_angle, elbow_sign), never for
+    inertial values. With v_r = v and a_r = a this is ``base_regressor``.
+    """
+    q = _canonical(p, _joint("q", q))
+    v = _canonical(p, _joint("v", v))
+    vr = _canonical(p, _joint("v_r", v_r))
+    ar = _canonical(p, _joint("a_r", a_r))
+    shape = np.broadcast_shapes(q.shape, v.shape, vr.shape, ar.shape)[:-1]
+    c, s = np.cos(q[..., 1]), np.sin(q[..., 1])
+    g12 = np.cos(q[..., 0] + q[..., 1] + p.gravity_angle)
+    Y = np.zeros(shape + (2, 5))
+    Y[..., 0, 0] = ar[..., 0]
+    Y[..., 0, 1] = c * (2.0 * ar[..., 0] + ar[..., 1]) - s * (
+        v[..., 1] * vr[..., 0] + (v[..., 0] + v[..., 1]) * vr[..., 1]
+    )
+    Y[..., 0, 2] = ar[..., 1]
+    Y[..., 0, 3] = np.cos(q[..., 0] + p.gravity_angle)
+    Y[..., 0, 4] = g12
+    Y[..., 1, 1] = c * ar[..., 0] + s * v[..., 0] * vr[..., 0]
+    Y[..., 1, 2] = ar[..., 0] + ar[..., 1]
+    Y[..., 1, 4] = g12
+    if p.elbow_sign != 1.0:
+        Y = Y * np.array([1.0, p.elbow_sign])[:, None]
+    return Y
+
+
+def base_regressor(p: ArmParams, q, v, a) -> np.ndarray:
+    """Base-parameter regressor Y(q, q', q''), shape (..., 2, 5): Y theta = tau.
+
+    Linear-in-parameters form of eq. (1) with the constant ``base_parameters``;
+    equal to ``slotine_li_regressor(p, q, v, v, a)``.
+    """
+    q, v, a = _joint("q", q), _joint("v", v), _joint("a", a)
+    return slotine_li_regressor(p, q, v, v, a)
