@@ -1,0 +1,244 @@
+"""Hill model of De Groote et al. 2016 against the publication, calculus and geometry."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from biarticular import hill
+from biarticular.hill import MuscleProperties
+
+# The constants as printed in the supplement of De Groote et al. 2016 (3-4 digits):
+# an independent source for the full-precision values the module uses.
+PRINTED_B = (
+    (0.815, 1.055, 0.162, 0.063),
+    (0.433, 0.717, -0.030, 0.200),
+    (0.100, 1.000, 0.354, 0.000),
+)
+PRINTED_D = (-0.318, -8.149, -0.374, 0.886)
+
+
+def printed_f_l(x):
+    return sum(b1 * np.exp(-0.5 * (x - b2) ** 2 / (b3 + b4 * x) ** 2)
+               for b1, b2, b3, b4 in PRINTED_B)
+
+
+def printed_f_v(v):
+    d1, d2, d3, d4 = PRINTED_D
+    return d1 * np.log(d2 * v + d3 + np.sqrt((d2 * v + d3) ** 2 + 1)) + d4
+
+
+def six(alpha0=None):
+    return MuscleProperties(
+        f_max=np.array([800.0, 800.0, 600.0, 600.0, 400.0, 500.0]),
+        optimal_fiber_length=np.array([0.10, 0.12, 0.11, 0.09, 0.13, 0.10]),
+        tendon_slack_length=np.array([0.05, 0.04, 0.10, 0.12, 0.20, 0.19]),
+        pennation_angle=alpha0,
+        names=("shoulder_flexor", "shoulder_extensor", "elbow_flexor", "elbow_extensor",
+               "biarticular_flexor", "biarticular_extensor"),
+    )
+
+
+# --------------------------------------------------------------------------- curves
+
+
+def test_active_force_length_matches_published_constants_and_peaks_at_one():
+    x = np.linspace(0.3, 1.8, 1501)
+    f = hill.active_force_length(x)
+    # Rounding of the printed constants moves the curve by at most ~1e-2.
+    assert np.max(np.abs(f - printed_f_l(x))) < 1.5e-2
+    assert hill.active_force_length(1.0) == pytest.approx(1.0, abs=1e-4)
+    assert abs(x[np.argmax(f)] - 1.0) < 0.02
+    assert np.all(f > 0)
+    # Rising limb below the optimum, falling limb above it.
+    assert np.all(np.diff(f[x < 0.95]) > 0)
+    assert np.all(np.diff(f[x > 1.05]) < 0)
+
+
+def test_passive_force_length_published_points_and_monotone():
+    assert hill.passive_force_length(1.0) == 0.0
+    assert hill.passive_force_length(1.0 + hill.PASSIVE_E0) == pytest.approx(1.0, rel=1e-14)
+    x = np.linspace(0.2, 1.8, 801)
+    assert np.all(np.diff(hill.passive_force_length(x)) > 0)
+    # Published form: the floor is -1 / (e^kPE - 1).
+    assert hill.passive_force_length(0.0) == pytest.approx(
+        (np.exp(-hill.PASSIVE_KPE / hill.PASSIVE_E0) - 1) / (np.exp(hill.PASSIVE_KPE) - 1))
+
+
+def test_force_velocity_passes_through_its_anchor_points():
+    assert hill.force_velocity(0.0) == pytest.approx(1.0, abs=1e-13)
+    assert hill.force_velocity(-1.0) == pytest.approx(0.0, abs=1e-13)
+    v = np.linspace(-1.0, 1.0, 2001)
+    f = hill.force_velocity(v)
+    assert np.all(np.diff(f) > 0)
+    # Eccentric plateau of about 1.8 F_max (De Groote et al. Fig. S1).
+    assert 1.7 < f[-1] < 1.9
+    # The printed 3-digit d1, d4 miss the anchors by ~1e-2 (why the module uses
+    # OpenSim's refined pair); otherwise the curves agree to that level.
+    assert np.max(np.abs(f - printed_f_v(v))) < 1.5e-2
+    assert abs(printed_f_v(-1.0)) > 1e-3
+
+
+def test_force_velocity_inverse_round_trip():
+    v = np.linspace(-1.2, 1.2, 241)
+    np.testing.assert_allclose(hill.force_velocity_inverse(hill.force_velocity(v)), v, atol=1e-12)
+    f = np.linspace(0.0, 1.79, 100)
+    np.testing.assert_allclose(hill.force_velocity(hill.force_velocity_inverse(f)), f, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("curve", "derivative", "lo", "hi"),
+    [
+        (hill.active_force_length, hill.active_force_length_derivative, 0.4, 1.8),
+        (hill.passive_force_length, hill.passive_force_length_derivative, 0.2, 1.8),
+        (hill.force_velocity, hill.force_velocity_derivative, -1.0, 1.0),
+    ],
+)
+def test_derivatives_match_central_differences(curve, derivative, lo, hi):
+    x = np.linspace(lo, hi, 97)
+    h = 1e-6
+    fd = (curve(x + h) - curve(x - h)) / (2 * h)
+    np.testing.assert_allclose(derivative(x), fd, rtol=1e-6, atol=1e-7)
+
+
+# --------------------------------------------------------------------------- muscles
+
+
+def test_force_at_optimal_length_isometric_is_a_times_f_max():
+    m = six()
+    length = m.tendon_slack_length + m.optimal_fiber_length
+    a = np.array([0.0, 0.1, 0.3, 0.5, 0.9, 1.0])
+    force = hill.force_from_activation(a, length, np.zeros(6), m)
+    np.testing.assert_allclose(force, a * m.f_max * hill.active_force_length(1.0), rtol=1e-14,
+                               atol=1e-9)
+
+
+def test_pennation_geometry():
+    alpha0 = np.deg2rad([0.0, 5.0, 10.0, 15.0, 20.0, 25.0])
+    m = six(alpha0)
+    # Fibre at l_opt: the tendon-direction projection is l_opt cos(alpha0).
+    length = m.tendon_slack_length + m.optimal_fiber_length * np.cos(alpha0)
+    s = hill.fiber_state(length, np.zeros(6), m)
+    np.testing.assert_allclose(s.l_norm, 1.0, rtol=1e-14)
+    np.testing.assert_allclose(s.cos_pennation, np.cos(alpha0), rtol=1e-14)
+    force = hill.force_from_activation(np.ones(6), length, np.zeros(6), m)
+    np.testing.assert_allclose(force, m.f_max * hill.active_force_length(1.0) * np.cos(alpha0),
+                               rtol=1e-14)
+    # Rigid tendon: fibre velocity is the time derivative of the fibre length.
+    v_mt, dt = np.full(6, 0.05), 1e-7
+    fd = (hill.fiber_state(length + v_mt * dt, np.zeros(6), m).fiber_length
+          - hill.fiber_state(length - v_mt * dt, np.zeros(6), m).fiber_length) / (2 * dt)
+    np.testing.assert_allclose(hill.fiber_state(length, v_mt, m).fiber_velocity, fd, rtol=1e-7)
+
+
+def test_default_max_contraction_velocity_is_ten_optimal_lengths_per_second():
+    m = six()
+    length = m.tendon_slack_length + m.optimal_fiber_length
+    s = hill.fiber_state(length, -10.0 * m.optimal_fiber_length, m)
+    np.testing.assert_allclose(s.v_norm, -1.0, rtol=1e-14)
+
+
+@pytest.mark.parametrize("alpha0", [None, np.deg2rad([3.0, 0.0, 12.0, 8.0, 0.0, 20.0])])
+def test_activation_force_round_trip(rng, alpha0):
+    m = six(alpha0)
+    n = 200
+    l_norm = rng.uniform(0.5, 1.5, (n, 6))
+    cos_guess = np.cos(m.pennation_angle) if alpha0 is not None else 1.0
+    length = m.tendon_slack_length + l_norm * m.optimal_fiber_length * cos_guess
+    velocity = rng.uniform(-0.8, 0.8, (n, 6)) * 10 * m.optimal_fiber_length
+    a = rng.uniform(0.0, 1.0, (n, 6))
+    force = hill.force_from_activation(a, length, velocity, m)
+    back = hill.activation_from_force(force, length, velocity, m)
+    np.testing.assert_allclose(back, a, atol=1e-12)
+    np.testing.assert_allclose(hill.force_from_activation(back, length, velocity, m), force,
+                               rtol=1e-12, atol=1e-9)
+
+
+def test_activation_outside_unit_interval_is_returned_unclipped():
+    m = six()
+    length = m.tendon_slack_length + 1.3 * m.optimal_fiber_length  # passive force > 0
+    zero_v = np.zeros(6)
+    full = hill.force_from_activation(np.ones(6), length, zero_v, m)
+    passive = hill.force_from_activation(np.zeros(6), length, zero_v, m)
+    assert np.all(passive > 0)
+    a_hi = hill.activation_from_force(1.5 * full, length, zero_v, m)
+    a_lo = hill.activation_from_force(0.5 * passive, length, zero_v, m)
+    assert np.all(a_hi > 1) and np.all(a_lo < 0)
+    assert np.all(np.isfinite(a_hi)) and np.all(np.isfinite(a_lo))
+    # Linear in force, so an exact value is known without the module's formula:
+    np.testing.assert_allclose(a_hi, 1.0 + 0.5 * (full / (full - passive)), rtol=1e-12)
+
+
+def test_disabled_muscle_gets_zero_activation_for_zero_force():
+    m = six()
+    f_max = m.f_max.copy()
+    f_max[2] = 0.0
+    m0 = MuscleProperties(f_max, m.optimal_fiber_length, m.tendon_slack_length, names=m.names)
+    length = m.tendon_slack_length + m.optimal_fiber_length
+    force = np.array([100.0, 50.0, 0.0, 20.0, 10.0, 5.0])
+    a = hill.activation_from_force(force, length, np.zeros(6), m0)
+    assert a[2] == 0.0
+    force[2] = 1.0
+    with pytest.raises(ValueError, match="elbow_flexor is disabled"):
+        hill.activation_from_force(force, length, np.zeros(6), m0)
+
+
+# --------------------------------------------------------------------------- bad input
+
+
+def test_state_without_active_force_raises_naming_the_muscle():
+    m = six()
+    length = m.tendon_slack_length + m.optimal_fiber_length
+    velocity = np.zeros(6)
+    velocity[4] = -10.0 * m.optimal_fiber_length[4]  # maximum shortening velocity: f_V = 0
+    with pytest.raises(ValueError, match="biarticular_flexor cannot produce active force"):
+        hill.activation_from_force(np.full(6, 10.0), length, velocity, m)
+
+
+def test_slack_tendon_raises_naming_the_muscle():
+    m = six()
+    length = m.tendon_slack_length + m.optimal_fiber_length
+    length[3] = m.tendon_slack_length[3] - 0.01
+    with pytest.raises(ValueError, match=r"elbow_extensor.*tendon slack length"):
+        hill.force_from_activation(np.ones(6), length, np.zeros(6), m)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"activation": np.ones(5)}, r"activation must have shape \(\.\.\., 6\)"),
+        ({"length": np.full(6, np.nan)}, "length has a non-finite entry"),
+        ({"velocity": "fast"}, "velocity must be a numeric array"),
+    ],
+)
+def test_bad_arrays_name_the_argument(kwargs, match):
+    m = six()
+    args = {"activation": np.ones(6), "length": m.tendon_slack_length + m.optimal_fiber_length,
+            "velocity": np.zeros(6)}
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=match):
+        hill.force_from_activation(args["activation"], args["length"], args["velocity"], m)
+
+
+def test_bad_muscle_parameters_name_field_and_muscle():
+    m = six()
+    with pytest.raises(ValueError, match="optimal_fiber_length of elbow_flexor"):
+        MuscleProperties(m.f_max, np.array([0.1, 0.1, -0.1, 0.1, 0.1, 0.1]),
+                         m.tendon_slack_length, names=m.names)
+    with pytest.raises(ValueError, match=r"tendon_slack_length must have shape \(6,\)"):
+        MuscleProperties(m.f_max, m.optimal_fiber_length, np.ones(5))
+    with pytest.raises(ValueError, match="pennation_angle of muscle 1"):
+        MuscleProperties(m.f_max, m.optimal_fiber_length, m.tendon_slack_length,
+                         pennation_angle=np.array([0, 2.0, 0, 0, 0, 0]))
+
+    class NoSlack:
+        f_max = m.f_max
+        optimal_fiber_length = m.optimal_fiber_length
+
+    with pytest.raises(ValueError, match="no attribute 'tendon_slack_length'"):
+        hill.force_from_activation(np.ones(6), np.ones(6), np.zeros(6), NoSlack())
+
+
+def test_curves_reject_nan():
+    with pytest.raises(ValueError, match="l_norm has a non-finite entry"):
+        hill.active_force_length([1.0, np.nan])
