@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._validation import as_array
+from ._validation import as_array, batch_shape
 from .model import ArmParams
 
 __all__ = [
@@ -39,6 +39,11 @@ CORIOLIS_FORMS = ("paper", "christoffel")
 
 def _joint(name: str, x) -> np.ndarray:
     return as_array(name, x, (2,))
+
+
+def _batch(**arrays: np.ndarray) -> tuple:
+    """Common batch shape of joint vectors, with a ValueError naming them if none."""
+    return batch_shape(*arrays.values(), trailing=1, names=tuple(arrays))
 
 
 def _canonical(p: ArmParams, x: np.ndarray) -> np.ndarray:
@@ -79,7 +84,7 @@ def mass_matrix_derivative(p: ArmParams, q, v) -> np.ndarray:
     q = _canonical(p, _joint("q", q))
     v = _canonical(p, _joint("v", v))
     h = p.m2 * p.d1 * p.c2 * np.sin(q[..., 1])
-    shape = np.broadcast_shapes(q.shape, v.shape)[:-1]
+    shape = _batch(q=q, v=v)
     dH = np.zeros(shape + (2, 2))
     dH[..., 0, 0] = -2.0 * h * v[..., 1]
     dH[..., 0, 1] = dH[..., 1, 0] = -h * v[..., 1]
@@ -104,7 +109,7 @@ def coriolis_matrix(p: ArmParams, q, v, form: str = "paper") -> np.ndarray:
     q = _canonical(p, _joint("q", q))
     v = _canonical(p, _joint("v", v))
     h = p.m2 * p.d1 * p.c2 * np.sin(q[..., 1])
-    shape = np.broadcast_shapes(q.shape, v.shape)[:-1]
+    shape = _batch(q=q, v=v)
     C = np.zeros(shape + (2, 2))
     v1, v2 = v[..., 0], v[..., 1]
     if form == "paper":
@@ -144,6 +149,7 @@ def _sign_vector(p: ArmParams, x: np.ndarray) -> np.ndarray:
 def inverse_dynamics(p: ArmParams, q, v, a) -> np.ndarray:
     """Joint torque tau = H(q) a + C(q, v) v + G(q), eq. (1), shape (..., 2), N m."""
     q, v, a = _joint("q", q), _joint("v", v), _joint("a", a)
+    _batch(q=q, v=v, a=a)
     H = mass_matrix(p, q)
     C = coriolis_matrix(p, q, v, form="christoffel")
     return (
@@ -185,7 +191,7 @@ def paper_regressor(v, a) -> np.ndarray:
     so that S P = H a + C v + G for P = ``matrix_entries``.
     """
     v, a = _joint("v", v), _joint("a", a)
-    shape = np.broadcast_shapes(v.shape, a.shape)[:-1]
+    shape = _batch(v=v, a=a)
     S = np.zeros(shape + (2, 10))
     S[..., 0, 0:2] = a
     S[..., 1, 2:4] = a
@@ -233,7 +239,7 @@ def slotine_li_regressor(p: ArmParams, q, v, v_r, a_r) -> np.ndarray:
     v = _canonical(p, _joint("v", v))
     vr = _canonical(p, _joint("v_r", v_r))
     ar = _canonical(p, _joint("a_r", a_r))
-    shape = np.broadcast_shapes(q.shape, v.shape, vr.shape, ar.shape)[:-1]
+    shape = _batch(q=q, v=v, v_r=vr, a_r=ar)
     c, s = np.cos(q[..., 1]), np.sin(q[..., 1])
     g12 = np.cos(q[..., 0] + q[..., 1] + p.gravity_angle)
     Y = np.zeros(shape + (2, 5))
@@ -259,4 +265,5 @@ def base_regressor(p: ArmParams, q, v, a) -> np.ndarray:
     equal to ``slotine_li_regressor(p, q, v, v, a)``.
     """
     q, v, a = _joint("q", q), _joint("v", v), _joint("a", a)
+    _batch(q=q, v=v, a=a)
     return slotine_li_regressor(p, q, v, v, a)
