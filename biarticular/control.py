@@ -1,0 +1,177 @@
+"""The sliding-mode tracking law, eq. (9)-(11) of the paper.
+
+With q~ = q - q_d (EQUATIONS.md §4):
+
+    s     = q~' + Lambda q~                        sliding variable (rad/s)
+    q_r'  = q_d' - Lambda q~                       reference velocity
+    q_r'' = q_d'' - Lambda q~'                     reference acceleration
+    tau   = H^ q_r'' + C^ q_r' + G^ - K w(s)       (eq. 11)
+
+so that s = q' - q_r'. The feed-forward H^ q_r'' + C^ q_r' + G^ comes from an
+adaptation law (``biarticular.adaptation``); this module owns s, the reference
+signals and the switching term w(s):
+
+* ``"sgn"``: w = sgn(s), the paper's law;
+* ``"sat"``: w = sat(s / phi), a boundary layer of width phi (rad/s);
+* ``"linear"``: w = s / phi, i.e. the Slotine-Li term -K_D s with
+  K_D = K / phi (identical to ``"sat"`` inside the layer).
+
+Discrete-time limit (EQUATIONS.md §8). Inside the linear zone, with an exact
+model, H s' + C s = -(K / phi) s. Sampled with a zero-order hold of period dt,
+s_{k+1} ~ (I - dt H^-1 K / phi) s_k, which is stable only when
+
+    phi > K lambda_max(H^-1) dt / 2.                                 (*)
+
+A thinner layer (or sgn, phi -> 0) chatters at about K lambda_max(H^-1) rad/s^2.
+``default_phi`` returns (*) times a margin, with lambda_max(H^-1) taken over the
+arm's joint range, so a scenario that only changes the control rate stays smooth.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import dynamics
+from ._validation import as_array
+from .model import ArmParams
+
+SWITCHING = ("sgn", "sat", "linear")
+
+#: Default sliding-surface bandwidth Lambda (1/s), both joints. See docs/control.md.
+DEFAULT_LAMBDA = 20.0
+#: The paper's switching gain K = diag(20, 20) (N m).
+DEFAULT_K = 20.0
+#: Default margin over the discrete-stability bound (*) for phi.
+DEFAULT_PHI_MARGIN = 1.5
+
+
+def max_inverse_inertia(p: ArmParams, q_min, q_max, n: int = 721) -> float:
+    """lambda_max(H(q)^-1) over the joint range (1 / (kg m^2)).
+
+    H depends on the elbow angle only, so a grid of ``n`` elbow angles between
+    the limits (plus the straight arm when it lies inside) is exact to the grid.
+    """
+    q_min = as_array("q_min", q_min, (2,))
+    q_max = as_array("q_max", q_max, (2,))
+    q2 = np.linspace(q_min[1], q_max[1], n)
+    q = np.stack([np.zeros_like(q2), q2], axis=-1)
+    eig_min = np.linalg.eigvalsh(dynamics.mass_matrix(p, q))[:, 0]
+    if np.any(eig_min <= 0.0):
+        raise ValueError("the mass matrix is not positive definite over the joint range")
+    return float(1.0 / eig_min.min())
+
+
+def default_phi(
+    p: ArmParams,
+    K,
+    control_rate: float,
+    q_min,
+    q_max,
+    margin: float = DEFAULT_PHI_MARGIN,
+) -> np.ndarray:
+    """Boundary-layer width phi = margin K lambda_max(H^-1) dt / 2 (rad/s), shape (2,).
+
+    The discrete-stability bound (*) of the module docstring (EQUATIONS.md §8)
+    with dt = 1 / control_rate. Per joint K_i / phi_i is then the same, so the
+    bound holds for the coupled 2 x 2 loop, not only joint by joint.
+    """
+    K = np.broadcast_to(as_array("K", K), (2,)).astype(float)
+    if not control_rate > 0:
+        raise ValueError(f"control_rate must be positive (Hz), got {control_rate}")
+    if not margin > 1.0:
+        raise ValueError(f"phi margin must be > 1 (it multiplies a stability bound), got {margin}")
+    lam = max_inverse_inertia(p, q_min, q_max)
+    return margin * K * lam / (2.0 * control_rate)
+
+
+@dataclass(frozen=True)
+class SlidingVariables:
+    """Tracking errors and reference signals at one instant, all (2,).
+
+    Attributes:
+        q_err: q~ = q - q_d (rad).
+        v_err: q~' (rad/s).
+        s: sliding variable q~' + Lambda q~ (rad/s), eq. (9).
+        v_r: reference velocity q_r' = q_d' - Lambda q~ (rad/s).
+        a_r: reference acceleration q_r'' = q_d'' - Lambda q~' (rad/s^2).
+    """
+
+    q_err: np.ndarray
+    v_err: np.ndarray
+    s: np.ndarray
+    v_r: np.ndarray
+    a_r: np.ndarray
+
+
+@dataclass(frozen=True)
+class SlidingModeController:
+    """Sliding-mode law tau = feed-forward - K w(s), eq. (9)-(11).
+
+    Attributes:
+        Lambda: (2,) sliding-surface bandwidth (1/s), diagonal of Lambda.
+        K: (2,) switching gain (N m), diagonal of K; the paper: 20.
+        switching: ``"sgn"`` | ``"sat"`` | ``"linear"`` (module docstring).
+        phi: (2,) boundary-layer width (rad/s) for ``"sat"`` and ``"linear"``;
+            ignored by ``"sgn"``. Use ``default_phi`` for the stable default.
+    """
+
+    Lambda: np.ndarray
+    K: np.ndarray
+    switching: str = "sat"
+    phi: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        lam = np.broadcast_to(as_array("Lambda", self.Lambda), (2,)).astype(float)
+        K = np.broadcast_to(as_array("K", self.K), (2,)).astype(float)
+        if np.any(lam <= 0):
+            raise ValueError(f"Lambda must be positive (1/s), got {lam}")
+        if np.any(K < 0):
+            raise ValueError(f"K must be non-negative (N m), got {K}")
+        if self.switching not in SWITCHING:
+            raise ValueError(f"switching must be one of {SWITCHING}, got {self.switching!r}")
+        phi = None
+        if self.switching != "sgn":
+            if self.phi is None:
+                raise ValueError(f"switching={self.switching!r} needs phi (rad/s); see default_phi")
+            phi = np.broadcast_to(as_array("phi", self.phi), (2,)).astype(float)
+            if np.any(phi <= 0):
+                raise ValueError(f"phi must be positive (rad/s), got {phi}")
+        elif self.phi is not None:
+            phi = np.broadcast_to(as_array("phi", self.phi), (2,)).astype(float)
+        object.__setattr__(self, "Lambda", lam)
+        object.__setattr__(self, "K", K)
+        object.__setattr__(self, "phi", phi)
+
+    @property
+    def K_D(self) -> np.ndarray:
+        """(2,) equivalent linear gain K / phi (N m s) of ``"linear"`` / inside the layer."""
+        if self.phi is None:
+            return np.full(2, math.inf)
+        return self.K / self.phi
+
+    def sliding(self, q, v, q_d, v_d, a_d) -> SlidingVariables:
+        """s, q_r', q_r'' of eq. (9)-(10) from the measured and desired states (2,)."""
+        q_err = q - q_d
+        v_err = v - v_d
+        return SlidingVariables(
+            q_err=q_err,
+            v_err=v_err,
+            s=v_err + self.Lambda * q_err,
+            v_r=v_d - self.Lambda * q_err,
+            a_r=a_d - self.Lambda * v_err,
+        )
+
+    def switching_term(self, s) -> np.ndarray:
+        """K w(s) (N m), shape of s; the torque is feed-forward minus this."""
+        if self.switching == "sgn":
+            return self.K * np.sign(s)
+        if self.switching == "sat":
+            return self.K * np.clip(s / self.phi, -1.0, 1.0)
+        return self.K * (s / self.phi)
+
+    def torque(self, feedforward, s) -> np.ndarray:
+        """tau = feed-forward - K w(s), eq. (11) (N m)."""
+        return feedforward - self.switching_term(s)

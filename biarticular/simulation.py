@@ -1,0 +1,597 @@
+"""The closed loop: trajectory -> controller -> muscles -> Pinocchio plant.
+
+Plant: Pinocchio's forward dynamics (ABA) of the URDF arm, integrated with a
+fixed-step RK4 (``substeps`` steps per control period). The muscle forces F are
+held constant over a control period (zero-order hold); the joint torque
+tau = R(q)^T F is re-evaluated at each RK4 stage because the moment arms move
+with the arm. With ``distribution="none"`` the torque itself is held (ideal joint
+actuators).
+
+Per control period k at t_k = k dt (dt = 1 / control_rate):
+
+1. events: a payload change (a point mass at the hand, added to the forearm's
+   Pinocchio inertia of the *plant* only) and muscle failures;
+2. measurement: q, q' plus Gaussian noise; the prediction sample of the
+   previous period: the acceleration (exact from ABA, or the finite difference
+   of the measured velocity) and the torque the muscles actually produced,
+   R(q)^T F, not the commanded one;
+3. control: s, q_r', q_r'' (eq. 9-10), tau_cmd = feed-forward - K w(s) (eq. 11)
+   with the current estimates, then the adaptation step;
+4. distribution: F from R(q_measured) and tau_cmd (pinv eq. 25-26 or QP);
+   an infeasible torque is recorded and the least-violation forces applied;
+   a failed muscle makes no force whatever it is asked;
+5. plant: RK4 over dt. Joint-limit violations are recorded (the plant has no
+   joint stops); a state that leaves a sane range raises ``SimulationDiverged``.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from . import dynamics
+from .adaptation import (
+    BaseAdaptation,
+    NoAdaptation,
+    PaperAdaptation,
+    PredictionSample,
+)
+from .control import SlidingModeController, default_phi
+from .errors import InfeasibleTorque, ModelError, SimulationDiverged
+from .scenario import Scenario
+from .trajectory import BendStretch
+
+#: A run is declared diverged when a joint speed exceeds this (rad/s) ...
+MAX_SPEED = 100.0
+#: ... a joint angle leaves +-this (rad) ...
+MAX_ANGLE = 4.0 * math.pi
+#: ... or an estimate exceeds this in absolute value.
+MAX_ESTIMATE = 1e6
+
+
+# --------------------------------------------------------------------- plant
+def point_mass_inertia(mass: float, position) -> pin.Inertia:
+    """Pinocchio inertia of a point mass (kg) at ``position`` (3,) in a joint frame (m)."""
+    return pin.Inertia(float(mass), np.asarray(position, dtype=float), np.zeros((3, 3)))
+
+
+def plant_with_payload(arm, mass: float) -> pin.Model:
+    """A copy of ``arm.model`` with a point mass ``mass`` (kg) at the hand.
+
+    The mass is added to the forearm's inertia (joint 2) at the hand frame's
+    placement; the original model is untouched.
+    """
+    model = pin.Model(arm.model)
+    if mass <= 0.0:
+        return model
+    if arm.hand_frame is None:
+        raise ModelError(f"{arm.urdf_path}: a payload needs a hand frame on the forearm")
+    frame = model.frames[model.getFrameId(arm.hand_frame)]
+    if frame.parentJoint != 2:
+        raise ModelError(f"{arm.urdf_path}: frame {arm.hand_frame!r} is not on the forearm")
+    model.inertias[2] = model.inertias[2] + point_mass_inertia(mass, frame.placement.translation)
+    return model
+
+
+def params_with_payload(p, mass: float, d2: float):
+    """The ``ArmParams`` of the arm carrying a point mass at the hand (closed form).
+
+    m2' = m2 + m, c2' = (m2 c2 + m d2) / m2', I2' = I2 + m2 (c2' - c2)^2
+    + m (d2 - c2')^2 (parallel-axis theorem about the new centre of mass).
+    """
+    from dataclasses import replace
+
+    if mass <= 0.0:
+        return p
+    m2 = p.m2 + mass
+    c2 = (p.m2 * p.c2 + mass * d2) / m2
+    I2 = p.I2 + p.m2 * (c2 - p.c2) ** 2 + mass * (d2 - c2) ** 2
+    return replace(p, m2=m2, c2=c2, I2=I2)
+
+
+def rk4_step(
+    model: pin.Model, data: pin.Data, q, v, h: float, torque
+) -> tuple[np.ndarray, np.ndarray]:
+    """One classical RK4 step of q'' = ABA(q, q', tau(q)) over h (s).
+
+    Args:
+        model, data: the plant.
+        q, v: (2,) state (rad, rad/s).
+        h: step (s).
+        torque: callable q -> (2,) joint torque (N m), evaluated at each stage.
+
+    Returns:
+        (q, v) after the step.
+    """
+    a1 = pin.aba(model, data, q, v, torque(q))
+    q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
+    a2 = pin.aba(model, data, q2, v2, torque(q2))
+    q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
+    a3 = pin.aba(model, data, q3, v3, torque(q3))
+    q4, v4 = q + h * v3, v + h * a3
+    a4 = pin.aba(model, data, q4, v4, torque(q4))
+    q_next = q + (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
+    v_next = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    return q_next, v_next
+
+
+# -------------------------------------------------------------------- result
+@dataclass
+class Result:
+    """A simulated run, sampled at the control rate (N samples).
+
+    Sample k is the state at t_k and what the controller did there.
+
+    Attributes:
+        t: (N,) time (s).
+        q, v: (N, 2) true joint angles (rad) and velocities (rad/s).
+        q_des, v_des: (N, 2) desired angles and velocities.
+        s: (N, 2) sliding variable from the measured state (rad/s).
+        tau_cmd: (N, 2) commanded torque, eq. (11) (N m).
+        tau: (N, 2) applied torque R(q)^T F at t_k (N m); equal to tau_cmd
+            with ``distribution="none"``.
+        forces: (N, 6) applied muscle forces (N, tension > 0); zeros without muscles.
+        activations: (N, 6) Hill activations of those forces (NaN where the
+            Hill model has none, counted in ``summary()["undefined_activations"]``).
+        estimates: (N, k) estimates used at t_k (k = 10 paper, 5 base/none).
+        true_values: (N, k) what they estimate, for the true (loaded) arm.
+        infeasible: (N,) the distributor could not produce tau_cmd.
+        limit_violation: (N,) q outside the joint limits.
+        labels: names of the k estimates.
+        muscle_names: the six muscle names (empty without muscles).
+        phi: (2,) boundary layer used (rad/s), NaN for sgn.
+        scenario: the ``Scenario`` that produced this.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    q_des: np.ndarray
+    v_des: np.ndarray
+    s: np.ndarray
+    tau_cmd: np.ndarray
+    tau: np.ndarray
+    forces: np.ndarray
+    activations: np.ndarray
+    estimates: np.ndarray
+    true_values: np.ndarray
+    infeasible: np.ndarray
+    limit_violation: np.ndarray
+    labels: tuple[str, ...]
+    muscle_names: tuple[str, ...]
+    phi: np.ndarray
+    scenario: Scenario = field(repr=False)
+
+    _ARRAYS = (
+        "t", "q", "v", "q_des", "v_des", "s", "tau_cmd", "tau", "forces", "activations",
+        "estimates", "true_values", "infeasible", "limit_violation", "phi",
+    )  # fmt: skip
+
+    @property
+    def tracking_error(self) -> np.ndarray:
+        """(N, 2) q - q_des (rad)."""
+        return self.q - self.q_des
+
+    def summary(self, settle: float = 1.0) -> dict:
+        """Headline numbers (SI units).
+
+        Keys: ``max_tracking_error`` and ``rms_tracking_error`` (rad, both
+        joints, t >= ``settle`` s), ``max_tracking_error_per_joint`` (2,),
+        ``peak_torque`` (2,) max |tau| (N m), ``torque_range`` ((min, max) per
+        joint), ``min_force`` (N), ``negative_force_share`` (fraction of
+        (sample, muscle) forces below -1e-9 N), ``infeasible_steps``,
+        ``limit_violation_steps``, ``undefined_activations``,
+        ``parameter_error`` (|est - true| / |true| at the end, 2-norm) and
+        ``parameter_error_per_estimate`` (k,).
+        """
+        after = self.t >= settle - 1e-12
+        err = np.abs(self.tracking_error[after]) if np.any(after) else np.zeros((0, 2))
+        end_est, end_true = self.estimates[-1], self.true_values[-1]
+        scale = np.where(np.abs(end_true) > 1e-12, np.abs(end_true), 1.0)
+        has_muscles = len(self.muscle_names) > 0
+        return {
+            "max_tracking_error": float(err.max()) if err.size else math.nan,
+            "max_tracking_error_per_joint": err.max(axis=0).tolist()
+            if err.size
+            else [math.nan] * 2,
+            "rms_tracking_error": float(np.sqrt(np.mean(err**2))) if err.size else math.nan,
+            "peak_torque": np.abs(self.tau).max(axis=0).tolist(),
+            "torque_range": [
+                [float(self.tau[:, j].min()), float(self.tau[:, j].max())] for j in (0, 1)
+            ],
+            "min_force": float(self.forces.min()) if has_muscles else math.nan,
+            "negative_force_share": float(np.mean(self.forces < -1e-9)) if has_muscles else 0.0,
+            "infeasible_steps": int(self.infeasible.sum()),
+            "limit_violation_steps": int(self.limit_violation.sum()),
+            "undefined_activations": int(np.isnan(self.activations).sum()) if has_muscles else 0,
+            "parameter_error": float(
+                np.linalg.norm(end_est - end_true) / max(np.linalg.norm(end_true), 1e-12)
+            ),
+            "parameter_error_per_estimate": (np.abs(end_est - end_true) / scale).tolist(),
+        }
+
+    def check(self) -> dict:
+        """Self-consistency of the record: returns the worst deviations.
+
+        ``"desired"``: max |q_des - BendStretch(t)| (rad), the trajectory
+        re-evaluated independently; ``"sliding"``: max |s - (q~' + Lambda q~)|
+        without noise (rad/s; meaningless with noise); ``"finite"``: all
+        state arrays finite.
+        """
+        sc = self.scenario
+        traj = BendStretch(amplitude=sc.amplitude, w=sc.w)
+        des = traj(self.t)
+        lam = np.asarray(sc.Lambda)
+        e = self.tracking_error
+        s = (self.v - self.v_des) + lam * e
+        return {
+            "desired": float(np.abs(des.q - self.q_des).max()),
+            "sliding": float(np.abs(s - self.s).max()),
+            "finite": bool(
+                all(np.all(np.isfinite(getattr(self, n))) for n in ("q", "v", "tau", "estimates"))
+            ),
+        }
+
+    def save(self, path) -> Path:
+        """Write an .npz with every array and the scenario as TOML text."""
+        path = Path(path)
+        arrays = {name: getattr(self, name) for name in self._ARRAYS}
+        np.savez_compressed(
+            path,
+            scenario_toml=np.array(self.scenario.to_toml()),
+            labels=np.array(self.labels, dtype=str),
+            muscle_names=np.array(self.muscle_names, dtype=str),
+            **arrays,
+        )
+        return path
+
+    @classmethod
+    def load(cls, path) -> Result:
+        """Read an .npz written by ``save``."""
+        path = Path(path)
+        if not path.is_file():
+            raise ModelError(f"{path}: no such result file")
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                data = {k: z[k] for k in z.files}
+        except (OSError, ValueError) as exc:
+            raise ModelError(f"{path}: not a biarticular result (.npz): {exc}") from exc
+        missing = [
+            n for n in (*cls._ARRAYS, "scenario_toml", "labels", "muscle_names") if n not in data
+        ]
+        if missing:
+            raise ModelError(f"{path}: not a biarticular result, missing {missing}")
+        scenario = Scenario.from_toml(
+            str(data["scenario_toml"]), source=f"{path} (embedded scenario)"
+        )
+        kwargs = {n: data[n] for n in cls._ARRAYS}
+        return cls(
+            **kwargs,
+            labels=tuple(str(x) for x in data["labels"]),
+            muscle_names=tuple(str(x) for x in data["muscle_names"]),
+            scenario=scenario,
+        )
+
+
+# ---------------------------------------------------------------- simulation
+def make_controller(scenario: Scenario, arm) -> SlidingModeController:
+    """The scenario's sliding-mode controller (phi from the discrete bound if unset)."""
+    phi = scenario.phi
+    if phi is None and scenario.switching != "sgn":
+        phi = default_phi(
+            arm.params, scenario.K, scenario.control_rate, arm.q_min, arm.q_max, scenario.phi_margin
+        )
+    return SlidingModeController(
+        Lambda=scenario.Lambda, K=scenario.K, switching=scenario.switching, phi=phi
+    )
+
+
+def make_adaptation(scenario: Scenario, arm):
+    """The scenario's adaptation law with its initial estimates.
+
+    A scalar ``initial_estimates`` scales the true values at q = q' = 0 (the
+    paper's P, or theta for the base law); a vector is used as is.
+    """
+    p = arm.params
+    init = np.asarray(scenario.initial_estimates, dtype=float)
+    if scenario.adaptation == "paper":
+        truth = dynamics.matrix_entries(p, np.zeros(2), np.zeros(2), form="paper")
+        est = init * truth if init.ndim == 0 else init
+        return PaperAdaptation(p, est, gamma=scenario.gamma, xi=scenario.xi)
+    theta = dynamics.base_parameters(p)
+    est = init * theta if init.ndim == 0 else init
+    if scenario.adaptation == "none":
+        return NoAdaptation(p, est)
+    lower = upper = None
+    if scenario.theta_bounds is not None:
+        lower = scenario.theta_bounds[0] * theta
+        upper = scenario.theta_bounds[1] * theta
+    return BaseAdaptation(
+        p,
+        est,
+        gamma=scenario.gamma,
+        xi=scenario.xi,
+        rls=scenario.rls,
+        forgetting=scenario.forgetting,
+        lower=lower,
+        upper=upper,
+    )
+
+
+class _Distributor:
+    """Joint torque -> applied muscle forces, with failures and infeasibility."""
+
+    def __init__(self, scenario: Scenario, muscles) -> None:
+        from . import distribution
+
+        self.kind = scenario.distribution
+        self.muscles = muscles
+        self.names = tuple(muscles.names)
+        if self.kind == "qp":
+            self.solver = distribution.QPDistributor(
+                muscles.f_max, solver=scenario.qp_solver, names=self.names
+            )
+        else:
+            self.solver = distribution.PseudoInverseDistributor()
+        self.alive = np.ones(len(self.names), dtype=bool)
+
+    def fail(self, name: str) -> None:
+        if name not in self.names:
+            raise ValueError(
+                f"muscle_failures names an unknown muscle {name!r}; muscles: {self.names}"
+            )
+        i = self.names.index(name)
+        self.alive[i] = False
+        if self.kind == "qp":
+            self.solver.disable(name)
+
+    def forces(self, R: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, bool]:
+        try:
+            F = np.asarray(self.solver.solve(R, tau).forces, dtype=float)
+            infeasible = False
+        except InfeasibleTorque as exc:
+            F = np.asarray(exc.forces, dtype=float)
+            infeasible = True
+        return np.where(self.alive, F, 0.0), infeasible
+
+
+def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
+    """Run ``scenario`` and return its ``Result``.
+
+    Args:
+        scenario: every knob of the run (``biarticular.Scenario``).
+        progress: show a tqdm progress bar (only when stderr is a terminal).
+
+    Raises:
+        SimulationDiverged: the state or the estimates left a sane range
+            (|q'| > 100 rad/s, |q| > 4 pi, |estimate| > 1e6, non-finite);
+            the message names the time and the quantity, ``.state`` holds
+            the last values.
+        ValueError / ModelError: an unusable scenario (unknown muscle, ...).
+    """
+    arm = scenario.load_arm()
+    p = arm.params
+    dt = 1.0 / scenario.control_rate
+    h = dt / scenario.substeps
+    n = round(scenario.duration * scenario.control_rate) + 1
+
+    traj = BendStretch(amplitude=scenario.amplitude, w=scenario.w)
+    ctrl = make_controller(scenario, arm)
+    law = make_adaptation(scenario, arm)
+
+    use_muscles = scenario.distribution != "none"
+    muscles = scenario.load_muscles(arm) if use_muscles else None
+    dist = _Distributor(scenario, muscles) if use_muscles else None
+    n_m = len(dist.names) if dist else 6
+    if dist:
+        for name in scenario.muscle_failures:
+            if name not in dist.names:
+                raise ValueError(
+                    f"Scenario.muscle_failures names an unknown muscle {name!r}; "
+                    f"muscles: {dist.names}"
+                )
+
+    payload_events = list(scenario.payload)
+    failure_events = sorted((t, name) for name, t in scenario.muscle_failures.items())
+    mass = 0.0
+    model = plant_with_payload(arm, 0.0)
+    data = model.createData()
+    p_true = p
+    d2 = p.d2
+
+    rng = np.random.default_rng(scenario.seed)
+    sd_q, sd_v = scenario.noise["q"], scenario.noise["v"]
+
+    k_est = law.estimate.shape[0]
+    out = {
+        "q": np.empty((n, 2)), "v": np.empty((n, 2)), "q_des": np.empty((n, 2)),
+        "v_des": np.empty((n, 2)), "s": np.empty((n, 2)), "tau_cmd": np.empty((n, 2)),
+        "tau": np.empty((n, 2)), "forces": np.zeros((n, n_m)), "estimates": np.empty((n, k_est)),
+        "true_values": np.empty((n, k_est)),
+    }  # fmt: skip
+    infeasible = np.zeros(n, dtype=bool)
+    limit_violation = np.zeros(n, dtype=bool)
+
+    q = np.zeros(2) + traj.offset
+    v = np.zeros(2)
+    F = np.zeros(n_m)
+    tau_prev: np.ndarray | None = None
+    q_meas_prev = v_meas_prev = None
+    tau_prev_start = None
+
+    def muscle_torque(F_held):
+        return lambda qq: muscles.moment_arms(qq).T @ F_held
+
+    bar = _progress_bar(n, progress)
+    step_report = max(1, n // 200)
+    try:
+        for k in range(n):
+            t = k * dt
+            # 1. events (applied from the first sample at or after their time)
+            while payload_events and payload_events[0][0] <= t + 1e-12:
+                mass = payload_events.pop(0)[1]
+                model = plant_with_payload(arm, mass)
+                data = model.createData()
+                p_true = params_with_payload(p, mass, d2)
+            while failure_events and failure_events[0][0] <= t + 1e-12:
+                dist.fail(failure_events.pop(0)[1])
+
+            # 2. measurement and the prediction sample of the last period
+            q_m = q + rng.normal(0.0, sd_q, 2) if sd_q > 0 else q.copy()
+            v_m = v + rng.normal(0.0, sd_v, 2) if sd_v > 0 else v.copy()
+            sample = None
+            if tau_prev is not None:
+                tau_now = muscles.moment_arms(q).T @ F if use_muscles else tau_prev
+                if scenario.measured_acceleration == "exact":
+                    a_m = pin.aba(model, data, q, v, tau_now)
+                    sample = PredictionSample(q_m, v_m, np.array(a_m), tau_now)
+                else:
+                    a_m = (v_m - v_meas_prev) / dt
+                    sample = PredictionSample(
+                        0.5 * (q_m + q_meas_prev),
+                        0.5 * (v_m + v_meas_prev),
+                        a_m,
+                        0.5 * (tau_now + tau_prev_start),
+                    )
+
+            # 3. control law with the current estimates, then adaptation
+            q_d, v_d, a_d = traj.sample(t)
+            sv = ctrl.sliding(q_m, v_m, q_d, v_d, a_d)
+            tau_cmd = ctrl.torque(law.feedforward(q_m, v_m, sv.v_r, sv.a_r), sv.s)
+            out["estimates"][k] = law.estimate
+            out["true_values"][k] = law.true_values(p_true, q, v)
+            law.update(dt, q_m, v_m, sv.v_r, sv.a_r, sv.s, sample)
+
+            # 4. distribution
+            if use_muscles:
+                F, infeasible[k] = dist.forces(muscles.moment_arms(q_m), tau_cmd)
+                tau_applied = muscles.moment_arms(q).T @ F
+                torque = muscle_torque(F)
+            else:
+                tau_applied = tau_cmd
+                torque = _constant(tau_cmd)
+
+            out["q"][k], out["v"][k] = q, v
+            out["q_des"][k], out["v_des"][k] = q_d, v_d
+            out["s"][k], out["tau_cmd"][k], out["tau"][k] = sv.s, tau_cmd, tau_applied
+            if use_muscles:
+                out["forces"][k] = F
+            limit_violation[k] = bool(np.any(q < arm.q_min) or np.any(q > arm.q_max))
+            _check_divergence(t, q, v, law.estimate, tau_cmd, law.labels)
+
+            if k == n - 1:
+                break
+            # 5. plant
+            tau_prev, tau_prev_start = tau_applied, tau_applied
+            q_meas_prev, v_meas_prev = q_m, v_m
+            for _ in range(scenario.substeps):
+                q, v = rk4_step(model, data, q, v, h, torque)
+            if k % step_report == 0:
+                bar.update(step_report)
+    finally:
+        bar.close()
+
+    activations = np.zeros((n, n_m))
+    if use_muscles:
+        activations = _activations(muscles, out["q"], out["v"], out["forces"])
+    phi = ctrl.phi if ctrl.phi is not None else np.full(2, math.nan)
+    return Result(
+        t=np.arange(n) * dt,
+        activations=activations,
+        infeasible=infeasible,
+        limit_violation=limit_violation,
+        labels=tuple(law.labels),
+        muscle_names=tuple(dist.names) if dist else (),
+        phi=np.asarray(phi, dtype=float),
+        scenario=scenario,
+        **out,
+    )
+
+
+def _constant(tau: np.ndarray):
+    return lambda _q: tau
+
+
+def _check_divergence(t, q, v, estimate, tau, labels) -> None:
+    worst = max(
+        abs(v[0]), abs(v[1]), abs(q[0]) / MAX_ANGLE * MAX_SPEED, abs(q[1]) / MAX_ANGLE * MAX_SPEED
+    )
+    if (
+        worst < MAX_SPEED
+        and float(np.abs(estimate).max()) < MAX_ESTIMATE
+        and math.isfinite(tau[0] + tau[1])
+    ):
+        return  # the common case, cheaply (NaN fails every comparison above)
+    problem = None
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        problem = "the joint state is not finite"
+    elif np.any(np.abs(v) > MAX_SPEED):
+        j = int(np.argmax(np.abs(v)))
+        problem = f"joint {j + 1} speed {v[j]:.4g} rad/s exceeds {MAX_SPEED:g} rad/s"
+    elif np.any(np.abs(q) > MAX_ANGLE):
+        j = int(np.argmax(np.abs(q)))
+        problem = f"joint {j + 1} angle {q[j]:.4g} rad exceeds {MAX_ANGLE:.4g} rad"
+    elif not np.all(np.isfinite(estimate)) or np.any(np.abs(estimate) > MAX_ESTIMATE):
+        i = int(np.argmax(np.where(np.isfinite(estimate), np.abs(estimate), np.inf)))
+        problem = f"estimate {labels[i]} = {estimate[i]:.4g} left +-{MAX_ESTIMATE:g}"
+    elif not np.all(np.isfinite(tau)):
+        problem = "the commanded torque is not finite"
+    if problem is not None:
+        raise SimulationDiverged(
+            f"simulation diverged at t = {t:.6g} s: {problem}",
+            time=t,
+            state={
+                "q": q.copy(),
+                "v": v.copy(),
+                "estimate": np.array(estimate),
+                "tau_cmd": np.array(tau),
+            },
+        )
+
+
+def _activations(muscles, q, v, forces) -> np.ndarray:
+    """Hill activations of the recorded forces; NaN where the Hill model has none."""
+    from . import hill
+
+    lengths = muscles.lengths(q)
+    velocities = muscles.velocities(q, v)
+    try:
+        return np.asarray(
+            hill.activation_from_force(forces, lengths, velocities, muscles), dtype=float
+        )
+    except ValueError:
+        pass
+    out = np.full(forces.shape, np.nan)
+    for k in range(forces.shape[0]):
+        try:
+            out[k] = hill.activation_from_force(forces[k], lengths[k], velocities[k], muscles)
+        except ValueError:
+            continue
+    return out
+
+
+def _progress_bar(total: int, enabled: bool):
+    """A tqdm bar on a terminal, otherwise a silent stand-in."""
+    stream = sys.stderr
+    on = enabled and hasattr(stream, "isatty") and stream.isatty()
+    if not on:
+        return _NoBar()
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="step", desc="simulate", file=stream, leave=False)
+
+
+class _NoBar:
+    def update(self, _n: int) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+__all__ = ["Result", "plant_with_payload", "point_mass_inertia", "rk4_step", "simulate"]
