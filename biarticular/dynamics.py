@@ -147,16 +147,50 @@ def _sign_vector(p: ArmParams, x: np.ndarray) -> np.ndarray:
 
 
 def inverse_dynamics(p: ArmParams, q, v, a) -> np.ndarray:
-    """Joint torque tau = H(q) a + C(q, v) v + G(q), eq. (1), shape (..., 2), N m."""
+    """Joint torque tau = H(q) a + C(q, v) v + G(q), eq. (1), shape (..., 2), N m.
+
+    Evaluated as Y(q, v, a) theta written out (one pass over the batch, no
+    intermediate matrices), which is what makes the batched call fast.
+    """
     q, v, a = _joint("q", q), _joint("v", v), _joint("a", a)
-    _batch(q=q, v=v, a=a)
-    H = mass_matrix(p, q)
-    C = coriolis_matrix(p, q, v, form="christoffel")
-    return (
-        np.einsum("...ij,...j->...i", H, a)
-        + np.einsum("...ij,...j->...i", C, v)
-        + gravity_torque(p, q)
-    )
+    shape = _batch(q=q, v=v, a=a)
+    # at least 2-d, so that the in-place ufuncs below always get arrays
+    q, v, a = (np.atleast_2d(_canonical(p, x)) for x in (q, v, a))
+    th = base_parameters(p)
+    q1, q2, v1, v2, a1, a2 = q[..., 0], q[..., 1], v[..., 0], v[..., 1], a[..., 0], a[..., 1]
+    # in-place arithmetic: a batch of 1e5 states is memory-bound, and every
+    # temporary array costs as much as a multiplication
+    kc = np.cos(q2)
+    kc *= th[1]
+    ks = np.sin(q2)
+    ks *= th[1]
+    g12 = q1 + q2
+    g12 += p.gravity_angle
+    np.cos(g12, out=g12)
+    g12 *= th[4]
+    g1 = q1 + p.gravity_angle
+    np.cos(g1, out=g1)
+    g1 *= th[3]
+    h12 = kc + th[2]
+    tau1 = 2.0 * kc
+    tau1 += th[0]
+    tau1 *= a1
+    tau1 += h12 * a2
+    centrifugal = 2.0 * v1
+    centrifugal += v2
+    centrifugal *= v2
+    centrifugal *= ks
+    tau1 -= centrifugal
+    tau1 += g1
+    tau1 += g12
+    tau2 = h12 * a1
+    tau2 += th[2] * a2
+    centrifugal = v1 * v1
+    centrifugal *= ks
+    tau2 += centrifugal
+    tau2 += g12
+    tau = np.stack(np.broadcast_arrays(tau1, tau2), axis=-1).reshape(shape + (2,))
+    return _sign_vector(p, tau)
 
 
 def matrix_entries(p: ArmParams, q, v, form: str = "paper") -> np.ndarray:
@@ -240,19 +274,20 @@ def slotine_li_regressor(p: ArmParams, q, v, v_r, a_r) -> np.ndarray:
     vr = _canonical(p, _joint("v_r", v_r))
     ar = _canonical(p, _joint("a_r", a_r))
     shape = _batch(q=q, v=v, v_r=vr, a_r=ar)
-    c, s = np.cos(q[..., 1]), np.sin(q[..., 1])
-    g12 = np.cos(q[..., 0] + q[..., 1] + p.gravity_angle)
-    Y = np.zeros(shape + (2, 5))
-    Y[..., 0, 0] = ar[..., 0]
-    Y[..., 0, 1] = c * (2.0 * ar[..., 0] + ar[..., 1]) - s * (
-        v[..., 1] * vr[..., 0] + (v[..., 0] + v[..., 1]) * vr[..., 1]
-    )
-    Y[..., 0, 2] = ar[..., 1]
-    Y[..., 0, 3] = np.cos(q[..., 0] + p.gravity_angle)
-    Y[..., 0, 4] = g12
-    Y[..., 1, 1] = c * ar[..., 0] + s * v[..., 0] * vr[..., 0]
-    Y[..., 1, 2] = ar[..., 0] + ar[..., 1]
-    Y[..., 1, 4] = g12
+    q1, q2, v1, v2 = q[..., 0], q[..., 1], v[..., 0], v[..., 1]
+    vr1, vr2, ar1, ar2 = vr[..., 0], vr[..., 1], ar[..., 0], ar[..., 1]
+    c, s = np.cos(q2), np.sin(q2)
+    g12 = np.cos(q1 + q2 + p.gravity_angle)
+    Y = np.zeros(shape + (10,))
+    Y[..., 0] = ar1
+    Y[..., 1] = c * (2.0 * ar1 + ar2) - s * (v2 * vr1 + (v1 + v2) * vr2)
+    Y[..., 2] = ar2
+    Y[..., 3] = np.cos(q1 + p.gravity_angle)
+    Y[..., 4] = g12
+    Y[..., 6] = c * ar1 + s * v1 * vr1
+    Y[..., 7] = ar1 + ar2
+    Y[..., 9] = g12
+    Y = Y.reshape(shape + (2, 5))
     if p.elbow_sign != 1.0:
         Y = Y * np.array([1.0, p.elbow_sign])[:, None]
     return Y
