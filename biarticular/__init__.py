@@ -11,8 +11,9 @@ Layout, top-down (each module depends only on those above it):
 Units are SI and radians everywhere.
 """
 
-from . import dynamics
-from .errors import InfeasibleTorque, ModelError, SimulationDiverged
+from . import dynamics, hill
+from .distribution import Distribution, PseudoInverseDistributor, QPDistributor, distribute
+from .errors import ConstraintViolation, InfeasibleTorque, ModelError, SimulationDiverged
 from .model import Arm, ArmParams, default_urdf, example_robot_urdf, load_arm
 from .verification import VerificationReport, verify
 
@@ -21,14 +22,20 @@ __version__ = "0.1.0"
 __all__ = [
     "Arm",
     "ArmParams",
+    "ConstraintViolation",
+    "Distribution",
     "InfeasibleTorque",
     "ModelError",
+    "PseudoInverseDistributor",
+    "QPDistributor",
     "SimulationDiverged",
     "VerificationReport",
     "__version__",
     "default_urdf",
+    "distribute",
     "dynamics",
     "example_robot_urdf",
+    "hill",
     "load_arm",
     "verify",
 ]

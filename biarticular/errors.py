@@ -35,6 +35,13 @@ class InfeasibleTorque(ValueError):
         self.tau = np.asarray(tau, dtype=float)
 
 
+class ConstraintViolation(ValueError):
+    """A result that fails its own constraints, e.g. ``Distribution.check()``.
+
+    The message names the joint or muscle and the size of the violation.
+    """
+
+
 class SimulationDiverged(RuntimeError):
     """A simulation whose state left the finite numbers or a sane range.
 
