@@ -174,8 +174,9 @@ class BaseAdaptation:
         xi: prediction-error weight (1 / (N m)^2 s, scalar); 0 turns the
             composite term off.
         rls: least-squares gain P(t) instead of the constant Gamma.
-        forgetting: RLS forgetting factor per control step, in (0, 1]; 1 = none
-            (EQUATIONS.md §8: 0.999 winds up and diverges).
+        forgetting: RLS forgetting factor per control step, in (0, 1]; 1 = none.
+            Forgetting is bounded: it stops while trace(P) >= trace(Gamma), since
+            plain forgetting winds up and diverges (EQUATIONS.md §8).
         lower, upper: (5,) projection box for theta^ (drift protection).
     """
 
@@ -206,6 +207,7 @@ class BaseAdaptation:
         if self.lower is not None and self.upper is not None and np.any(self.lower > self.upper):
             raise ValueError(f"parameter bounds: lower {self.lower} exceeds upper {self.upper}")
         self.gain = np.diag(self.gamma)
+        self._trace0 = float(np.sum(self.gamma))
         self._project()
 
     def _project(self) -> None:
@@ -222,7 +224,7 @@ class BaseAdaptation:
         theta = self.estimate - dt * (self.gain @ (Y_r.T @ s))
         if sample is not None and self.xi > 0.0:
             Y = slotine_li_row(self.params, sample.q, sample.v, sample.v, sample.a)
-            err = sample.tau - Y @ theta
+            err = sample.tau - Y @ self.estimate  # a priori error: explicit Euler
             if self.rls:
                 # Discrete RLS with measurement weight w = 2 xi dt: the exact
                 # discretisation of P' = -2 xi P Y^T Y P, unconditionally stable
@@ -232,7 +234,13 @@ class BaseAdaptation:
                 k_gain = PYt @ _inv2(np.eye(2) / w + Y @ PYt)
                 theta = theta + k_gain @ err
                 P = self.gain - k_gain @ PYt.T
-                self.gain = 0.5 * (P + P.T) / self.forgetting
+                P = 0.5 * (P + P.T)
+                # Bounded-gain forgetting (Slotine & Li 1991, §8.7): forget only
+                # while the gain is below its initial size, so that directions the
+                # trajectory does not excite cannot wind P up (EQUATIONS.md §8).
+                if self.forgetting < 1.0 and np.trace(P) < self._trace0:
+                    P = P / self.forgetting
+                self.gain = P
             else:
                 theta = theta + dt * 2.0 * self.xi * (self.gain @ (Y.T @ err))
         self.estimate = theta

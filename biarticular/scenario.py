@@ -44,6 +44,7 @@ class Scenario:
         muscle_preset: ``load_muscles`` preset, ``"default"`` or ``"paper"``.
         amplitude: (2,) peak-to-peak bend-stretch amplitude per joint (rad).
         w: bend-stretch angular frequency (rad/s).
+        q0: (2,) initial posture (rad); None = q_d(0). The arm starts at rest.
         duration: simulated time (s).
         control_rate: control frequency (Hz); dt = 1 / control_rate.
         substeps: RK4 steps per control period (plant rate = substeps x
@@ -83,6 +84,7 @@ class Scenario:
     muscle_preset: str = "default"
     amplitude: list[float] = field(default_factory=lambda: [math.pi / 2, math.pi / 2])
     w: float = 2.0 * math.pi
+    q0: list[float] | None = None
     duration: float = 10.0
     control_rate: float = 1000.0
     substeps: int = 1
@@ -138,6 +140,8 @@ class Scenario:
         self.K = pair("K", allow_zero=True)
         if self.phi is not None:
             self.phi = pair("phi")
+        if self.q0 is not None:
+            self.q0 = pair("q0", positive=False)
         positive("w")
         positive("duration")
         positive("control_rate")

@@ -417,7 +417,7 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
     infeasible = np.zeros(n, dtype=bool)
     limit_violation = np.zeros(n, dtype=bool)
 
-    q = np.zeros(2) + traj.offset
+    q = np.array(scenario.q0, dtype=float) if scenario.q0 is not None else traj.offset.copy()
     v = np.zeros(2)
     F = np.zeros(n_m)
     tau_prev: np.ndarray | None = None

@@ -1,0 +1,212 @@
+"""Controller, trajectory and adaptation laws against independent references.
+
+References: Pinocchio (crba, rnea, computeCoriolisMatrix, aba), finite
+differences, and the Lyapunov identity of the Slotine-Li law.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from biarticular import dynamics
+from biarticular.adaptation import (
+    BaseAdaptation,
+    PaperAdaptation,
+    PredictionSample,
+    paper_row,
+    slotine_li_row,
+)
+from biarticular.control import SlidingModeController, default_phi, max_inverse_inertia
+from biarticular.trajectory import BendStretch
+
+
+def _pin_terms(arm, q, v):
+    """(H, C_christoffel, G) from Pinocchio at one state."""
+    model, data = arm.model, arm.data
+    H = pin.crba(model, data, q)
+    H = np.triu(H) + np.triu(H, 1).T
+    C = pin.computeCoriolisMatrix(model, data, q, v).copy()
+    G = pin.computeGeneralizedGravity(model, data, q).copy()
+    return H, C, G
+
+
+# ----------------------------------------------------------------- trajectory
+def test_bend_stretch_derivatives_match_finite_differences():
+    traj = BendStretch(amplitude=[math.pi / 2, 1.0], w=2 * math.pi, offset=[0.1, 0.2])
+    t = np.linspace(0.0, 2.0, 41)
+    h = 1e-5
+    d = traj(t)
+    v_fd = (traj(t + h).q - traj(t - h).q) / (2 * h)
+    a_fd = (traj(t + h).v - traj(t - h).v) / (2 * h)
+    np.testing.assert_allclose(d.v, v_fd, atol=1e-8)
+    np.testing.assert_allclose(d.a, a_fd, atol=1e-6)
+    # 0 -> A -> 0: starts at rest at the offset and peaks at half a period.
+    np.testing.assert_allclose(traj(0.0).q, [0.1, 0.2], atol=1e-15)
+    np.testing.assert_allclose(traj(0.5).q, [0.1 + math.pi / 2, 1.2], atol=1e-12)
+    np.testing.assert_allclose(traj(0.0).v, 0.0, atol=1e-15)
+    q, v, a = traj.sample(0.3)
+    np.testing.assert_allclose(np.concatenate([q, v, a]), np.concatenate(
+        [traj(0.3).q, traj(0.3).v, traj(0.3).a]), rtol=1e-14)  # fmt: skip
+
+
+def test_bend_stretch_rejects_bad_frequency():
+    with pytest.raises(ValueError, match="w must be a positive"):
+        BendStretch(w=0.0)
+    with pytest.raises(ValueError, match="amplitude"):
+        BendStretch(amplitude=[1.0, float("nan")])
+
+
+# ------------------------------------------------------------------ regressors
+@pytest.mark.parametrize("elbow_sign", [1.0, -1.0])
+def test_fast_regressor_rows_match_batched_versions(arm, rng, elbow_sign):
+    p = replace(arm.params, elbow_sign=elbow_sign, gravity_angle=0.3)
+    for _ in range(20):
+        q, v, vr, ar = rng.normal(size=(4, 2))
+        np.testing.assert_allclose(
+            slotine_li_row(p, q, v, vr, ar),
+            dynamics.slotine_li_regressor(p, q, v, vr, ar),
+            atol=1e-13,
+        )
+        np.testing.assert_allclose(paper_row(v, ar), dynamics.paper_regressor(v, ar), atol=0)
+
+
+def test_slotine_li_feedforward_matches_pinocchio(arm, rng):
+    """Y_r theta = H(q) q_r'' + C(q, q') q_r' + G(q) with Pinocchio's H, C, G."""
+    theta = dynamics.base_parameters(arm.params)
+    for _ in range(20):
+        q, v, vr, ar = rng.normal(size=(4, 2))
+        H, C, G = _pin_terms(arm, q, v)
+        np.testing.assert_allclose(
+            slotine_li_row(arm.params, q, v, vr, ar) @ theta, H @ ar + C @ vr + G, atol=1e-10
+        )
+
+
+# --------------------------------------------------------------------- control
+def test_max_inverse_inertia_matches_pinocchio_grid(arm):
+    worst = 0.0
+    for q2 in np.linspace(arm.q_min[1], arm.q_max[1], 301):
+        H = pin.crba(arm.model, arm.data, np.array([0.0, q2]))
+        H = np.triu(H) + np.triu(H, 1).T
+        worst = max(worst, float(np.linalg.eigvalsh(np.linalg.inv(H)).max()))
+    assert max_inverse_inertia(arm.params, arm.q_min, arm.q_max) == pytest.approx(worst, rel=1e-4)
+    # EQUATIONS.md §8: about 135 for this arm, i.e. phi bound about 1350 dt for K = 20.
+    assert 130 < worst < 140
+
+
+def test_default_phi_follows_control_rate(arm):
+    phi1 = default_phi(arm.params, 20.0, 1000.0, arm.q_min, arm.q_max, margin=1.5)
+    phi10 = default_phi(arm.params, 20.0, 10000.0, arm.q_min, arm.q_max, margin=1.5)
+    lam = max_inverse_inertia(arm.params, arm.q_min, arm.q_max)
+    np.testing.assert_allclose(phi1, 1.5 * 20 * lam * 1e-3 / 2)
+    np.testing.assert_allclose(phi10, phi1 / 10)
+    with pytest.raises(ValueError, match="margin"):
+        default_phi(arm.params, 20.0, 1000.0, arm.q_min, arm.q_max, margin=0.9)
+
+
+def test_sliding_variables_and_switching_terms():
+    ctrl = SlidingModeController(Lambda=[2.0, 3.0], K=[20.0, 10.0], switching="sat", phi=[0.5, 0.5])
+    sv = ctrl.sliding(
+        np.array([0.1, -0.2]), np.array([1.0, 0.0]), np.zeros(2), np.zeros(2), np.ones(2)
+    )
+    np.testing.assert_allclose(sv.s, [1.0 + 0.2, -0.6])
+    np.testing.assert_allclose(sv.s, np.array([1.0, 0.0]) - sv.v_r)  # s = q' - q_r'
+    np.testing.assert_allclose(sv.a_r, [1.0 - 2.0, 1.0])
+    np.testing.assert_allclose(ctrl.switching_term(np.array([0.1, -5.0])), [20 * 0.2, -10.0])
+    lin = SlidingModeController(Lambda=2.0, K=20.0, switching="linear", phi=0.5)
+    np.testing.assert_allclose(lin.switching_term(np.array([0.1, -5.0])), [4.0, -200.0])
+    sgn = SlidingModeController(Lambda=2.0, K=20.0, switching="sgn")
+    np.testing.assert_allclose(sgn.switching_term(np.array([1e-9, -3.0])), [20.0, -20.0])
+    with pytest.raises(ValueError, match="needs phi"):
+        SlidingModeController(Lambda=2.0, K=20.0, switching="sat")
+    with pytest.raises(ValueError, match="switching must be one of"):
+        SlidingModeController(Lambda=2.0, K=20.0, switching="tanh", phi=1.0)
+
+
+# ----------------------------------------------------------------- Lyapunov
+def test_lyapunov_derivative_identity_of_composite_law(arm, rng):
+    """dV/dt = -s^T K_D s - 2 xi |Y theta~|^2 at random states (continuous time).
+
+    V = 1/2 s^T H s + 1/2 theta~^T Gamma^-1 theta~. H' = C + C^T and the plant
+    acceleration come from Pinocchio; theta^' from the law's own update.
+    """
+    p = arm.params
+    theta = dynamics.base_parameters(p)
+    gamma = np.array([0.5, 0.2, 0.1, 20.0, 5.0])
+    xi = 0.3
+    ctrl = SlidingModeController(Lambda=5.0, K=4.0, switching="linear", phi=0.5)
+    K_D = np.diag(ctrl.K_D)
+    for _ in range(10):
+        q, v, qd, vd, ad = rng.normal(size=(5, 2))
+        est = theta * rng.uniform(0.5, 1.5, 5)
+        law = BaseAdaptation(p, est, gamma=gamma, xi=xi)
+        sv = ctrl.sliding(q, v, qd, vd, ad)
+        tau = ctrl.torque(law.feedforward(q, v, sv.v_r, sv.a_r), sv.s)
+        a = pin.aba(arm.model, arm.data, q, v, tau)
+        H, C, _ = _pin_terms(arm, q, v)
+        s_dot = a - sv.a_r  # s = q' - q_r'
+        dt = 1e-7
+        law.update(dt, q, v, sv.v_r, sv.a_r, sv.s, PredictionSample(q, v, a, tau))
+        theta_dot = (law.estimate - est) / dt
+        err = est - theta
+        dV = sv.s @ H @ s_dot + 0.5 * sv.s @ (C + C.T) @ sv.s + err @ (theta_dot / gamma)
+        Y = dynamics.base_regressor(p, q, v, a)
+        expected = -sv.s @ K_D @ sv.s - 2 * xi * np.sum((Y @ err) ** 2)
+        assert dV == pytest.approx(expected, rel=1e-6, abs=1e-9)
+        assert expected < 0
+
+
+def test_paper_law_update_is_eq_18(arm, rng):
+    """P^' = -Gamma^-1 Y_r^T s - 2 Xi S^T (S P^ - tau), entry by entry."""
+    P0 = rng.normal(size=10)
+    law = PaperAdaptation(arm.params, P0, gamma=0.0015, xi=0.001)
+    q, v, vr, ar, s, a, tau = rng.normal(size=(7, 2))
+    law.update(1e-3, q, v, vr, ar, s, PredictionSample(q, v, a, tau))
+    S = dynamics.paper_regressor(v, a)
+    Yr = dynamics.paper_regressor(vr, ar)
+    rate = -0.0015 * Yr.T @ s - 2 * 0.001 * S.T @ (S @ P0 - tau)
+    np.testing.assert_allclose(law.estimate, P0 + 1e-3 * rate, rtol=1e-13)
+    # With the true entries and the true torque, the prediction term vanishes.
+    P_true = dynamics.matrix_entries(arm.params, q, v)
+    tau_true = dynamics.inverse_dynamics(arm.params, q, v, a)
+    law = PaperAdaptation(arm.params, P_true, gamma=0.0, xi=0.001)
+    law.update(1e-3, q, v, vr, ar, s, PredictionSample(q, v, a, tau_true))
+    np.testing.assert_allclose(law.estimate, P_true, atol=1e-12)
+
+
+def test_rls_equals_regularised_batch_least_squares(arm, rng):
+    """The RLS step is exact recursive least squares: after N exact (Pinocchio
+    rnea) samples it equals the batch solution with the prior P(0)^-1, and it
+    converges to theta."""
+    p = arm.params
+    theta = dynamics.base_parameters(p)
+    theta0, gamma, xi, dt = 0.5 * theta, np.full(5, 10.0), 100.0, 1e-3
+    law = BaseAdaptation(p, theta0, gamma=gamma, xi=xi, rls=True)
+    info = np.diag(1.0 / gamma)
+    rhs = info @ theta0
+    for _ in range(2000):
+        q, v, a = rng.normal(size=(3, 2))
+        tau = pin.rnea(arm.model, arm.data, q, v, a)
+        law.update(dt, q, v, v, a, np.zeros(2), PredictionSample(q, v, a, tau))
+        Y = dynamics.base_regressor(p, q, v, a)
+        info += 2 * xi * dt * Y.T @ Y
+        rhs += 2 * xi * dt * Y.T @ tau
+    np.testing.assert_allclose(law.estimate, np.linalg.solve(info, rhs), rtol=1e-9)
+    np.testing.assert_allclose(law.gain, np.linalg.inv(info), rtol=1e-6, atol=1e-12)
+    np.testing.assert_allclose(law.estimate, theta, rtol=5e-4)
+
+
+def test_projection_keeps_estimates_in_the_box(arm):
+    theta = dynamics.base_parameters(arm.params)
+    law = BaseAdaptation(arm.params, theta, gamma=np.full(5, 1e6), xi=0.0,
+                         lower=0.5 * theta, upper=2 * theta)  # fmt: skip
+    s = np.array([100.0, -100.0])
+    law.update(1e-3, np.zeros(2), np.ones(2), np.ones(2), np.full(2, 10.0), s, None)
+    assert np.all(law.estimate >= 0.5 * theta - 1e-15)
+    assert np.all(law.estimate <= 2 * theta + 1e-15)
+    with pytest.raises(ValueError, match=r"initial estimate \(base law\) must have shape"):
+        BaseAdaptation(arm.params, np.ones(3))
