@@ -15,6 +15,7 @@ from . import dynamics, hill
 from .distribution import Distribution, PseudoInverseDistributor, QPDistributor, distribute
 from .errors import ConstraintViolation, InfeasibleTorque, ModelError, SimulationDiverged
 from .model import Arm, ArmParams, default_urdf, example_robot_urdf, load_arm
+from .muscles import MuscleSet, load_muscles
 from .verification import VerificationReport, verify
 
 __version__ = "0.1.0"
@@ -26,6 +27,7 @@ __all__ = [
     "Distribution",
     "InfeasibleTorque",
     "ModelError",
+    "MuscleSet",
     "PseudoInverseDistributor",
     "QPDistributor",
     "SimulationDiverged",
@@ -37,5 +39,6 @@ __all__ = [
     "example_robot_urdf",
     "hill",
     "load_arm",
+    "load_muscles",
     "verify",
 ]
