@@ -558,12 +558,12 @@ def _levels(muscles, forces, activations, n: int | None) -> tuple[np.ndarray, st
     elif forces is not None:
         f = as_array("forces", forces, (6,))
         f_max = as_array("muscles.f_max", muscles.f_max, (6,))
-        if np.any(f_max <= 0):
+        if np.any(f_max < 0):
             bad = int(np.argmin(f_max))
-            raise ValueError(
-                f"muscle {muscles.names[bad]!r} has f_max {f_max[bad]} N; it must be > 0"
-            )
-        quantity, level = "force", f / f_max
+            raise ValueError(f"muscle {muscles.names[bad]!r} has f_max {f_max[bad]} N < 0")
+        # A disabled muscle (f_max = 0, e.g. after a failure) is drawn at level 0.
+        quantity = "force"
+        level = np.divide(f, f_max, out=np.zeros(f.shape), where=f_max > 0)
     else:
         quantity, level = "force", np.zeros(6 if n is None else (n, 6))
     if n is not None and level.shape != (n, 6):
@@ -611,17 +611,43 @@ def _muscle_node(name: str, j: int) -> str:
     return f"muscles/{name}/{j}"
 
 
-def _ensure_muscle_objects(viewer: ArmViewer, muscles, points: list[np.ndarray]) -> None:
-    for name, p in zip(muscles.names, points, strict=True):
-        n_seg = p.shape[0] - 1
-        if viewer._muscle_segments.get(name) == n_seg:
-            continue
-        viewer[f"muscles/{name}"].delete()
-        for j in range(n_seg):
+class _OnTopMesh(mg.Mesh):
+    """A mesh drawn after the opaque scene (``renderOrder``), over the bones.
+
+    Muscles run in the plane of motion, inside the bone cylinders' depth; with
+    ``depthTest=False`` on their material and a later render order they stay
+    visible, like an X-ray diagram, and every pixel shows the mapped colour.
+    """
+
+    def lower(self):
+        data = super().lower()
+        data["object"]["renderOrder"] = 10
+        return data
+
+
+def _ensure_muscle_objects(viewer: ArmViewer, muscles, n_segments: dict[str, int]) -> None:
+    """Make sure each muscle has at least ``n_segments[name]`` cylinders.
+
+    A path that wraps around a joint has a number of points that changes with
+    the posture; a muscle keeps the most segments it ever needed and hides
+    the ones a posture does not use.
+    """
+    for name in muscles.names:
+        have = viewer._muscle_segments.get(name, 0)
+        need = n_segments[name]
+        for j in range(have, need):
             viewer[_muscle_node(name, j)].set_object(
-                mg.Cylinder(1.0, 1.0), mg.MeshBasicMaterial(color=0xFFFFFF)
+                _OnTopMesh(
+                    mg.Cylinder(1.0, 1.0), mg.MeshBasicMaterial(color=0xFFFFFF, depthTest=False)
+                )
             )
-        viewer._muscle_segments[name] = n_seg
+        viewer._muscle_segments[name] = max(have, need)
+
+
+def _segment_counts(muscles, *frames: list[np.ndarray]) -> dict[str, int]:
+    return {
+        name: max(frame[i].shape[0] - 1 for frame in frames) for i, name in enumerate(muscles.names)
+    }
 
 
 def _color_int(rgb: np.ndarray) -> int:
@@ -651,7 +677,7 @@ def show_muscles(viewer: ArmViewer, muscles, q, forces=None, *, activations=None
     if level.shape != (6,):
         raise ValueError(f"forces/activations must have shape (6,), got {level.shape}")
     points = _muscle_points(muscles, q)
-    _ensure_muscle_objects(viewer, muscles, points)
+    _ensure_muscle_objects(viewer, muscles, _segment_counts(muscles, points))
     _draw_muscles(viewer, muscles, points, level)
     display(viewer, q)
     return level
@@ -661,10 +687,14 @@ def _draw_muscles(viewer: ArmViewer, muscles, points: list[np.ndarray], level: n
     colors = muscle_color(level)
     radii = muscle_radius(level)
     for i, (name, p) in enumerate(zip(muscles.names, points, strict=True)):
-        for j in range(p.shape[0] - 1):
+        used = p.shape[0] - 1
+        for j in range(viewer._muscle_segments[name]):
+            node = viewer[_muscle_node(name, j)]
+            node.set_property("visible", j < used)
+            if j >= used:
+                continue
             T, length = _segment_transform(p[j], p[j + 1])
             T[:3, :3] = T[:3, :3] @ np.diag([radii[i], max(length, 1e-6), radii[i]])
-            node = viewer[_muscle_node(name, j)]
             node.set_transform(T)
             node["<object>"].set_property("color", [*map(float, colors[i]), 1.0])
 
@@ -912,18 +942,17 @@ def animate(
         step = max(1, n // 2000)
         show_trace(viewer, hand_path(viewer.arm, q_des[::step]))
 
-    points0 = _muscle_points(muscles, qf[0])
-    _ensure_muscle_objects(viewer, muscles, points0)
+    all_points = [_muscle_points(muscles, qk) for qk in qf]
+    _ensure_muscle_objects(viewer, muscles, _segment_counts(muscles, *all_points))
     # The scene shows frame 0 without the animation too (paused page, or a
     # browser that connects before play).
-    _draw_muscles(viewer, muscles, points0, lf[0])
+    _draw_muscles(viewer, muscles, all_points[0], lf[0])
     display(viewer, qf[0])
 
     pv = viewer.pin_viz
     model, data = viewer.arm.model, viewer.arm.model.createData()
     gdata = pv.visual_model.createData()
     anim = Animation(default_framerate=fps)
-    all_points = []
     for k in range(n_frames):
         frame = anim.at_frame(viewer.vis, k)
         pin.forwardKinematics(model, data, qf[k])
@@ -932,20 +961,21 @@ def animate(
             frame[ROOT][pv.getViewerNodeName(obj, pin.GeometryType.VISUAL)].set_transform(
                 gdata.oMg[gid].homogeneous
             )
-        points = points0 if k == 0 else _muscle_points(muscles, qf[k])
-        all_points.append(points)
-        for i, (name, p) in enumerate(zip(muscles.names, points, strict=True)):
-            if p.shape[0] - 1 != viewer._muscle_segments[name]:
-                raise ValueError(
-                    f"muscle {name!r} changes its number of path points during the motion"
-                )
-            for j in range(p.shape[0] - 1):
-                T, length = _segment_transform(p[j], p[j + 1])
+        for i, (name, p) in enumerate(zip(muscles.names, all_points[k], strict=True)):
+            used = p.shape[0] - 1
+            for j in range(viewer._muscle_segments[name]):
                 node = frame[ROOT][_muscle_node(name, j)]
+                node.set_property("visible", "boolean", j < used)
+                if j < used:
+                    T, length = _segment_transform(p[j], p[j + 1])
+                    r = float(radii[k, i])
+                    scale = [r, max(length, 1e-6), r]
+                else:
+                    # Hidden, and collapsed onto the insertion so that the
+                    # interpolation towards a frame that shows it starts there.
+                    T, scale = mtf.translation_matrix(p[-1]), [1e-6, 1e-6, 1e-6]
                 node.set_transform(T)
-                node.set_property(
-                    "scale", "vector3", [float(radii[k, i]), max(length, 1e-6), float(radii[k, i])]
-                )
+                node.set_property("scale", "vector3", scale)
                 node["<object>"].set_property(
                     "material.color", "color", [float(c) for c in colors[k, i]]
                 )
@@ -970,9 +1000,16 @@ def show_result(viewer: ArmViewer, result, muscles, *, color_by: str = "force", 
     """
     if color_by not in _LEVEL_LABEL:
         raise ValueError(f"color_by must be one of {sorted(_LEVEL_LABEL)}, got {color_by!r}")
-    levels = (
-        {"forces": result.forces} if color_by == "force" else {"activations": result.activations}
-    )
+    if color_by == "activation":
+        undefined = int(np.isnan(np.asarray(result.activations, dtype=float)).sum())
+        if undefined:
+            raise ValueError(
+                f"the result has {undefined} undefined activations (forces the Hill model "
+                "cannot produce); colour by force instead"
+            )
+        levels = {"activations": result.activations}
+    else:
+        levels = {"forces": result.forces}
     return animate(viewer, muscles, result.t, result.q, q_des=result.q_des, **levels, **kwargs)
 
 
