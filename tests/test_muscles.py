@@ -1,0 +1,412 @@
+"""Muscle geometry against independent references.
+
+References: central finite differences of the lengths, Pinocchio frame
+Jacobians and forward kinematics of the attachment points, eq. 19 of the paper
+typed out here, the convex hull of the 64 corners of the force box
+(scipy.spatial.ConvexHull) for the torque capacity, virtual work for the
+torque, and the physical identity "a wrapped one-joint muscle has moment arm
+= cylinder radius".
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from scipy.spatial import ConvexHull
+
+import biarticular
+from biarticular.muscles import MUSCLE_NAMES, weakest_torque
+
+DEG = math.pi / 180
+EPS = 1e-6  # finite-difference step, rad
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return biarticular.load_arm()
+
+
+@pytest.fixture(scope="module")
+def default(arm):
+    return biarticular.load_muscles(arm, "default")
+
+
+@pytest.fixture(scope="module")
+def paper(arm):
+    return biarticular.load_muscles(arm, "paper")
+
+
+def fd_moment_arms(ms, q, eps=EPS):
+    """-dL/dq by central differences, (..., 6, 2)."""
+    cols = []
+    for e in np.eye(2):
+        cols.append(-(ms.lengths(q + eps * e) - ms.lengths(q - eps * e)) / (2 * eps))
+    return np.stack(cols, axis=-1)
+
+
+def grid(arm, n):
+    a = np.linspace(arm.q_min[0], arm.q_max[0], n)
+    b = np.linspace(arm.q_min[1], arm.q_max[1], n)
+    return np.stack(np.meshgrid(a, b, indexing="ij"), axis=-1)
+
+
+# ---------------------------------------------------------------- derivatives
+@pytest.mark.parametrize("preset", ["default", "paper"])
+def test_moment_arms_match_finite_differences(arm, preset, rng):
+    ms = biarticular.load_muscles(arm, preset)
+    q = arm.q_min + (arm.q_max - arm.q_min) * rng.random((400, 2))
+    R = ms.moment_arms(q)
+    assert R.shape == (400, 6, 2)
+    np.testing.assert_allclose(R, fd_moment_arms(ms, q), atol=1e-8)
+
+
+def test_wrap_transition_both_sides(default, arm):
+    """The elbow extensor wraps beyond some elbow angle; R is right and continuous there."""
+    q2 = np.linspace(0.0, arm.q_max[1], 3401)
+    q = np.stack([np.full_like(q2, 40 * DEG), q2], axis=-1)
+    R = default.moment_arms(q)[:, 3, 1]
+    radius = 0.02  # the elbow extensor's cylinder in urdf/muscles_default.toml
+    wrapped = np.abs(R + radius) < 1e-12
+    assert wrapped.any() and (~wrapped).any(), "expected a straight and a wrapped range"
+    k = int(np.argmax(wrapped))  # first wrapped sample
+    assert not wrapped[k - 1]
+    for side in (q[k - 20], q[k - 1], q[k], q[k + 20]):
+        np.testing.assert_allclose(
+            default.moment_arms(side), fd_moment_arms(default, side, eps=1e-7), atol=1e-7
+        )
+    # C^1 at the transition: the moment arm does not jump.
+    assert abs(R[k] - R[k - 1]) < 1e-4
+    # and across it the central difference over the kink agrees too.
+    mid = 0.5 * (q[k] + q[k - 1])
+    np.testing.assert_allclose(default.moment_arms(mid), fd_moment_arms(default, mid), atol=1e-8)
+
+
+def test_wrapped_one_joint_muscles_have_the_cylinder_radius(default, arm):
+    """Physical identity: a path wrapped around a joint-centred circle has lever arm r."""
+    radii = {"shoulder_flexor": 0.025, "shoulder_extensor": 0.025, "elbow_flexor": 0.02,
+             "elbow_extensor": 0.02}
+    R = default.moment_arms(grid(arm, 41))
+    for name, r in radii.items():
+        i = MUSCLE_NAMES.index(name)
+        j = 0 if name.startswith("shoulder") else 1
+        hit = np.isclose(np.abs(R[..., i, j]), r, atol=1e-12)
+        assert hit.any(), name
+        assert np.all(np.abs(R[..., i, j]) >= r - 1e-12), f"{name} lever arm below its radius"
+
+
+def _frames_model(arm, ms):
+    """A copy of the Pinocchio model with one OP_FRAME per path point."""
+    model = pin.Model(arm.model)
+    ids = []
+    for spec in ms.specs:
+        row = []
+        for k, p in enumerate(spec.points):
+            body = model.frames[model.getFrameId(p.body)]
+            placement = body.placement * pin.SE3(np.eye(3), np.asarray(p.position))
+            frame = pin.Frame(
+                f"{spec.name}_{k}", body.parentJoint, model.getFrameId(p.body), placement,
+                pin.FrameType.OP_FRAME,
+            )
+            row.append(model.addFrame(frame))
+        ids.append(row)
+    return model, ids
+
+
+def _straight_set(arm, tmp_path):
+    """A muscle file with off-bone points and no wraps (straight paths only)."""
+    text = biarticular.model.data_file("muscles_default.toml").read_text()
+    text = "\n".join(line for line in text.splitlines() if "segment =" not in line)
+    path = tmp_path / "straight.toml"
+    path.write_text(text)
+    ms = biarticular.load_muscles(arm, path)
+    assert all(not s.wraps for s in ms.specs)
+    return ms
+
+
+@pytest.mark.parametrize("which", ["paper", "straight"])
+def test_straight_paths_match_pinocchio_jacobians(arm, paper, tmp_path, which, rng):
+    ms = paper if which == "paper" else _straight_set(arm, tmp_path)
+    model, ids = _frames_model(arm, ms)
+    data = model.createData()
+    for q in arm.q_min + (arm.q_max - arm.q_min) * rng.random((25, 2)):
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        L_ref = np.zeros(6)
+        R_ref = np.zeros((6, 2))
+        for i, row in enumerate(ids):
+            for a, b in itertools.pairwise(row):
+                pa, pb = data.oMf[a].translation, data.oMf[b].translation
+                Ja = pin.getFrameJacobian(model, data, a, pin.LOCAL_WORLD_ALIGNED)[:3]
+                Jb = pin.getFrameJacobian(model, data, b, pin.LOCAL_WORLD_ALIGNED)[:3]
+                d = pb - pa
+                n = np.linalg.norm(d)
+                L_ref[i] += n
+                if n > 1e-12:
+                    R_ref[i] -= (d / n) @ (Jb - Ja)
+        np.testing.assert_allclose(ms.lengths(q), L_ref, atol=1e-13)
+        np.testing.assert_allclose(ms.moment_arms(q), R_ref, atol=1e-12)
+
+
+# ---------------------------------------------------------------- paper preset
+def eq19(q1, q2, d1, l6_sign):
+    """The paper's eq. 19-20 typed from EQUATIONS.md §6, all a_ij = 0.1 m."""
+    a = 0.1
+    a01 = d1 * np.sin(q2) / np.sin(q1 + q2)
+    a02 = d1 * np.sin(q1) / np.sin(q1 + q2)
+    c = np.cos(q1 + q2)
+    return np.stack(
+        [
+            np.sqrt(a**2 + a**2 + 2 * a * a * np.cos(q1)),
+            np.sqrt(a**2 + a**2 - 2 * a * a * np.cos(q1)),
+            np.sqrt(a**2 + a**2 + 2 * a * a * np.cos(q2)),
+            np.sqrt(a**2 + a**2 - 2 * a * a * np.cos(q2)),
+            np.sqrt((a + a01) ** 2 + (a + a02) ** 2 + 2 * (a + a01) * (a + a02) * c),
+            np.sqrt((a01 - a) ** 2 + (a02 - a) ** 2 + l6_sign * 2 * (a01 - a) * (a02 - a) * c),
+        ],
+        axis=-1,
+    )
+
+
+def test_paper_preset_reproduces_eq19(paper, arm):
+    q = grid(arm, 61).reshape(-1, 2)
+    s = np.sin(q.sum(-1))
+    q = q[np.abs(s) > 0.05]  # eq. 20 divides by sin(q1 + q2)
+    L = paper.lengths(q)
+    ref = eq19(q[:, 0], q[:, 1], arm.params.d1, l6_sign=+1.0)
+    np.testing.assert_allclose(L, ref, atol=1e-12)
+    # l1..l4 hold everywhere, q = 0 included.
+    q0 = grid(arm, 21).reshape(-1, 2)
+    ref0 = eq19(q0[:, 0], q0[:, 1], 0.2817, 1.0)[:, :4]
+    np.testing.assert_allclose(paper.lengths(q0)[:, :4], ref0, atol=1e-12)
+
+
+def test_printed_l6_sign_is_wrong(paper, arm):
+    q = grid(arm, 61).reshape(-1, 2)
+    q = q[np.abs(np.sin(q.sum(-1))) > 0.05]
+    with np.errstate(invalid="ignore"):
+        printed = eq19(q[:, 0], q[:, 1], arm.params.d1, l6_sign=-1.0)[:, 5]
+    err = np.abs(paper.lengths(q)[:, 5] - printed)
+    assert np.nanmax(err) > 0.5  # EQUATIONS.md: up to 0.94 m
+    assert np.isnan(printed).any() or np.nanmax(err) > 0.9
+
+
+def test_paper_preset_is_singular_at_q0(paper):
+    R = paper.moment_arms(np.zeros(2))
+    np.testing.assert_allclose(R, 0.0, atol=1e-15)
+    report = paper.check(n=13)
+    assert not report.ok
+    assert report.singular[report.q1 == 0.0][:, report.q2 == 0.0].item()
+    assert [0.0, 0.0] in report.postures(report.singular).tolist()
+    assert "full column rank" in report.table() and "(0, 0)" in report.table()
+
+
+# ---------------------------------------------------------------- default preset
+def hull_weakest(R, f_max):
+    """Distance from 0 to the boundary of conv{R^T F : F a corner of [0, F_max]^6}."""
+    corners = np.array(np.meshgrid(*[[0.0, f] for f in f_max], indexing="ij")).reshape(6, -1).T
+    taus = corners @ R
+    if np.linalg.matrix_rank(taus - taus[0], tol=1e-9) < 2:
+        return 0.0
+    hull = ConvexHull(taus)
+    # equations: n . x + c <= 0 inside, |n| = 1; distance of 0 to a facet is -c.
+    return max(0.0, float(np.min(-hull.equations[:, -1])))
+
+
+def test_default_preset_meets_the_issue_requirements(default, arm):
+    """On a 41 x 41 grid, from finite-difference moment arms and convex hulls."""
+    q = grid(arm, 41)
+    R = fd_moment_arms(default, q)
+    crosses = {"shoulder_flexor": (1, 0), "shoulder_extensor": (-1, 0), "elbow_flexor": (0, 1),
+               "elbow_extensor": (0, -1), "biarticular_flexor": (1, 1),
+               "biarticular_extensor": (-1, -1)}
+    for i, name in enumerate(MUSCLE_NAMES):
+        for j in range(2):
+            sign = crosses[name][j]
+            if sign == 0:
+                np.testing.assert_allclose(R[..., i, j], 0.0, atol=1e-9)
+            else:
+                assert np.all(sign * R[..., i, j] > 1e-3), f"{name} changes role on joint {j}"
+    sv = np.linalg.svd(R, compute_uv=False)
+    assert sv[..., -1].min() > 1e-3
+    weakest = np.array([hull_weakest(r, default.f_max) for r in R.reshape(-1, 6, 2)])
+    assert weakest.min() >= 20.0
+    report = default.check(n=121)
+    assert report.ok, report.table()
+    assert report.weakest.min() >= 20.0
+
+
+def test_weakest_torque_closed_form_matches_convex_hull(default, paper, arm, rng):
+    q = arm.q_min + (arm.q_max - arm.q_min) * rng.random((60, 2))
+    for ms in (default, paper, default.with_disabled("elbow_flexor", "biarticular_flexor")):
+        R = ms.moment_arms(q)
+        closed = weakest_torque(R, ms.f_max)
+        ref = np.array([hull_weakest(r, ms.f_max) for r in R])
+        np.testing.assert_allclose(closed, ref, atol=1e-9)
+    # without any elbow flexor some torque direction needs a push: capacity 0.
+    weak = default.with_disabled("elbow_flexor", "biarticular_flexor")
+    assert np.all(weakest_torque(weak.moment_arms(q), weak.f_max) == 0.0)
+    assert weak.check(n=9).not_spanning.all()
+
+
+def test_check_flags_role_changes_of_the_paper_preset(paper):
+    report = paper.check(n=25)
+    changed = {name for name, _, _ in report.role_changes()}
+    # At q1 < 0 the paper's shoulder extensor (torso +a21 to upper arm +a22) flexes.
+    assert "shoulder_extensor" in changed
+    R = paper.moment_arms(np.array([-10 * DEG, 30 * DEG]))
+    assert R[1, 0] > 0
+
+
+# ---------------------------------------------------------------- kinematics
+def test_path_points_endpoints_match_pinocchio(default, arm, rng):
+    model, ids = _frames_model(arm, default)
+    data = model.createData()
+    for q in arm.q_min + (arm.q_max - arm.q_min) * rng.random((10, 2)):
+        pin.framesForwardKinematics(model, data, q)
+        paths = default.path_points(q)
+        assert len(paths) == 6
+        for i, pts in enumerate(paths):
+            assert pts.ndim == 2 and pts.shape[1] == 3
+            np.testing.assert_allclose(pts[0], data.oMf[ids[i][0]].translation, atol=1e-13)
+            np.testing.assert_allclose(pts[-1], data.oMf[ids[i][-1]].translation, atol=1e-13)
+            # the drawn polyline is as long as the path (arcs sampled every 3 deg)
+            poly = np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()
+            assert abs(poly - default.lengths(q)[i]) < 2e-5
+            # and never enters a wrap cylinder
+            elbow = data.oMi[2].translation
+            for spec_wrap in default.specs[i].wraps:
+                centre = np.zeros(3) if spec_wrap.joint == "shoulder" else elbow
+                dist = np.linalg.norm(pts - centre, axis=1)
+                assert dist.min() >= spec_wrap.radius - 1e-12
+
+
+def test_velocities_and_torque_from_independent_identities(default, arm, rng):
+    q = arm.q_min + (arm.q_max - arm.q_min) * rng.random((50, 2))
+    v = rng.normal(size=(50, 2))
+    dt = 1e-6
+    dLdt = (default.lengths(q + v * dt) - default.lengths(q - v * dt)) / (2 * dt)
+    np.testing.assert_allclose(default.velocities(q, v), dLdt, atol=1e-8)
+    # virtual work: tension F does work -F . dL, so tau = -d(F . L)/dq
+    F = rng.uniform(0, 1, size=(50, 6)) * default.f_max
+    work = np.stack(
+        [-((F * (default.lengths(q + EPS * e) - default.lengths(q - EPS * e))).sum(-1)) / (2 * EPS)
+         for e in np.eye(2)],
+        axis=-1,
+    )
+    np.testing.assert_allclose(default.torque(q, F), work, atol=1e-5)
+
+
+def test_batched_equals_single(default, rng):
+    q = rng.uniform(0, 1.5, size=(3, 4, 2))
+    R = default.moment_arms(q)
+    L = default.lengths(q)
+    assert R.shape == (3, 4, 6, 2) and L.shape == (3, 4, 6)
+    for idx in np.ndindex(3, 4):
+        np.testing.assert_array_equal(R[idx], default.moment_arms(q[idx]))
+        np.testing.assert_array_equal(L[idx], default.lengths(q[idx]))
+    # broadcasting of F over postures
+    F = np.full(6, 100.0)
+    np.testing.assert_allclose(default.torque(q, F), np.einsum("...mj,m->...j", R, F))
+
+
+def test_with_disabled(default):
+    weak = default.with_disabled("elbow_flexor")
+    assert weak.f_max[2] == 0.0
+    np.testing.assert_array_equal(np.delete(weak.f_max, 2), np.delete(default.f_max, 2))
+    assert default.f_max[2] > 0  # the original is untouched
+    with pytest.raises(ValueError, match="valid names: shoulder_flexor"):
+        default.with_disabled("biceps")
+
+
+def test_attributes(default):
+    assert default.names == MUSCLE_NAMES
+    attrs = ("f_max", "optimal_fiber_length", "tendon_slack_length", "max_contraction_velocity")
+    for attr in attrs:
+        value = getattr(default, attr)
+        assert value.shape == (6,) and np.all(value >= 0), attr
+    assert np.all(default.f_max >= 700) and np.all(default.f_max <= 1500)
+    # rigid tendon: fibre at its optimal length at the design posture (40, 85) deg
+    L = default.lengths(np.array([40 * DEG, 85 * DEG]))
+    np.testing.assert_allclose(L - default.tendon_slack_length, default.optimal_fiber_length,
+                               atol=1e-4)
+
+
+# ---------------------------------------------------------------- bad input
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda ms: ms.lengths([0.1, 0.2, 0.3]),
+        lambda ms: ms.moment_arms([0.1, float("nan")]),
+        lambda ms: ms.velocities([0.1, 0.2], [0.0]),
+        lambda ms: ms.torque([0.1, 0.2], np.ones(5)),
+        lambda ms: ms.torque([0.1, 0.2], [1, 1, 1, 1, 1, float("inf")]),
+        lambda ms: ms.path_points(np.zeros((2, 2))),
+        lambda ms: ms.lengths("abc"),
+    ],
+)
+def test_bad_arrays_raise_value_error(default, call):
+    with pytest.raises(ValueError, match=r"^(q|v|F) "):
+        call(default)
+
+
+def test_unbroadcastable_batches(default):
+    with pytest.raises(ValueError, match="batch shapes"):
+        default.velocities(np.zeros((3, 2)), np.zeros((4, 2)))
+
+
+def _edited(tmp_path, old, new, count=1):
+    text = biarticular.model.data_file("muscles_default.toml").read_text()
+    assert old in text
+    path = tmp_path / "edited.toml"
+    path.write_text(text.replace(old, new, count))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        ("f_max = 1142.6", "f_max = -1.0", r"'shoulder_flexor': field 'f_max' must be >= 0"),
+        ("f_max = 1142.6\n", "", r"'shoulder_flexor': field 'f_max' missing"),
+        ("optimal_fiber_length = 0.0976", "optimal_fiber_length = \"x\"",
+         r"'optimal_fiber_length' must be a finite number"),
+        ('{ body = "torso", position = [-0.0400, 0.0, 0.0300] }',
+         '{ body = "pelvis", position = [-0.0400, 0.0, 0.0300] }', r"body 'pelvis' is not a link"),
+        ("[-0.0400, 0.0, 0.0300]", "[-0.0400, 0.01, 0.0300]",
+         r"'shoulder_flexor'.*off the plane of motion"),
+        ("[-0.0400, 0.0, 0.0300]", "[-0.0400, 0.0]", r"position must be 3 finite numbers"),
+        ('radius = 0.025, side = "flexion"', 'radius = 0.2, side = "flexion"',
+         r"'shoulder_flexor'.*inside the cylinder"),
+        ('side = "flexion"', 'side = "inside"', r"side must be 'flexion' or 'extension'"),
+        ('joint = "shoulder", radius = 0.025, side = "flexion"',
+         'joint = "elbow", radius = 0.025, side = "flexion"',
+         r"'shoulder_flexor'.*must join the two bodies of its joint"),
+        ("segment = 0", "segment = 3", r"segment must be an integer in 0..0"),
+        ('name = "shoulder_flexor"', 'name = "deltoid"', r"'deltoid': field 'name' is not one of"),
+        ('name = "shoulder_extensor"', 'name = "shoulder_flexor"',
+         r"'shoulder_flexor': defined twice"),
+        ("[[muscle]]", "[[muscle]\n", r"not valid TOML"),
+    ],
+)
+def test_bad_muscle_files_name_file_muscle_and_field(arm, tmp_path, old, new, message):
+    path = _edited(tmp_path, old, new)
+    with pytest.raises(biarticular.ModelError, match=message) as info:
+        biarticular.load_muscles(arm, path)
+    assert str(path) in str(info.value)
+
+
+def test_missing_file_and_unknown_preset(arm, tmp_path):
+    with pytest.raises(biarticular.ModelError, match="no such muscle file"):
+        biarticular.load_muscles(arm, tmp_path / "none.toml")
+    with pytest.raises(ValueError, match="'default', 'paper'"):
+        biarticular.load_muscles(arm, "strong")
+    text = biarticular.model.data_file("muscles_paper.toml").read_text()
+    cut = text[: text.index('[[muscle]]\nname = "biarticular_flexor"')]
+    path = tmp_path / "five.toml"
+    path.write_text(cut)
+    with pytest.raises(biarticular.ModelError, match=r"missing muscle.*biarticular_flexor"):
+        biarticular.load_muscles(arm, Path(path))
