@@ -2,10 +2,12 @@
 
 Plant: Pinocchio's forward dynamics (ABA) of the URDF arm, integrated with a
 fixed-step RK4 (``substeps`` steps per control period). The muscle forces F are
-held constant over a control period (zero-order hold); the joint torque
-tau = R(q)^T F is re-evaluated at each RK4 stage because the moment arms move
-with the arm. With ``distribution="none"`` the torque itself is held (ideal joint
-actuators).
+held constant over a control period (zero-order hold) and the moment arms are
+sampled at the control instant, so the joint torque tau = R(q_k)^T F_k is held
+too. (Re-evaluating R at each RK4 stage changes tau by O(dt |q'| |dR/dq|) and
+would cost four single-state ``MuscleSet.moment_arms`` calls per period, about
+1.6 ms each today.) With ``distribution="none"`` the commanded torque is
+applied directly (ideal joint actuators).
 
 Per control period k at t_k = k dt (dt = 1 / control_rate):
 
@@ -424,9 +426,6 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
     q_meas_prev = v_meas_prev = None
     tau_prev_start = None
 
-    def muscle_torque(F_held):
-        return lambda qq: muscles.moment_arms(qq).T @ F_held
-
     bar = _progress_bar(n, progress)
     step_report = max(1, n // 200)
     try:
@@ -445,8 +444,9 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
             q_m = q + rng.normal(0.0, sd_q, 2) if sd_q > 0 else q.copy()
             v_m = v + rng.normal(0.0, sd_v, 2) if sd_v > 0 else v.copy()
             sample = None
+            R_true = muscles.moment_arms(q) if use_muscles else None
             if tau_prev is not None:
-                tau_now = muscles.moment_arms(q).T @ F if use_muscles else tau_prev
+                tau_now = R_true.T @ F if use_muscles else tau_prev
                 if scenario.measured_acceleration == "exact":
                     a_m = pin.aba(model, data, q, v, tau_now)
                     sample = PredictionSample(q_m, v_m, np.array(a_m), tau_now)
@@ -469,12 +469,12 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
 
             # 4. distribution
             if use_muscles:
-                F, infeasible[k] = dist.forces(muscles.moment_arms(q_m), tau_cmd)
-                tau_applied = muscles.moment_arms(q).T @ F
-                torque = muscle_torque(F)
+                R_meas = R_true if sd_q == 0.0 else muscles.moment_arms(q_m)
+                F, infeasible[k] = dist.forces(R_meas, tau_cmd)
+                tau_applied = R_true.T @ F
             else:
                 tau_applied = tau_cmd
-                torque = _constant(tau_cmd)
+            torque = _constant(tau_applied)
 
             out["q"][k], out["v"][k] = q, v
             out["q_des"][k], out["v_des"][k] = q_d, v_d
