@@ -179,6 +179,12 @@ def _names(names, n: int) -> tuple[str, ...]:
 
 
 def _check_problem(R, tau, n: int) -> tuple[np.ndarray, np.ndarray]:
+    # Fast path for the common case (float arrays of the right shape, finite): this
+    # runs every control step, so skip the generic checks when nothing is wrong.
+    if (type(R) is np.ndarray and type(tau) is np.ndarray and R.dtype == np.float64
+            and tau.dtype == np.float64 and R.shape == (n, 2) and tau.shape == (2,)
+            and np.isfinite(R).all() and np.isfinite(tau).all()):
+        return R, tau
     R = as_array("R", R, (n, 2))
     if R.ndim != 2:
         raise ValueError(f"R must have shape ({n}, 2) (one posture per solve), got shape {R.shape}")
@@ -482,12 +488,12 @@ class QPDistributor:
         else:
             x, status, iters, ok = self._solve_qpsolvers(R, tau)
         lower, upper = np.zeros(self.n), self._f_max.copy()
-        scale = self.tol * max(1.0, float(np.max(np.abs(tau))))
+        scale = self.tol * max(1.0, float(np.abs(tau).max()))
         if ok:
             # Polishing lands on the bounds to ~1e-15; clip that dust so that a
             # disabled muscle is exactly 0. Anything larger shows in the residual check.
-            forces = np.clip(x, lower, upper)
-            ok = bool(np.all(np.abs(tau - R.T @ forces) <= scale))
+            forces = np.minimum(np.maximum(x, lower), upper)
+            ok = bool((np.abs(tau - R.T @ forces) <= scale).all())
         if not ok:
             # The solver reported infeasible, stalled, or returned an inexact point:
             # decide reachability independently with the least-violation problem.
@@ -499,8 +505,8 @@ class QPDistributor:
             x, status2, iters2, ok = self._solve_fresh(R, tau)
             iters = max(iters, 0) + max(iters2, 0)
             if ok:
-                forces = np.clip(x, lower, upper)
-                ok = bool(np.all(np.abs(tau - R.T @ forces) <= scale))
+                forces = np.minimum(np.maximum(x, lower), upper)
+                ok = bool((np.abs(tau - R.T @ forces) <= scale).all())
                 status = f"{status2} (re-solved)"
             if not ok:
                 # tau on the boundary of the reachable set, where ADMM can stall. The
