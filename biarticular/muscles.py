@@ -28,7 +28,7 @@ import numpy as np
 from ._validation import as_array, batch_shape
 from .errors import ModelError
 from .model import Arm, data_file
-from .wrapping import perp, sample_wrap, straight_segment, wrapped_segment
+from .wrapping import perp, sample_wrap, segment
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -142,6 +142,7 @@ class MuscleSet:
         self._elbow0 = _plane_position(arm, arm.model.getJointId(arm.joint_names[1]))
         self._muscles = [_compile(arm, spec, self.source, self._elbow0) for spec in specs]
         self.crosses = np.array([m.crosses for m in self._muscles])
+        self._flatten()
 
     def __repr__(self) -> str:
         return f"MuscleSet({self.source.name}, f_max={np.round(self.f_max, 1).tolist()})"
@@ -184,26 +185,60 @@ class MuscleSet:
         dC[..., :, 0] = perp(elbow)
         return elbow, dC
 
-    def _evaluate(self, q: np.ndarray, *, sweeps: bool = False):
-        frames = self._body_frames(q)
-        lengths = np.zeros((*q.shape[:-1], 6))
-        grads = np.zeros((*q.shape[:-1], 6, 2))
-        sweep_list: list[tuple[int, int, np.ndarray]] = []
+    def _flatten(self) -> None:
+        """All points and segments of the six muscles in flat arrays.
+
+        One pass of array operations then evaluates every segment at once
+        (about 40 numpy calls per evaluation instead of 40 per segment).
+        """
+        bodies, local, ia, ib, joint, radius, sense, owner = [], [], [], [], [], [], [], []
         for i, m in enumerate(self._muscles):
-            pts, ders = self._points(m, frames)
+            base = len(bodies)
+            bodies.extend(m.bodies.tolist())
+            local.extend(m.local.tolist())
             for s in m.segs:
-                if s.wrap_joint is None:
-                    L, g = straight_segment(pts[s.a], pts[s.b], ders[s.a], ders[s.b])
-                else:
-                    C, dC = self._centre(s.wrap_joint, frames)
-                    L, g, sw = wrapped_segment(
-                        pts[s.a], pts[s.b], C, ders[s.a], ders[s.b], dC, s.radius, s.sense
-                    )
-                    sweep_list.append((i, s.wrap_joint, sw))
-                lengths[..., i] += L
-                grads[..., i, :] += g
+                ia.append(base + s.a)
+                ib.append(base + s.b)
+                joint.append(-1 if s.wrap_joint is None else s.wrap_joint)
+                radius.append(s.radius)
+                sense.append(s.sense)
+                owner.append(i)
+        self._k_body = np.array(bodies)
+        self._k_local = np.array(local, dtype=float)
+        self._s_a, self._s_b = np.array(ia), np.array(ib)
+        self._s_joint = np.array(joint)
+        self._s_active = self._s_joint >= 0
+        self._s_radius = np.array(radius, dtype=float)
+        self._s_sense = np.array(sense, dtype=float)
+        self._incidence = (np.array(owner)[None, :] == np.arange(6)[:, None]).astype(float)
+
+    def _evaluate(self, q: np.ndarray, *, sweeps: bool = False):
+        """Lengths (..., 6), dL/dq (..., 6, 2) and, optionally, wrap sweeps (..., S)."""
+        (c1, s1), (c2, s2), elbow = self._body_frames(q)
+        one, zero = np.ones_like(c1), np.zeros_like(c1)
+        cos_b = np.stack([one, c1, c2], axis=-1)[..., self._k_body]  # (..., K)
+        sin_b = np.stack([zero, s1, s2], axis=-1)[..., self._k_body]
+        x, y = self._k_local[:, 0], self._k_local[:, 1]
+        on_forearm = (self._k_body == 2)[:, None]
+        moving = (self._k_body >= 1)[:, None]
+        base = np.where(on_forearm, elbow[..., None, :], 0.0)  # (..., K, 2)
+        P = base + np.stack([cos_b * x - sin_b * y, sin_b * x + cos_b * y], axis=-1)
+        dP = np.zeros((*P.shape, 2))
+        dP[..., 0] = np.where(moving, perp(P), 0.0)
+        dP[..., 1] = np.where(on_forearm, self._elbow_sign * perp(P - base), 0.0)
+        at_elbow = (self._s_joint == 1)[:, None]
+        C = np.where(at_elbow, elbow[..., None, :], 0.0)  # (..., S, 2)
+        dC = np.zeros((*C.shape, 2))
+        dC[..., 0] = np.where(at_elbow, perp(elbow)[..., None, :], 0.0)
+        L, g, sw = segment(
+            P[..., self._s_a, :], P[..., self._s_b, :], C,
+            dP[..., self._s_a, :, :], dP[..., self._s_b, :, :], dC,
+            self._s_radius, self._s_sense, self._s_active,
+        )
+        lengths = L @ self._incidence.T
+        grads = np.einsum("ms,...sj->...mj", self._incidence, g)
         if sweeps:
-            return lengths, grads, sweep_list
+            return lengths, grads, sw[..., self._s_active]
         return lengths, grads
 
     def lengths(self, q) -> np.ndarray:
@@ -326,8 +361,8 @@ class MuscleSet:
         sign = self.roles[:, None] * R
         role_bad = self.crosses & (sign <= role_tol)
         clearance = np.full(Q.shape[:-1], np.inf)
-        for _, _, sw in sweeps:
-            clearance = np.minimum(clearance, np.minimum(sw, 2 * math.pi - sw))
+        if sweeps.shape[-1]:
+            clearance = np.minimum(sweeps, 2 * math.pi - sweeps).min(axis=-1)
         return MuscleCheck(
             names=self.names,
             q1=axes[0],

@@ -55,29 +55,16 @@ def _unit(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return n, u
 
 
-def straight_segment(P, Q, dP, dQ) -> tuple[np.ndarray, np.ndarray]:
-    """Length (...,) and gradient dL/dq (..., nq) of the straight segment P -> Q.
-
-    Args:
-        P, Q: (..., 2) end points in the plane (m).
-        dP, dQ: (..., 2, nq) their derivatives with respect to q (m/rad).
-
-    At |Q - P| = 0 the length is not differentiable; the gradient returned
-    there is 0 (the mean of the one-sided derivatives of a distance).
-    """
-    L, u = _unit(Q - P)
-    grad = np.einsum("...i,...ij->...j", u, dQ - dP)
-    return L, grad
-
-
-def wrap_geometry(P, Q, C, radius: float, sense: float) -> dict[str, np.ndarray]:
+def wrap_geometry(P, Q, C, radius, sense, active=True) -> dict[str, np.ndarray]:
     """Everything about a one-sided wrap of the segment P -> Q around (C, radius).
 
     Args:
         P, Q, C: (..., 2) in-plane points (m); |P - C| and |Q - C| must exceed
             ``radius`` (checked by the caller when the model is loaded).
-        radius: r > 0 (m).
-        sense: +1 counter-clockwise, -1 clockwise around C from P to Q.
+        radius: r > 0 (m), a float or an array broadcasting with (...,).
+        sense: +1 counter-clockwise, -1 clockwise around C from P to Q (same).
+        active: False (or a boolean array) for segments that never wrap:
+            they are treated as straight whatever the sweep.
 
     Returns:
         dict with ``wrapped`` (..., bool), ``length`` (...,), ``sweep`` Delta,
@@ -95,12 +82,13 @@ def wrap_geometry(P, Q, C, radius: float, sense: float) -> dict[str, np.ndarray]
     gamma_p = np.arccos(np.clip(radius / rho_p, -1.0, 1.0))
     gamma_q = np.arccos(np.clip(radius / rho_q, -1.0, 1.0))
     arc = sweep - gamma_p - gamma_q
-    wrapped = arc > 0.0
+    wrapped = (arc > 0.0) & np.asarray(active, dtype=bool)
 
     beta_p = alpha_p + sense * gamma_p
     beta_q = alpha_q - sense * gamma_q
-    TP = C + radius * np.stack([np.cos(beta_p), np.sin(beta_p)], axis=-1)
-    TQ = C + radius * np.stack([np.cos(beta_q), np.sin(beta_q)], axis=-1)
+    r = np.asarray(radius, dtype=float)[..., None]
+    TP = C + r * np.stack([np.cos(beta_p), np.sin(beta_p)], axis=-1)
+    TQ = C + r * np.stack([np.cos(beta_q), np.sin(beta_q)], axis=-1)
     tan_p = np.sqrt(np.maximum(rho_p**2 - radius**2, 0.0))
     tan_q = np.sqrt(np.maximum(rho_q**2 - radius**2, 0.0))
 
@@ -124,15 +112,20 @@ def wrap_geometry(P, Q, C, radius: float, sense: float) -> dict[str, np.ndarray]
     }
 
 
-def wrapped_segment(P, Q, C, dP, dQ, dC, radius: float, sense: float):
-    """Length (...,), gradient dL/dq (..., nq) and sweep (...,) of a wrap segment.
+def segment(P, Q, C, dP, dQ, dC, radius, sense, active=True):
+    """Length (...,), gradient dL/dq (..., nq) and sweep (...,) of path segments.
+
+    Straight segments are the ``active=False`` case (C, radius, sense unused).
+    At a straight segment of zero length the gradient returned is 0 (the mean
+    of the one-sided derivatives of a distance).
 
     Args:
         P, Q, C: (..., 2) start, end and circle centre (m).
         dP, dQ, dC: (..., 2, nq) their derivatives with respect to q.
-        radius, sense: see ``wrap_geometry``.
+        radius, sense, active: see ``wrap_geometry`` (arrays broadcast with
+            the segments' leading dimensions).
     """
-    g = wrap_geometry(P, Q, C, radius, sense)
+    g = wrap_geometry(P, Q, C, radius, sense, active)
     grad = (
         np.einsum("...i,...ij->...j", g["u_q"], dQ)
         - np.einsum("...i,...ij->...j", g["u_p"], dP)

@@ -307,8 +307,9 @@ def test_batched_equals_single(default, rng):
     L = default.lengths(q)
     assert R.shape == (3, 4, 6, 2) and L.shape == (3, 4, 6)
     for idx in np.ndindex(3, 4):
-        np.testing.assert_array_equal(R[idx], default.moment_arms(q[idx]))
-        np.testing.assert_array_equal(L[idx], default.lengths(q[idx]))
+        # equal up to the summation order of a batched matrix product
+        np.testing.assert_allclose(R[idx], default.moment_arms(q[idx]), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(L[idx], default.lengths(q[idx]), rtol=0, atol=1e-15)
     # broadcasting of F over postures
     F = np.full(6, 100.0)
     np.testing.assert_allclose(default.torque(q, F), np.einsum("...mj,m->...j", R, F))
