@@ -318,7 +318,10 @@ def fiber_state(length, velocity, muscles) -> MuscleState:
         ValueError: bad shapes or NaN, or a fibre length <= 0 (the musculotendon
             is shorter than the tendon slack length), naming the muscle.
     """
-    p = _Params.of(muscles)
+    return _fiber_state(length, velocity, _Params.of(muscles))
+
+
+def _fiber_state(length, velocity, p: _Params) -> MuscleState:
     n = p.f_max.shape[0]
     l_mt = as_array("length", length, (n,))
     v_mt = as_array("velocity", velocity, (n,))
@@ -357,7 +360,7 @@ def force_from_activation(activation, length, velocity, muscles) -> np.ndarray:
     """
     p = _Params.of(muscles)
     a = as_array("activation", activation, (p.f_max.shape[0],))
-    s = fiber_state(length, velocity, muscles)
+    s = _fiber_state(length, velocity, p)
     f_l = active_force_length(s.l_norm)
     f_v = force_velocity(s.v_norm)
     f_pe = passive_force_length(s.l_norm)
@@ -389,7 +392,7 @@ def activation_from_force(force, length, velocity, muscles) -> np.ndarray:
     p = _Params.of(muscles)
     n = p.f_max.shape[0]
     f = as_array("force", force, (n,))
-    s = fiber_state(length, velocity, muscles)
+    s = _fiber_state(length, velocity, p)
     f_l = active_force_length(s.l_norm)
     f_v = force_velocity(s.v_norm)
     f_pe = passive_force_length(s.l_norm)

@@ -242,3 +242,22 @@ def test_bad_muscle_parameters_name_field_and_muscle():
 def test_curves_reject_nan():
     with pytest.raises(ValueError, match="l_norm has a non-finite entry"):
         hill.active_force_length([1.0, np.nan])
+
+
+def test_real_muscle_set_round_trip(arm):
+    import biarticular
+
+    if not hasattr(biarticular, "load_muscles"):
+        pytest.skip("biarticular.load_muscles not available yet")
+    muscles = biarticular.load_muscles(arm)
+    rng = np.random.default_rng(7)
+    q = rng.uniform(arm.q_min, arm.q_max, (50, 2))
+    v = rng.uniform(-2.0, 2.0, (50, 2))
+    length, velocity = muscles.lengths(q), muscles.velocities(q, v)
+    a = rng.uniform(0.0, 1.0, (50, 6))
+    force = hill.force_from_activation(a, length, velocity, muscles)
+    np.testing.assert_allclose(hill.activation_from_force(force, length, velocity, muscles), a,
+                               atol=1e-10)
+    # Zero activation leaves only the passive force, which is >= -1.9 % of F_max.
+    passive = hill.force_from_activation(np.zeros(6), length, velocity, muscles)
+    assert np.all(passive >= -0.0187 * muscles.f_max)
