@@ -62,7 +62,8 @@ class Scenario:
         rls: least-squares gain for the base law.
         forgetting: RLS forgetting factor per control step (1 = none).
         theta_bounds: (lower, upper) factors times the URDF's base parameters
-            for the base law's projection box; None for no projection.
+            for the base law's projection box; None (``[]`` in TOML) for no
+            projection.
         initial_estimates: a scale applied to the true values at q = q' = 0
             (0.8 by default), or the explicit estimate vector (10 for "paper",
             5 for "base" / "none").
@@ -159,6 +160,8 @@ class Scenario:
             raise ValueError(f"Scenario.xi must be a non-negative number, got {self.xi!r}")
         if not (_numeric(self.gamma) and np.all(np.asarray(self.gamma, dtype=float) >= 0)):
             raise ValueError(f"Scenario.gamma must be non-negative number(s), got {self.gamma!r}")
+        if self.theta_bounds is not None and len(self.theta_bounds) == 0:
+            self.theta_bounds = None  # TOML spelling of "no projection"
         if self.theta_bounds is not None:
             tb = list(self.theta_bounds)
             if len(tb) != 2 or not tb[0] <= tb[1]:
@@ -268,6 +271,8 @@ class Scenario:
         out = {}
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name == "theta_bounds" and value is None:
+                value = []  # TOML has no null; [] reads back as None
             if value is None:
                 continue
             if f.name == "payload":
