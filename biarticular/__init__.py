@@ -12,10 +12,15 @@ Units are SI and radians everywhere.
 """
 
 from . import dynamics, hill
+from .adaptation import BaseAdaptation, NoAdaptation, PaperAdaptation
+from .control import SlidingModeController
 from .distribution import Distribution, PseudoInverseDistributor, QPDistributor, distribute
 from .errors import ConstraintViolation, InfeasibleTorque, ModelError, SimulationDiverged
 from .model import Arm, ArmParams, default_urdf, example_robot_urdf, load_arm
 from .muscles import MuscleSet, load_muscles
+from .scenario import Scenario
+from .simulation import Result, simulate
+from .trajectory import BendStretch
 from .verification import VerificationReport, verify
 
 __version__ = "0.1.0"
@@ -23,14 +28,21 @@ __version__ = "0.1.0"
 __all__ = [
     "Arm",
     "ArmParams",
+    "BaseAdaptation",
+    "BendStretch",
     "ConstraintViolation",
     "Distribution",
     "InfeasibleTorque",
     "ModelError",
     "MuscleSet",
+    "NoAdaptation",
+    "PaperAdaptation",
     "PseudoInverseDistributor",
     "QPDistributor",
+    "Result",
+    "Scenario",
     "SimulationDiverged",
+    "SlidingModeController",
     "VerificationReport",
     "__version__",
     "default_urdf",
@@ -40,5 +52,6 @@ __all__ = [
     "hill",
     "load_arm",
     "load_muscles",
+    "simulate",
     "verify",
 ]
