@@ -54,6 +54,7 @@ import numpy as np
 import pinocchio as pin
 
 from ._validation import as_array
+from .errors import ModelError
 
 # meshcat 0.3.2 imports zmq.eventloop.ioloop, deprecated since pyzmq 17: the
 # DeprecationWarning would reach users and fail strict (-W error) test runs.
@@ -100,18 +101,26 @@ ROOT = "biarticular"
 REPLAY_NODE = "/meshcat/biarticular_replay"
 
 # Samples of matplotlib's "plasma" colour map (Smith & van der Walt, CC0) at
-# x = 0, 0.125, ..., 1; linear interpolation between them stays within about
-# 0.02 of the full map, which tests/test_viz.py checks against matplotlib.
+# x = 0, 1/16, ..., 1; linear interpolation between them stays within 0.018
+# of the full map, which tests/test_viz.py checks against matplotlib.
 _PLASMA = np.array(
     [
         [0.050383, 0.029803, 0.527975],
-        [0.274191, 0.012109, 0.622722],
+        [0.193374, 0.018354, 0.590330],
+        [0.299855, 0.009561, 0.631624],
+        [0.399411, 0.000859, 0.656133],
         [0.494877, 0.011990, 0.657865],
+        [0.584391, 0.068579, 0.632812],
         [0.665129, 0.138566, 0.585582],
+        [0.736019, 0.209439, 0.527908],
         [0.798216, 0.280197, 0.469538],
-        [0.904281, 0.412410, 0.354038],
-        [0.973416, 0.569760, 0.238690],
-        [0.993814, 0.747518, 0.150541],
+        [0.853319, 0.351553, 0.413734],
+        [0.901807, 0.425087, 0.359688],
+        [0.942598, 0.502639, 0.305816],
+        [0.973416, 0.585761, 0.251540],
+        [0.991365, 0.675355, 0.198453],
+        [0.993033, 0.771720, 0.154808],
+        [0.974443, 0.874622, 0.144061],
         [0.940015, 0.975158, 0.131326],
     ]
 )
@@ -419,8 +428,6 @@ def _visual_model(arm: Arm) -> pin.GeometryModel:
     try:
         return pin.buildGeomFromUrdf(arm.model, str(arm.urdf_path), pin.GeometryType.VISUAL)
     except (RuntimeError, ValueError) as exc:
-        from .errors import ModelError
-
         raise ModelError(
             f"{arm.urdf_path}: Pinocchio cannot read its visual geometry: {exc}"
         ) from exc
@@ -612,7 +619,7 @@ def _muscle_node(name: str, j: int) -> str:
 
 
 class _OnTopMesh(mg.Mesh):
-    """A mesh drawn after the opaque scene (``renderOrder``), over the bones.
+    """A mesh drawn after the opaque scene (``renderOrder`` >= 10), over the bones.
 
     Muscles run in the plane of motion, inside the bone cylinders' depth; with
     ``depthTest=False`` on their material and a later render order they stay
@@ -642,6 +649,12 @@ def _ensure_muscle_objects(viewer: ArmViewer, muscles, n_segments: dict[str, int
                 )
             )
         viewer._muscle_segments[name] = max(have, need)
+
+
+def _render_order(level: float) -> int:
+    """Later for thinner muscles: where paths overlap, a thin muscle is drawn
+    over a thick one, which still shows around it."""
+    return 10 + round(100 * (1.0 - float(np.clip(level, 0.0, 1.0))))
 
 
 def _segment_counts(muscles, *frames: list[np.ndarray]) -> dict[str, int]:
@@ -697,6 +710,7 @@ def _draw_muscles(viewer: ArmViewer, muscles, points: list[np.ndarray], level: n
             T[:3, :3] = T[:3, :3] @ np.diag([radii[i], max(length, 1e-6), radii[i]])
             node.set_transform(T)
             node["<object>"].set_property("color", [*map(float, colors[i]), 1.0])
+            node["<object>"].set_property("renderOrder", _render_order(level[i]))
 
 
 def hand_path(arm: Arm, q) -> np.ndarray:
@@ -979,6 +993,7 @@ def animate(
                 node["<object>"].set_property(
                     "material.color", "color", [float(c) for c in colors[k, i]]
                 )
+                node["<object>"].set_property("renderOrder", "number", _render_order(lf[k, i]))
     viewer.vis.window.send(_SetAnimationAfterScene(anim, play=play, repetitions=repetitions))
     return Replay(
         animation=anim,
@@ -1030,6 +1045,8 @@ def load_result(path: str | Path):
         )
     try:
         return Result.load(path)
+    except ModelError as exc:  # its messages name the file and the problem
+        raise ViewerError(str(exc)) from exc
     except (KeyError, ValueError, OSError, TypeError, zipfile.BadZipFile) as exc:
         raise ViewerError(f"{path}: not a biarticular result ({exc})") from exc
 
