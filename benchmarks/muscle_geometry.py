@@ -223,6 +223,7 @@ def timing(ms: MuscleSet, repeats: int = 200) -> None:
     cases = {
         "lengths, 1 posture": lambda: ms.lengths(q1),
         "moment_arms, 1 posture (analytic)": lambda: ms.moment_arms(q1),
+        "moment_arms, one (1, 2) array (numpy path)": lambda: ms.moment_arms(q1[None]),
         "moment_arms by central differences": fd,
         "moment_arms, batch of 1000 (per posture)": lambda: ms.moment_arms(qb),
     }

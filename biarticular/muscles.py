@@ -28,7 +28,7 @@ import numpy as np
 from ._validation import as_array, batch_shape
 from .errors import ModelError
 from .model import Arm, data_file
-from .wrapping import perp, sample_wrap, segment
+from .wrapping import DEGENERATE_LENGTH, TWO_PI, perp, sample_wrap, segment
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -211,9 +211,77 @@ class MuscleSet:
         self._s_radius = np.array(radius, dtype=float)
         self._s_sense = np.array(sense, dtype=float)
         self._incidence = (np.array(owner)[None, :] == np.arange(6)[:, None]).astype(float)
+        # Plain-float copies for the single-posture path (a control loop calls that one).
+        self._py_points = [
+            (int(b), float(x), float(y)) for b, (x, y) in zip(bodies, local, strict=True)
+        ]
+        self._py_segs = list(
+            zip(ia, ib, joint, map(float, radius), map(float, sense), owner, strict=True)
+        )
+
+    def _evaluate_one(self, q1: float, q2: float) -> tuple[np.ndarray, np.ndarray]:
+        """``_evaluate`` for one posture in plain floats: same formulas, ~6x faster.
+
+        numpy's per-call overhead dominates at one posture; the batched path is
+        the reference (the tests compare the two).
+        """
+        es = self._elbow_sign
+        c1, s1 = math.cos(q1), math.sin(q1)
+        th2 = q1 + es * q2
+        c2, s2 = math.cos(th2), math.sin(th2)
+        ex0, ey0 = float(self._elbow0[0]), float(self._elbow0[1])
+        ex, ey = c1 * ex0 - s1 * ey0, s1 * ex0 + c1 * ey0
+        pts = []
+        for body, x, y in self._py_points:
+            if body == 0:
+                pts.append((x, y, 0.0, 0.0, 0.0, 0.0))
+            elif body == 1:
+                px, py = c1 * x - s1 * y, s1 * x + c1 * y
+                pts.append((px, py, -py, px, 0.0, 0.0))
+            else:
+                rx, ry = c2 * x - s2 * y, s2 * x + c2 * y
+                px, py = ex + rx, ey + ry
+                pts.append((px, py, -py, px, -es * ry, es * rx))
+        lengths = [0.0] * 6
+        grads = [[0.0, 0.0] for _ in range(6)]
+        for ia, ib, joint, r, sense, owner in self._py_segs:
+            ax, ay, a1x, a1y, a2x, a2y = pts[ia]
+            bx, by, b1x, b1y, b2x, b2y = pts[ib]
+            dx, dy = bx - ax, by - ay
+            L = math.hypot(dx, dy)
+            if L > DEGENERATE_LENGTH:
+                upx, upy = uqx, uqy = dx / L, dy / L
+            else:
+                upx = upy = uqx = uqy = 0.0
+            c1x = c1y = cx = cy = 0.0
+            if joint >= 0:
+                if joint == 1:
+                    cx, cy, c1x, c1y = ex, ey, -ey, ex
+                px, py, qx, qy = ax - cx, ay - cy, bx - cx, by - cy
+                rp, rq = math.hypot(px, py), math.hypot(qx, qy)
+                al_p, al_q = math.atan2(py, px), math.atan2(qy, qx)
+                sweep = (sense * (al_q - al_p)) % TWO_PI
+                gp, gq = math.acos(min(1.0, r / rp)), math.acos(min(1.0, r / rq))
+                arc = sweep - gp - gq
+                if arc > 0.0:
+                    bp, bq = al_p + sense * gp, al_q - sense * gq
+                    tp, tq = math.sqrt(rp * rp - r * r), math.sqrt(rq * rq - r * r)
+                    L = tp + tq + r * arc
+                    upx, upy = (cx + r * math.cos(bp) - ax) / tp, (cy + r * math.sin(bp) - ay) / tp
+                    uqx, uqy = (bx - cx - r * math.cos(bq)) / tq, (by - cy - r * math.sin(bq)) / tq
+            lengths[owner] += L
+            g = grads[owner]
+            g[0] += (
+                uqx * b1x + uqy * b1y - upx * a1x - upy * a1y
+                + (upx - uqx) * c1x + (upy - uqy) * c1y
+            )
+            g[1] += uqx * b2x + uqy * b2y - upx * a2x - upy * a2y
+        return np.array(lengths), np.array(grads)
 
     def _evaluate(self, q: np.ndarray, *, sweeps: bool = False):
         """Lengths (..., 6), dL/dq (..., 6, 2) and, optionally, wrap sweeps (..., S)."""
+        if q.shape == (2,) and not sweeps:
+            return self._evaluate_one(float(q[0]), float(q[1]))
         (c1, s1), (c2, s2), elbow = self._body_frames(q)
         one, zero = np.ones_like(c1), np.zeros_like(c1)
         cos_b = np.stack([one, c1, c2], axis=-1)[..., self._k_body]  # (..., K)

@@ -315,6 +315,18 @@ def test_batched_equals_single(default, rng):
     np.testing.assert_allclose(default.torque(q, F), np.einsum("...mj,m->...j", R, F))
 
 
+@pytest.mark.parametrize("preset", ["default", "paper"])
+def test_single_posture_path_equals_vectorized_path(arm, preset, rng):
+    """One posture (2,) takes a plain-float code path; a (1, 2) batch the numpy one."""
+    ms = biarticular.load_muscles(arm, preset)
+    qs = np.vstack([np.zeros((1, 2)), grid(arm, 7).reshape(-1, 2),
+                    arm.q_min + (arm.q_max - arm.q_min) * rng.random((300, 2))])
+    for q in qs:
+        np.testing.assert_allclose(ms.lengths(q), ms.lengths(q[None])[0], rtol=0, atol=1e-15)
+        np.testing.assert_allclose(ms.moment_arms(q), ms.moment_arms(q[None])[0], rtol=0,
+                                   atol=1e-15)
+
+
 def test_with_disabled(default):
     weak = default.with_disabled("elbow_flexor")
     assert weak.f_max[2] == 0.0
