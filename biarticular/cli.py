@@ -28,6 +28,10 @@ def _build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("reproduce", help="reproduce the paper's Fig. 4 (pinv and QP)")
     p.add_argument("--out", default="results", help="output directory (default results/)")
+    p.add_argument("--duration", type=float, default=10.0, help="simulated time in s (default 10)")
+    p.add_argument(
+        "--control-rate", type=float, default=10_000.0, help="control rate in Hz (default 10000)"
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(handler=_reproduce)
 
