@@ -1052,19 +1052,21 @@ def load_result(path: str | Path):
 
 
 def _scenario(spec: str):
+    """``"paper"``: the paper's experiment with the controller that works in a
+    sampled loop (``reproduce.paper_experiment``; the law as printed diverges
+    within milliseconds), QP distribution, at 1 kHz, which is plenty for a
+    30 frame/s replay; otherwise a scenario TOML file."""
+    from .reproduce import paper_experiment
     from .scenario import Scenario
 
     if spec == "paper":
-        return Scenario.paper()
+        return paper_experiment("qp", control_rate=1000.0)
     path = Path(spec)
     if not path.is_file():
         raise ViewerError(
             f"--scenario {spec!r}: neither 'paper' nor an existing scenario TOML file"
         )
-    for loader in ("load", "from_toml"):
-        if hasattr(Scenario, loader):
-            return getattr(Scenario, loader)(path)
-    raise ViewerError("this version of biarticular.Scenario cannot read TOML files")
+    return Scenario.load(path)
 
 
 def cli_view(args) -> int:

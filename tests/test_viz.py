@@ -414,3 +414,21 @@ def test_cli_server_not_answering(result_file, tmp_path):
     assert done.returncode == 1
     assert f"no meshcat server answers at {url}" in done.stderr
     assert "Traceback" not in done.stderr
+
+
+def test_cli_scenario_file_is_simulated_then_written(tmp_path):
+    scenario = Scenario(duration=0.2, control_rate=500.0)
+    path = scenario.save(tmp_path / "short.toml")
+    out = tmp_path / "scenario.html"
+    port = _free_port()
+    done = _cli("--scenario", str(path), "--html", str(out), "--port", str(port))
+    assert done.returncode == 0, done.stderr
+    assert out.is_file() and out.stat().st_size > 10_000
+    assert _server_processes(str(port)) == []
+
+
+def test_cli_unknown_scenario_is_a_clear_error(tmp_path):
+    done = _cli("--scenario", str(tmp_path / "nope.toml"), "--html", str(tmp_path / "x.html"))
+    assert done.returncode == 1
+    assert "neither 'paper' nor an existing scenario TOML file" in done.stderr
+    assert "Traceback" not in done.stderr
