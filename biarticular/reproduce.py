@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -80,6 +81,7 @@ class Reproduction:
     as_printed: AsPrinted
     figures: list[Path] = field(default_factory=list)
     out: Path | None = None
+    wall_time: dict[str, float] = field(default_factory=dict)
 
     def rows(self) -> list[tuple[str, str, list[str]]]:
         """(quantity, paper, [ours per distribution]) rows of the comparison."""
@@ -131,9 +133,16 @@ class Reproduction:
                 each(lambda s, r: f"{float(r.forces.max()):.1f}"),
             ),
             (
-                "share of pushing (negative) forces",
+                "share of (step, muscle) forces < 0",
                 "not reported",
                 each(lambda s, r: f"{100 * s['negative_force_share']:.1f} %"),
+            ),
+            (
+                "steps where some muscle pushes",
+                "not reported",
+                each(
+                    lambda s, r: f"{100 * float(np.mean(np.any(r.forces < -1e-9, axis=1))):.1f} %"
+                ),
             ),
             (
                 "infeasible torque steps",
@@ -160,6 +169,10 @@ class Reproduction:
             f"ours: {sc.duration:g} s at {sc.control_rate:g} Hz, adaptation {sc.adaptation!r}, "
             f"switching {sc.switching!r}, Lambda {sc.Lambda}, K {sc.K}"
         )
+        if self.wall_time:
+            lines.append(
+                "wall time: " + ", ".join(f"{k} {v:.1f} s" for k, v in self.wall_time.items())
+            )
         ap = self.as_printed
         if ap.diverged:
             lines.append(
@@ -187,6 +200,7 @@ class Reproduction:
                 "torque_range": list(PAPER_TORQUE_RANGE),
             },
             "figures": [str(p) for p in self.figures],
+            "wall_time": self.wall_time,
         }
 
 
@@ -220,13 +234,17 @@ def reproduce(
     Returns:
         a ``Reproduction`` with both results, the as-printed outcome, the figures.
     """
-    results = {
-        d: simulate(
-            paper_experiment(d, duration=duration, control_rate=control_rate), progress=progress
-        )
-        for d in DISTRIBUTIONS
-    }
-    rep = Reproduction(results=results, as_printed=run_as_printed(duration=min(duration, 1.0)))
+    results, wall = {}, {}
+    for d in DISTRIBUTIONS:
+        start = time.perf_counter()
+        scenario = paper_experiment(d, duration=duration, control_rate=control_rate)
+        results[d] = simulate(scenario, progress=progress)
+        wall[d] = time.perf_counter() - start
+    rep = Reproduction(
+        results=results,
+        as_printed=run_as_printed(duration=min(duration, 1.0)),
+        wall_time=wall,
+    )
     if out is not None:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
