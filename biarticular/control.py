@@ -164,6 +164,38 @@ class SlidingModeController:
             a_r=a_d - self.Lambda * v_err,
         )
 
+    def _sliding_one(self, q, v, q_d, v_d, a_d) -> SlidingVariables:
+        """``sliding`` for one state, element by element in plain floats.
+
+        The control loop's path: on (2,) arrays numpy's per-call overhead costs
+        more than the arithmetic. Inputs are any pairs of floats (lists,
+        tuples, (2,) arrays); the operations and their order are those of
+        ``sliding``, so the result is bit-identical (tests compare them).
+        """
+        l1, l2 = self.Lambda.tolist()
+        e1, e2 = q[0] - q_d[0], q[1] - q_d[1]
+        de1, de2 = v[0] - v_d[0], v[1] - v_d[1]
+        return SlidingVariables(
+            q_err=np.array((e1, e2)),
+            v_err=np.array((de1, de2)),
+            s=np.array((de1 + l1 * e1, de2 + l2 * e2)),
+            v_r=np.array((v_d[0] - l1 * e1, v_d[1] - l2 * e2)),
+            a_r=np.array((a_d[0] - l1 * de1, a_d[1] - l2 * de2)),
+        )
+
+    def _torque_one(self, feedforward, s) -> np.ndarray:
+        """``torque`` for one (2,) state in plain floats (see ``_sliding_one``)."""
+        s1, s2 = float(s[0]), float(s[1])
+        k1, k2 = self.K.tolist()
+        if self.switching == "sgn":
+            w1, w2 = _sign(s1), _sign(s2)
+        else:
+            p1, p2 = self.phi.tolist()
+            w1, w2 = s1 / p1, s2 / p2
+            if self.switching == "sat":
+                w1, w2 = min(max(w1, -1.0), 1.0), min(max(w2, -1.0), 1.0)
+        return np.array((feedforward[0] - k1 * w1, feedforward[1] - k2 * w2))
+
     def switching_term(self, s) -> np.ndarray:
         """K w(s) (N m), shape of s; the torque is feed-forward minus this."""
         if self.switching == "sgn":
@@ -175,3 +207,12 @@ class SlidingModeController:
     def torque(self, feedforward, s) -> np.ndarray:
         """tau = feed-forward - K w(s), eq. (11) (N m)."""
         return feedforward - self.switching_term(s)
+
+
+def _sign(x: float) -> float:
+    """``np.sign`` of one float: -1, 0 or 1, NaN for NaN."""
+    if x > 0.0:
+        return 1.0
+    if x < 0.0:
+        return -1.0
+    return 0.0 if x == 0.0 else x  # NaN stays NaN

@@ -323,6 +323,14 @@ class MuscleSet:
         q = as_array("q", q, (2,))
         return -self._evaluate(q)[1]
 
+    def _moment_arms_one(self, q: np.ndarray) -> np.ndarray:
+        """``moment_arms`` of one finite (2,) float posture without the input checks.
+
+        For a loop that already holds a valid state (the simulation calls this
+        once or twice per control step); the public method validates.
+        """
+        return -self._evaluate_one(float(q[0]), float(q[1]))[1]
+
     def velocities(self, q, v) -> np.ndarray:
         """Lengthening speeds dL/dt = -R(q) v, (..., 6) in m/s (eq. 22 with R = -J_m).
 

@@ -122,6 +122,52 @@ def rk4_step(
     return q_next, v_next
 
 
+def _rk4_held(model: pin.Model, data: pin.Data, q, v, h: float, tau, steps: int = 1):
+    """``steps`` calls of ``rk4_step`` with the constant torque ``tau`` (2,) (N m).
+
+    The loop's path (zero-order hold): the state lives in plain floats between
+    the ABA calls, since numpy's per-call cost on (2,) arrays is most of a
+    step's time. Same operations in the same order as ``rk4_step``, so the
+    result is bit-identical (tests compare them).
+
+    Returns:
+        (q, v), new (2,) arrays.
+    """
+    aba = pin.aba
+    q1, q2 = q.tolist()
+    v1, v2 = v.tolist()
+    hh, h6 = 0.5 * h, h / 6.0
+    for _ in range(steps):
+        a11, a12 = aba(model, data, np.array((q1, q2)), np.array((v1, v2)), tau).tolist()
+        x1, x2, w1, w2 = q1 + hh * v1, q2 + hh * v2, v1 + hh * a11, v2 + hh * a12
+        a21, a22 = aba(model, data, np.array((x1, x2)), np.array((w1, w2)), tau).tolist()
+        y1, y2, u1, u2 = q1 + hh * w1, q2 + hh * w2, v1 + hh * a21, v2 + hh * a22
+        a31, a32 = aba(model, data, np.array((y1, y2)), np.array((u1, u2)), tau).tolist()
+        z1, z2, r1, r2 = q1 + h * u1, q2 + h * u2, v1 + h * a31, v2 + h * a32
+        a41, a42 = aba(model, data, np.array((z1, z2)), np.array((r1, r2)), tau).tolist()
+        q1, q2, v1, v2 = (
+            q1 + h6 * (v1 + 2.0 * w1 + 2.0 * u1 + r1),
+            q2 + h6 * (v2 + 2.0 * w2 + 2.0 * u2 + r2),
+            v1 + h6 * (a11 + 2.0 * a21 + 2.0 * a31 + a41),
+            v2 + h6 * (a12 + 2.0 * a22 + 2.0 * a32 + a42),
+        )
+    return np.array((q1, q2)), np.array((v1, v2))
+
+
+def _desired_one(traj: BendStretch, t: float) -> tuple[list[float], list[float], list[float]]:
+    """``traj.sample(t)`` as float lists: the same arithmetic per joint, bit-identical."""
+    wt = traj.w * float(t)
+    c, s = math.cos(wt), math.sin(wt)
+    w = traj.w
+    q_d, v_d, a_d = [], [], []
+    for off, amp in zip(traj.offset.tolist(), traj.amplitude.tolist(), strict=True):
+        half = 0.5 * amp
+        q_d.append(off + half * (1.0 - c))
+        v_d.append(half * (w * s))
+        a_d.append(half * (w**2 * c))
+    return q_d, v_d, a_d
+
+
 # -------------------------------------------------------------------- result
 @dataclass
 class Result:
@@ -405,6 +451,7 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
     data = model.createData()
     p_true = p
     d2 = p.d2
+    plant_segments = [(0, p_true)]  # (first sample, true ArmParams) for the true values
 
     rng = np.random.default_rng(scenario.seed)
     sd_q, sd_v = scenario.noise["q"], scenario.noise["v"]
@@ -414,10 +461,10 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
         "q": np.empty((n, 2)), "v": np.empty((n, 2)), "q_des": np.empty((n, 2)),
         "v_des": np.empty((n, 2)), "s": np.empty((n, 2)), "tau_cmd": np.empty((n, 2)),
         "tau": np.empty((n, 2)), "forces": np.zeros((n, n_m)), "estimates": np.empty((n, k_est)),
-        "true_values": np.empty((n, k_est)),
     }  # fmt: skip
     infeasible = np.zeros(n, dtype=bool)
     limit_violation = np.zeros(n, dtype=bool)
+    (qmin1, qmin2), (qmax1, qmax2) = arm.q_min.tolist(), arm.q_max.tolist()
 
     q = np.array(scenario.q0, dtype=float) if scenario.q0 is not None else traj.offset.copy()
     v = np.zeros(2)
@@ -425,6 +472,7 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
     tau_prev: np.ndarray | None = None
     q_meas_prev = v_meas_prev = None
     tau_prev_start = None
+    exact_acceleration = scenario.measured_acceleration == "exact"
 
     bar = _progress_bar(n, progress)
     step_report = max(1, n // 200)
@@ -437,6 +485,7 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
                 model = plant_with_payload(arm, mass)
                 data = model.createData()
                 p_true = params_with_payload(p, mass, d2)
+                plant_segments.append((k, p_true))
             while failure_events and failure_events[0][0] <= t + 1e-12:
                 dist.fail(failure_events.pop(0)[1])
 
@@ -444,10 +493,10 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
             q_m = q + rng.normal(0.0, sd_q, 2) if sd_q > 0 else q.copy()
             v_m = v + rng.normal(0.0, sd_v, 2) if sd_v > 0 else v.copy()
             sample = None
-            R_true = muscles.moment_arms(q) if use_muscles else None
+            R_true = muscles._moment_arms_one(q) if use_muscles else None
             if tau_prev is not None:
                 tau_now = R_true.T @ F if use_muscles else tau_prev
-                if scenario.measured_acceleration == "exact":
+                if exact_acceleration:
                     a_m = pin.aba(model, data, q, v, tau_now)
                     sample = PredictionSample(q_m, v_m, np.array(a_m), tau_now)
                 else:
@@ -460,28 +509,27 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
                     )
 
             # 3. control law with the current estimates, then adaptation
-            q_d, v_d, a_d = traj.sample(t)
-            sv = ctrl.sliding(q_m, v_m, q_d, v_d, a_d)
-            tau_cmd = ctrl.torque(law.feedforward(q_m, v_m, sv.v_r, sv.a_r), sv.s)
+            q_d, v_d, a_d = _desired_one(traj, t)
+            sv = ctrl._sliding_one(q_m.tolist(), v_m.tolist(), q_d, v_d, a_d)
+            tau_cmd = ctrl._torque_one(law.feedforward(q_m, v_m, sv.v_r, sv.a_r), sv.s)
             out["estimates"][k] = law.estimate
-            out["true_values"][k] = law.true_values(p_true, q, v)
             law.update(dt, q_m, v_m, sv.v_r, sv.a_r, sv.s, sample)
 
             # 4. distribution
             if use_muscles:
-                R_meas = R_true if sd_q == 0.0 else muscles.moment_arms(q_m)
+                R_meas = R_true if sd_q == 0.0 else muscles._moment_arms_one(q_m)
                 F, infeasible[k] = dist.forces(R_meas, tau_cmd)
                 tau_applied = R_true.T @ F
             else:
                 tau_applied = tau_cmd
-            torque = _constant(tau_applied)
 
             out["q"][k], out["v"][k] = q, v
             out["q_des"][k], out["v_des"][k] = q_d, v_d
             out["s"][k], out["tau_cmd"][k], out["tau"][k] = sv.s, tau_cmd, tau_applied
             if use_muscles:
                 out["forces"][k] = F
-            limit_violation[k] = bool(np.any(q < arm.q_min) or np.any(q > arm.q_max))
+            q1, q2 = q.tolist()
+            limit_violation[k] = q1 < qmin1 or q2 < qmin2 or q1 > qmax1 or q2 > qmax2
             _check_divergence(t, q, v, law.estimate, tau_cmd, law.labels)
 
             if k == n - 1:
@@ -489,12 +537,19 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
             # 5. plant
             tau_prev, tau_prev_start = tau_applied, tau_applied
             q_meas_prev, v_meas_prev = q_m, v_m
-            for _ in range(scenario.substeps):
-                q, v = rk4_step(model, data, q, v, h, torque)
+            q, v = _rk4_held(model, data, q, v, h, tau_applied, scenario.substeps)
             if k % step_report == 0:
                 bar.update(step_report)
     finally:
         bar.close()
+
+    # What the estimates estimate, for the true (loaded) arm: one batched call
+    # per payload segment instead of one per step (the paper's P depends on q, q').
+    out["true_values"] = np.empty((n, k_est))
+    bounds = [k0 for k0, _ in plant_segments[1:]] + [n]
+    for (k0, p_seg), k1 in zip(plant_segments, bounds, strict=True):
+        if k1 > k0:
+            out["true_values"][k0:k1] = law.true_values(p_seg, out["q"][k0:k1], out["v"][k0:k1])
 
     activations = np.zeros((n, n_m))
     if use_muscles:
@@ -511,10 +566,6 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
         scenario=scenario,
         **out,
     )
-
-
-def _constant(tau: np.ndarray):
-    return lambda _q: tau
 
 
 def _check_divergence(t, q, v, estimate, tau, labels) -> None:
