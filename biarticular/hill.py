@@ -424,3 +424,25 @@ def activation_from_force(force, length, velocity, muscles) -> np.ndarray:
     safe_active = np.where(enabled, f_l * f_v, 1.0)
     a = (f / (safe_fmax * cos_a) - f_pe) / safe_active
     return np.where(enabled, a, 0.0)
+
+
+def _undefined_activation(force, length, velocity, muscles) -> np.ndarray:
+    """(..., n) bool: where ``activation_from_force`` has no answer (and raises).
+
+    Its three reasons, evaluated everywhere instead of stopping at the first
+    (a fibre length <= 0; f_L f_V < ``MIN_ACTIVE_FORCE`` for an enabled muscle;
+    a disabled muscle asked for force), with the same arithmetic, so that a
+    caller can compute a whole trajectory in one batched call and mark the
+    rest undefined rather than calling row by row.
+    """
+    p = _Params.of(muscles)
+    n = p.f_max.shape[0]
+    f = as_array("force", force, (n,))
+    l_mt = as_array("length", length, (n,))
+    too_short = l_mt - p.l_slack <= 0
+    # Any usable length where the real one has none, so the curves stay finite.
+    s = _fiber_state(np.where(too_short, p.l_slack + p.l_opt, l_mt), velocity, p)
+    enabled = p.f_max > 0
+    weak = enabled & (active_force_length(s.l_norm) * force_velocity(s.v_norm) < MIN_ACTIVE_FORCE)
+    pushed = ~enabled & (f != 0)
+    return too_short | weak | pushed

@@ -609,20 +609,21 @@ def _activations(muscles, q, v, forces) -> np.ndarray:
     """Hill activations of the recorded forces; NaN where the Hill model has none."""
     from . import hill
 
-    lengths = muscles.lengths(q)
-    velocities = muscles.velocities(q, v)
+    # One batched evaluation gives both (``lengths`` and ``velocities`` would do two).
+    lengths, grads = muscles._evaluate(q)
+    velocities = -np.einsum("...mj,...j->...m", -grads, v)  # = muscles.velocities(q, v)
     try:
         return np.asarray(
             hill.activation_from_force(forces, lengths, velocities, muscles), dtype=float
         )
     except ValueError:
         pass
+    # Some samples have no activation: a sample is NaN when any of its muscles
+    # has none (what a per-sample call would report), the rest in one call.
+    ok = ~hill._undefined_activation(forces, lengths, velocities, muscles).any(axis=-1)
     out = np.full(forces.shape, np.nan)
-    for k in range(forces.shape[0]):
-        try:
-            out[k] = hill.activation_from_force(forces[k], lengths[k], velocities[k], muscles)
-        except ValueError:
-            continue
+    if ok.any():
+        out[ok] = hill.activation_from_force(forces[ok], lengths[ok], velocities[ok], muscles)
     return out
 
 

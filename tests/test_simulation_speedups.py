@@ -108,5 +108,157 @@ def test_simulate_matches_the_reference_run(name):
         assert worst <= RTOL * scale, f"{name}: {key} differs by {worst:.3g} (scale {scale:.3g})"
 
 
+
+# ------------------------------------------------------------ the fast paths
+@pytest.fixture(scope="module")
+def muscles(arm):
+    from biarticular import load_muscles
+
+    return load_muscles(arm)
+
+
+def _states(rng, n):
+    return rng.uniform(-1.0, 1.0, size=(n, 5, 2)) * np.array([2.0, 5.0, 2.0, 5.0, 30.0])[:, None]
+
+
+@pytest.mark.parametrize("switching", ["sgn", "sat", "linear"])
+def test_float_controller_is_bit_identical_to_the_public_one(switching, rng):
+    from biarticular.control import SlidingModeController
+
+    ctrl = SlidingModeController(Lambda=[20.0, 15.0], K=[20.0, 12.0], switching=switching,
+                                 phi=[0.01, 0.03])
+    for q, v, q_d, v_d, a_d in _states(rng, 200):
+        ref = ctrl.sliding(q, v, q_d, v_d, a_d)
+        fast = ctrl._sliding_one(q.tolist(), v.tolist(), q_d.tolist(), v_d.tolist(), a_d.tolist())
+        for name in ("q_err", "v_err", "s", "v_r", "a_r"):
+            np.testing.assert_array_equal(getattr(fast, name), getattr(ref, name), err_msg=name)
+        ff = rng.normal(size=2)
+        np.testing.assert_array_equal(ctrl._torque_one(ff, ref.s), ctrl.torque(ff, ref.s))
+    # s exactly 0 (sgn's third value) and inside / outside the layer on each joint
+    for s in ([0.0, -0.0], [0.005, -0.5], [-0.02, 0.02]):
+        s = np.array(s)
+        np.testing.assert_array_equal(ctrl._torque_one(np.ones(2), s), ctrl.torque(np.ones(2), s))
+
+
+def test_desired_sample_is_bit_identical_to_the_trajectory(rng):
+    from biarticular.simulation import _desired_one
+    from biarticular.trajectory import BendStretch
+
+    traj = BendStretch(amplitude=[1.2, -0.7], w=5.0, offset=[0.1, 0.3])
+    for t in rng.uniform(0.0, 20.0, 100):
+        for fast, ref in zip(_desired_one(traj, t), traj.sample(t), strict=True):
+            np.testing.assert_array_equal(np.array(fast), ref)
+
+
+def test_held_torque_rk4_is_bit_identical_to_rk4_step(arm, rng):
+    from biarticular.simulation import _rk4_held, plant_with_payload, rk4_step
+
+    model = plant_with_payload(arm, 0.7)
+    data = model.createData()
+    for _ in range(50):
+        q, v, tau = rng.normal(size=(3, 2)) * [[1.0], [3.0], [10.0]]
+        h = rng.uniform(1e-5, 2e-3)
+        want_q, want_v = q, v
+        for _ in range(3):
+            want_q, want_v = rk4_step(model, data, want_q, want_v, h, lambda _q, t=tau: t)
+        got_q, got_v = _rk4_held(model, data, q, v, h, tau, steps=3)
+        np.testing.assert_array_equal(got_q, want_q)
+        np.testing.assert_array_equal(got_v, want_v)
+
+
+def test_single_posture_moment_arms_match_the_batched_path(muscles, rng):
+    q = rng.uniform(-0.5, 2.5, size=(300, 2))
+    batched = muscles.moment_arms(q)  # (300, 6, 2): the vectorized numpy path
+    for qk, Rk in zip(q, batched, strict=True):
+        np.testing.assert_allclose(muscles._moment_arms_one(qk), Rk, rtol=0, atol=1e-14)
+
+
+def test_batched_segment_sums_match_a_per_segment_loop(muscles, rng):
+    """reduceat over each muscle's segments == summing wrapping.segment one by one."""
+    from biarticular import wrapping
+
+    q = rng.uniform(-0.5, 2.5, size=(40, 2))
+    lengths, grads = muscles._evaluate(q)
+    for k, qk in enumerate(q):
+        want_L, want_g = np.zeros(6), np.zeros((6, 2))
+        for m, muscle in enumerate(muscles._muscles):
+            frames = muscles._body_frames(qk)
+            pts, ders = muscles._points(muscle, frames)
+            for seg in muscle.segs:
+                if seg.wrap_joint is None:
+                    C, dC, r, sense, active = np.zeros(2), np.zeros((2, 2)), 1.0, 1.0, False
+                else:
+                    C, dC = muscles._centre(seg.wrap_joint, frames)
+                    r, sense, active = seg.radius, seg.sense, True
+                L, g, _ = wrapping.segment(pts[seg.a], pts[seg.b], C, ders[seg.a], ders[seg.b],
+                                           dC, r, sense, active)
+                want_L[m] += L
+                want_g[m] += g
+        np.testing.assert_allclose(lengths[k], want_L, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(grads[k], want_g, rtol=0, atol=1e-14)
+
+
+def test_segment_gradient_matches_einsum(rng):
+    from biarticular.wrapping import _dot2
+
+    u, d = rng.normal(size=(7, 11, 2)), rng.normal(size=(7, 11, 2, 2))
+    np.testing.assert_allclose(_dot2(u, d), np.einsum("...i,...ij->...j", u, d), rtol=1e-15,
+                               atol=1e-15)
+
+
+def test_activations_with_undefined_samples_match_per_sample_calls(muscles, rng):
+    """Samples where the Hill model has no activation are NaN rows, the rest as computed
+    one sample at a time by the public function."""
+    from biarticular import hill
+    from biarticular.simulation import _activations
+
+    q = rng.uniform(0.0, 1.5, size=(60, 2))
+    v = rng.normal(size=(60, 2))
+    v[::7] *= 200.0  # shortening beyond v_max on some muscles: f_V ~ 0
+    F = rng.uniform(0.0, 300.0, size=(60, 6))
+    got = _activations(muscles, q, v, F)
+    lengths, velocities = muscles.lengths(q), muscles.velocities(q, v)
+    undefined = 0
+    for k in range(60):
+        try:
+            want = hill.activation_from_force(F[k], lengths[k], velocities[k], muscles)
+        except ValueError:
+            undefined += 1
+            assert np.all(np.isnan(got[k])), k
+            continue
+        np.testing.assert_allclose(got[k], want, rtol=1e-13, atol=1e-15)
+    assert 0 < undefined < 60  # both kinds of samples were exercised
+
+
+def test_undefined_activation_mask_matches_what_the_public_function_refuses(rng):
+    """Each of the three reasons (too short, no active force, disabled but pulled)."""
+    from biarticular import hill
+
+    props = hill.MuscleProperties(
+        f_max=np.array([500.0, 0.0, 300.0]), optimal_fiber_length=np.array([0.1, 0.1, 0.12]),
+        tendon_slack_length=np.array([0.2, 0.2, 0.25]),
+    )
+    n = 400
+    length = rng.uniform(0.15, 0.45, size=(n, 3))  # some below the tendon slack length
+    velocity = rng.normal(scale=1.0, size=(n, 3))  # some beyond v_max = 1 m/s
+    force = rng.uniform(0.0, 200.0, size=(n, 3)) * (rng.uniform(size=(n, 3)) < 0.7)
+    mask = hill._undefined_activation(force, length, velocity, props)
+    for k in range(n):
+        for i in range(3):
+            one = hill.MuscleProperties(
+                f_max=props.f_max[i : i + 1],
+                optimal_fiber_length=props.optimal_fiber_length[i : i + 1],
+                tendon_slack_length=props.tendon_slack_length[i : i + 1],
+            )
+            try:
+                hill.activation_from_force(force[k, i : i + 1], length[k, i : i + 1],
+                                           velocity[k, i : i + 1], one)
+                refused = False
+            except ValueError:
+                refused = True
+            assert mask[k, i] == refused, (k, i)
+    assert mask.any(axis=0).all() and not mask.all()
+
+
 if __name__ == "__main__":
     write_references(Path(sys.argv[1]) if len(sys.argv) > 1 else REFERENCE_DIR)
