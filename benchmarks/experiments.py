@@ -243,8 +243,43 @@ def noise_experiment(quick: bool, out: Path) -> dict[tuple[str, float], Run]:
          "infeas.", "wall s"],
         rows,
     )
+    level = sc.noise["q"]
+    res = runs["difference", level].result
+    measured = res.estimates[-1] / res.true_values[-1] - 1.0
+    predicted = errors_in_variables_bias(sc, res)
+    print_table(
+        f"(c) parameter bias, difference acceleration, sigma_q = {level:g}: measured "
+        "vs the errors-in-variables prediction (G + N)^-1 G theta",
+        ["", *res.labels],
+        [["measured", *measured], ["predicted", *predicted]],
+    )
     _plot_noise(runs, out / "experiment_noise.png")
     return runs
+
+
+def errors_in_variables_bias(sc: Scenario, result: Result) -> np.ndarray:
+    """Relative bias of least-squares theta when the acceleration is noisy.
+
+    Y(q, q', a + e) theta = tau with e white of variance 2 sigma_v^2 / dt^2 per
+    joint (a finite difference of two noisy velocities): E[theta^] ~
+    (G + N)^-1 G theta, G = sum_k Y_k^T Y_k over the noise-free samples,
+    N = sigma_a^2 sum_k sum_j Y_aj,k^T Y_aj,k with Y_aj the regressor's
+    acceleration part for a unit acceleration of joint j. Returns (5,).
+    """
+    p = sc.load_arm().params
+    theta = dynamics.base_parameters(p)
+    dt = 1.0 / sc.control_rate
+    q, v = 0.5 * (result.q[1:] + result.q[:-1]), 0.5 * (result.v[1:] + result.v[:-1])
+    Y = dynamics.base_regressor(p, q, v, np.diff(result.v, axis=0) / dt)
+    G = np.einsum("nij,nik->jk", Y, Y)
+    zero = np.zeros_like(q)
+    Y0 = dynamics.base_regressor(p, q, zero, zero)
+    N = np.zeros((5, 5))
+    for j in range(2):
+        Yj = dynamics.base_regressor(p, q, zero, np.eye(2)[j] + zero) - Y0
+        N += np.einsum("nij,nik->jk", Yj, Yj)
+    N *= 2.0 * sc.noise["v"] ** 2 / dt**2
+    return np.linalg.solve(G + N, G @ theta) / theta - 1.0
 
 
 # ------------------------------------------------------------------ figures

@@ -34,6 +34,29 @@ def _max_error(r: Result, start: float, stop: float = np.inf) -> float:
     return float(np.abs(r.tracking_error[inside]).max())
 
 
+def _errors_in_variables_bias(sc: Scenario, r: Result) -> np.ndarray:
+    """Relative bias of batch least squares theta from Y(q, q', a + e) theta = tau
+    with e white, variance sigma_a^2 = 2 sigma_v^2 / dt^2 per joint (the finite
+    difference of two noisy velocities): E[theta^] ~ (G + N)^-1 G theta with
+    G = sum Y^T Y (noise-free) and N = sigma_a^2 sum_j Y_aj^T Y_aj, Y_aj the
+    regressor's acceleration part for a unit acceleration of joint j."""
+    p = sc.load_arm().params
+    theta = dynamics.base_parameters(p)
+    dt = 1.0 / sc.control_rate
+    q, v = 0.5 * (r.q[1:] + r.q[:-1]), 0.5 * (r.v[1:] + r.v[:-1])
+    a = np.diff(r.v, axis=0) / dt
+    Y = dynamics.base_regressor(p, q, v, a)
+    G = np.einsum("nij,nik->jk", Y, Y)
+    zero = np.zeros_like(q)
+    Y0 = dynamics.base_regressor(p, q, zero, zero)
+    N = np.zeros((5, 5))
+    for j in range(2):
+        Yj = dynamics.base_regressor(p, q, zero, np.eye(2)[j] + zero) - Y0
+        N += np.einsum("nij,nik->jk", Yj, Yj)
+    N *= 2.0 * sc.noise["v"] ** 2 / dt**2
+    return np.linalg.solve(G + N, G @ theta) / theta - 1.0
+
+
 @pytest.mark.parametrize("name", ["payload", "muscle_failure", "noise"])
 def test_shipped_scenarios_load_and_say_what_they_claim(name):
     sc = Scenario.load(SCENARIOS / f"{name}.toml")
@@ -132,7 +155,8 @@ def test_noise_biases_identification_through_the_differenced_acceleration():
     within 1 s (docs/figures/experiment_noise.png), so the end of a 4 s run
     shows the bias (measured 0.34 at 4 s and at 10 s). Thresholds: tracking
     error after 1 s < 1e-3 rad; parameter error at the end > 0.1 with the
-    differenced acceleration but < 0.01 with the same noise and the exact
+    differenced acceleration, equal within 15 % to the errors-in-variables
+    bias predicted in closed form, but < 0.01 with the same noise and the exact
     acceleration; the noise actually applied is the file's (the recorded
     sliding variable, from the measured state, differs from the true one by
     n_v + Lambda n_q, std sqrt(sigma_v^2 + Lambda^2 sigma_q^2), within 5 %).
@@ -147,6 +171,16 @@ def test_noise_biases_identification_through_the_differenced_acceleration():
     s_true = (r.v - r.v_des) + lam * r.tracking_error
     expected = np.sqrt(sc.noise["v"] ** 2 + lam**2 * sc.noise["q"] ** 2)
     np.testing.assert_allclose((r.s - s_true).std(axis=0), expected, rtol=0.05)
+
+    # The bias is the errors-in-variables bias of least squares with noise of
+    # variance 2 sigma_v^2 / dt^2 on the acceleration column: predicted in
+    # closed form from the true states alone (J2 and g m2 c2 are nearly
+    # collinear on this trajectory, so the bias lands on them).
+    measured = r.estimates[-1] / r.true_values[-1] - 1.0
+    predicted = _errors_in_variables_bias(sc, r)
+    big = np.abs(predicted) > 0.05
+    assert big.sum() >= 2
+    np.testing.assert_allclose(measured[big], predicted[big], rtol=0.15)
 
     exact = simulate(sc.replace(measured_acceleration="exact"), progress=False)
     assert max(exact.summary()["parameter_error_per_estimate"]) < 0.01
