@@ -239,6 +239,20 @@ class PseudoInverseDistributor:
         t0 = time.perf_counter()
         n = self.k_c.shape[0]
         R, tau = _check_problem(R, tau, n)
+        forces = self._forces(R, tau)
+        n_inf = np.full(n, np.inf)
+        return Distribution(
+            forces=forces, R=R, tau=tau, lower=-n_inf, upper=n_inf, status="solved",
+            iterations=0, method="pinv", names=self.names, cost=float(forces @ forces),
+            solve_time=time.perf_counter() - t0,
+        )
+
+    def _forces(self, R: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """The forces of ``solve`` for already checked (n, 2) and (2,) float arrays.
+
+        A control loop's path: no input checks, no ``Distribution`` (a few
+        microseconds each, as much as the solve); same arithmetic.
+        """
         M = R.T @ R
         # Eigenvalues of the 2 x 2 R^T R in closed form: cond(R)^2 = l_max / l_min.
         half_tr = 0.5 * (M[0, 0] + M[1, 1])
@@ -253,13 +267,7 @@ class PseudoInverseDistributor:
             )
         b = tau - R.T @ self.k_c
         y = np.array([M[1, 1] * b[0] - M[0, 1] * b[1], M[0, 0] * b[1] - M[1, 0] * b[0]]) / det
-        forces = self.k_c + R @ y
-        n_inf = np.full(n, np.inf)
-        return Distribution(
-            forces=forces, R=R, tau=tau, lower=-n_inf, upper=n_inf, status="solved",
-            iterations=0, method="pinv", names=self.names, cost=float(forces @ forces),
-            solve_time=time.perf_counter() - t0,
-        )
+        return self.k_c + R @ y
 
 
 class _OSQPHandle:
@@ -483,17 +491,41 @@ class QPDistributor:
         """
         t0 = time.perf_counter()
         R, tau = _check_problem(R, tau, self.n)
+        forces, status, iters, ok = self._first_solve(R, tau)
+        return self._finish(R, tau, forces, status, iters, ok, t0)
+
+    def _forces(self, R: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """The forces of ``solve`` for already checked (n, 2) and (2,) float arrays.
+
+        A control loop's path: the common case (the warm-started solve verifies)
+        returns the forces without input checks or a ``Distribution``; anything
+        else continues through ``solve``'s own fallbacks, so the values and the
+        ``InfeasibleTorque`` raised are the same.
+        """
+        forces, status, iters, ok = self._first_solve(R, tau)
+        if ok:
+            return forces
+        return self._finish(R, tau, forces, status, iters, ok, time.perf_counter()).forces
+
+    def _first_solve(self, R, tau) -> tuple[np.ndarray | None, str, int, bool]:
+        """The reused solver's answer, clipped and verified: (forces, status, iterations, ok)."""
         if self.solver == "osqp":
             x, status, iters, ok = self._solve_osqp(R, tau)
         else:
             x, status, iters, ok = self._solve_qpsolvers(R, tau)
-        lower, upper = np.zeros(self.n), self._f_max.copy()
-        scale = self.tol * max(1.0, float(np.abs(tau).max()))
+        forces = None
         if ok:
             # Polishing lands on the bounds to ~1e-15; clip that dust so that a
             # disabled muscle is exactly 0. Anything larger shows in the residual check.
-            forces = np.minimum(np.maximum(x, lower), upper)
+            forces = np.minimum(np.maximum(x, 0.0), self._f_max)
+            scale = self.tol * max(1.0, float(np.abs(tau).max()))
             ok = bool((np.abs(tau - R.T @ forces) <= scale).all())
+        return forces, status, iters, ok
+
+    def _finish(self, R, tau, forces, status, iters, ok, t0) -> Distribution:
+        """``solve`` after the first attempt: fallbacks when it failed, then the result."""
+        lower, upper = np.zeros(self.n), self._f_max.copy()
+        scale = self.tol * max(1.0, float(np.abs(tau).max()))
         if not ok:
             # The solver reported infeasible, stalled, or returned an inexact point:
             # decide reachability independently with the least-violation problem.
@@ -574,9 +606,15 @@ class QPDistributor:
     def _solve_osqp(self, R, tau):
         if self._osqp is None:
             self._setup_osqp(R)
+            self._ax_buf = self._ax(R)
+            self._l_buf, self._u_buf = self._bounds(tau)
         else:
-            self._osqp.update(Ax=self._ax(R))
-        l, u = self._bounds(tau)
+            # Reused buffers instead of new arrays per call (OSQP copies the data).
+            self._ax_buf.reshape(self.n, 3)[:, :2] = R
+            self._osqp.update(Ax=self._ax_buf)
+        self._l_buf[:2] = self._u_buf[:2] = tau
+        self._u_buf[2:] = self._f_max
+        l, u = self._l_buf, self._u_buf
         self._osqp.update(l=l, u=u)
         x, y, status, iters, ok = self._osqp.solve()
         ok = ok and bool(np.isfinite(x).all())

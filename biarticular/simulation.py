@@ -399,13 +399,22 @@ class _Distributor:
             self.solver.disable(name)
 
     def forces(self, R: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, bool]:
+        """Applied forces (n,) for R (n, 2) and tau (2,) from the loop, and infeasibility."""
+        # The distributors' unchecked path; a non-finite torque (a diverging run)
+        # goes through the public, checking one, which reports it.
+        solve = self.solver._forces if math.isfinite(tau[0] + tau[1]) else self._checked
         try:
-            F = np.asarray(self.solver.solve(R, tau).forces, dtype=float)
+            F = solve(R, tau)
             infeasible = False
         except InfeasibleTorque as exc:
             F = np.asarray(exc.forces, dtype=float)
             infeasible = True
+        if self.alive.all():
+            return F, infeasible
         return np.where(self.alive, F, 0.0), infeasible
+
+    def _checked(self, R: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        return np.asarray(self.solver.solve(R, tau).forces, dtype=float)
 
 
 def simulate(scenario: Scenario, *, progress: bool = True) -> Result:

@@ -230,6 +230,51 @@ def test_activations_with_undefined_samples_match_per_sample_calls(muscles, rng)
     assert 0 < undefined < 60  # both kinds of samples were exercised
 
 
+def _torque_sequence(muscles, rng, n=300):
+    """Postures along a smooth path and torques, some far outside what the muscles reach."""
+    t = np.linspace(0.0, 3.0, n)
+    q = np.stack([0.6 + 0.5 * np.sin(2 * t), 0.9 + 0.6 * np.sin(3 * t)], axis=-1)
+    tau = np.stack([8 * np.sin(5 * t), 4 * np.cos(4 * t)], axis=-1) + rng.normal(size=(n, 2))
+    tau[::37] *= 200.0  # infeasible
+    return [muscles._moment_arms_one(qk) for qk in q], list(tau)
+
+
+def test_qp_fast_path_gives_the_forces_of_solve(muscles, rng):
+    """Two distributors fed the same sequence (warm starts included), one through the
+    public solve, one through the loop's path: same forces, same infeasible steps."""
+    from biarticular.distribution import QPDistributor
+    from biarticular.errors import InfeasibleTorque
+
+    public = QPDistributor(muscles.f_max, names=muscles.names)
+    fast = QPDistributor(muscles.f_max, names=muscles.names)
+    infeasible = 0
+    for k, (R, tau) in enumerate(zip(*_torque_sequence(muscles, rng), strict=True)):
+        if k == 150:
+            public.disable("biarticular_flexor")
+            fast.disable("biarticular_flexor")
+        try:
+            want = public.solve(R, tau).check().forces
+        except InfeasibleTorque as exc:
+            infeasible += 1
+            with pytest.raises(InfeasibleTorque) as got:
+                fast._forces(R, tau)
+            np.testing.assert_array_equal(got.value.forces, exc.forces)
+            np.testing.assert_array_equal(got.value.shortfall, exc.shortfall)
+            continue
+        np.testing.assert_array_equal(fast._forces(R, tau), want)
+    assert infeasible >= 5
+
+
+def test_pinv_fast_path_gives_the_forces_of_solve(muscles, rng):
+    from biarticular.distribution import PseudoInverseDistributor
+
+    pinv = PseudoInverseDistributor()
+    for R, tau in zip(*_torque_sequence(muscles, rng), strict=True):
+        np.testing.assert_array_equal(pinv._forces(R, tau), pinv.solve(R, tau).check().forces)
+    with pytest.raises(ValueError, match="rank 1"):
+        pinv._forces(np.outer(np.ones(6), [1.0, 2.0]), np.ones(2))
+
+
 def test_undefined_activation_mask_matches_what_the_public_function_refuses(rng):
     """Each of the three reasons (too short, no active force, disabled but pulled)."""
     from biarticular import hill
