@@ -145,11 +145,18 @@ class PaperAdaptation:
 
     def feedforward(self, q, v, v_r, a_r) -> np.ndarray:
         """H^ q_r'' + C^ q_r' + G^ = S(q_r', q_r'') P^ (N m), eq. (11)."""
-        return paper_row(v_r, a_r) @ self.estimate
+        return self._regressor(q, v, v_r, a_r) @ self.estimate
+
+    def _regressor(self, q, v, v_r, a_r) -> np.ndarray:
+        """Y_r = S(q_r', q_r'') (2, 10): shared by ``feedforward`` and ``update``."""
+        return paper_row(v_r, a_r)
 
     def update(self, dt: float, q, v, v_r, a_r, s, sample: PredictionSample | None) -> None:
         """P^ += dt (-Gamma^-1 Y_r^T s - 2 Xi S^T (S P^ - tau)), eq. (18)."""
-        Y_r = paper_row(v_r, a_r)
+        self._update(dt, self._regressor(q, v, v_r, a_r), s, sample)
+
+    def _update(self, dt: float, Y_r: np.ndarray, s, sample: PredictionSample | None) -> None:
+        """``update`` given Y_r = ``_regressor(q, v, v_r, a_r)`` (a loop computes it once)."""
         rate = -self.gamma * (Y_r.T @ s)
         if sample is not None:
             S = paper_row(sample.v, sample.a)
@@ -211,16 +218,26 @@ class BaseAdaptation:
         self._project()
 
     def _project(self) -> None:
-        if self.lower is not None or self.upper is not None:
-            self.estimate = np.clip(self.estimate, self.lower, self.upper)
+        # np.minimum / np.maximum: the values of np.clip without its Python-level overhead.
+        if self.lower is not None:
+            self.estimate = np.maximum(self.estimate, self.lower)
+        if self.upper is not None:
+            self.estimate = np.minimum(self.estimate, self.upper)
 
     def feedforward(self, q, v, v_r, a_r) -> np.ndarray:
         """Y_r(q, q', q_r', q_r'') theta^ (N m)."""
-        return slotine_li_row(self.params, q, v, v_r, a_r) @ self.estimate
+        return self._regressor(q, v, v_r, a_r) @ self.estimate
+
+    def _regressor(self, q, v, v_r, a_r) -> np.ndarray:
+        """Y_r(q, q', q_r', q_r'') (2, 5): shared by ``feedforward`` and ``update``."""
+        return slotine_li_row(self.params, q, v, v_r, a_r)
 
     def update(self, dt: float, q, v, v_r, a_r, s, sample: PredictionSample | None) -> None:
         """One control period of the composite law (module docstring)."""
-        Y_r = slotine_li_row(self.params, q, v, v_r, a_r)
+        self._update(dt, self._regressor(q, v, v_r, a_r), s, sample)
+
+    def _update(self, dt: float, Y_r: np.ndarray, s, sample: PredictionSample | None) -> None:
+        """``update`` given Y_r = ``_regressor(q, v, v_r, a_r)`` (a loop computes it once)."""
         theta = self.estimate - dt * (self.gain @ (Y_r.T @ s))
         if sample is not None and self.xi > 0.0:
             Y = slotine_li_row(self.params, sample.q, sample.v, sample.v, sample.a)
@@ -231,7 +248,7 @@ class BaseAdaptation:
                 # whatever |Y|^2 dt (unlike the explicit gradient step).
                 w = 2.0 * self.xi * dt
                 PYt = self.gain @ Y.T
-                k_gain = PYt @ _inv2(np.eye(2) / w + Y @ PYt)
+                k_gain = PYt @ _inv2(Y @ PYt, 1.0 / w)
                 theta = theta + k_gain @ err
                 P = self.gain - k_gain @ PYt.T
                 P = 0.5 * (P + P.T)
@@ -265,19 +282,31 @@ class NoAdaptation:
 
     def feedforward(self, q, v, v_r, a_r) -> np.ndarray:
         """Y_r(q, q', q_r', q_r'') theta^ (N m)."""
-        return slotine_li_row(self.params, q, v, v_r, a_r) @ self.estimate
+        return self._regressor(q, v, v_r, a_r) @ self.estimate
+
+    def _regressor(self, q, v, v_r, a_r) -> np.ndarray:
+        """Y_r(q, q', q_r', q_r'') (2, 5)."""
+        return slotine_li_row(self.params, q, v, v_r, a_r)
 
     def update(self, dt: float, q, v, v_r, a_r, s, sample: PredictionSample | None) -> None:
         """Nothing: the estimates stay fixed."""
+
+    def _update(self, dt: float, Y_r: np.ndarray, s, sample: PredictionSample | None) -> None:
+        """Nothing (see ``update``)."""
 
     def true_values(self, p: ArmParams, q, v) -> np.ndarray:
         """The constant base parameters theta (5,) of the true arm ``p``."""
         return dynamics.base_parameters(p)
 
 
-def _inv2(M: np.ndarray) -> np.ndarray:
-    """Inverse of a 2 x 2 matrix (symmetric positive definite here)."""
-    a, b, c, d = M[0, 0], M[0, 1], M[1, 0], M[1, 1]
+def _inv2(M: np.ndarray, shift: float = 0.0) -> np.ndarray:
+    """Inverse of the 2 x 2 matrix M + shift I (symmetric positive definite here).
+
+    The shift is added to the diagonal in floats: the values of
+    ``M + shift * np.eye(2)`` without building the identity.
+    """
+    (a, b), (c, d) = M.tolist()
+    a, d = shift + a, shift + d
     return np.array([[d, -b], [-c, a]]) / (a * d - b * c)
 
 

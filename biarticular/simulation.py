@@ -520,9 +520,10 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
             # 3. control law with the current estimates, then adaptation
             q_d, v_d, a_d = _desired_one(traj, t)
             sv = ctrl._sliding_one(q_m.tolist(), v_m.tolist(), q_d, v_d, a_d)
-            tau_cmd = ctrl._torque_one(law.feedforward(q_m, v_m, sv.v_r, sv.a_r), sv.s)
+            Y_r = law._regressor(q_m, v_m, sv.v_r, sv.a_r)  # once for law.feedforward and .update
+            tau_cmd = ctrl._torque_one(Y_r @ law.estimate, sv.s)
             out["estimates"][k] = law.estimate
-            law.update(dt, q_m, v_m, sv.v_r, sv.a_r, sv.s, sample)
+            law._update(dt, Y_r, sv.s, sample)
 
             # 4. distribution
             if use_muscles:

@@ -230,6 +230,66 @@ def test_activations_with_undefined_samples_match_per_sample_calls(muscles, rng)
     assert 0 < undefined < 60  # both kinds of samples were exercised
 
 
+def _composite_law_reference(theta, P, dt, Y_r, s, Y, tau, xi, rls, forgetting, trace0, lo, hi):
+    """The base law's step written out with numpy (np.linalg.inv, np.eye, np.clip)."""
+    theta_new = theta - dt * (P @ (Y_r.T @ s))
+    err = tau - Y @ theta
+    if rls:
+        w = 2.0 * xi * dt
+        K = P @ Y.T @ np.linalg.inv(np.eye(2) / w + Y @ P @ Y.T)
+        theta_new = theta_new + K @ err
+        P = P - K @ (P @ Y.T).T
+        P = 0.5 * (P + P.T)
+        if forgetting < 1.0 and np.trace(P) < trace0:
+            P = P / forgetting
+    else:
+        theta_new = theta_new + dt * 2.0 * xi * (P @ (Y.T @ err))
+    return np.clip(theta_new, lo, hi), P
+
+
+@pytest.mark.parametrize("rls", [True, False])
+def test_base_law_update_matches_a_numpy_transcription(arm, rng, rls):
+    from biarticular import dynamics
+    from biarticular.adaptation import BaseAdaptation, PredictionSample
+
+    p = arm.params
+    theta0 = dynamics.base_parameters(p)
+    law = BaseAdaptation(p, 0.8 * theta0, gamma=np.full(5, 10.0), xi=100.0, rls=rls,
+                         forgetting=0.99, lower=0.0 * theta0, upper=1.1 * theta0)
+    dt, clipped = 1e-3, False
+    for _ in range(300):
+        q, v, v_r, a_r, a = rng.normal(size=(5, 2)) * [[1.0], [2.0], [2.0], [20.0], [20.0]]
+        s, tau = rng.normal(size=2) * 0.1, rng.normal(size=2) * 5.0
+        Y_r = dynamics.slotine_li_regressor(p, q, v, v_r, a_r)
+        Y = dynamics.base_regressor(p, q, v, a)
+        theta, P = law.estimate.copy(), law.gain.copy()  # one step from the same state
+        law.update(dt, q, v, v_r, a_r, s, PredictionSample(q, v, a, tau))
+        theta, P = _composite_law_reference(theta, P, dt, Y_r, s, Y, tau, law.xi, rls, 0.99,
+                                            float(np.sum(law.gamma)), law.lower, law.upper)
+        np.testing.assert_allclose(law.estimate, theta, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(law.gain, P, rtol=0, atol=1e-12 * np.abs(P).max())
+        clipped |= bool(np.any(theta == law.upper) or np.any(theta == law.lower))
+    assert clipped  # the projection was exercised
+
+
+def test_paper_law_split_update_is_the_public_update(arm, rng):
+    """``_regressor`` + ``_update`` (the loop's path) == ``update``, bit for bit."""
+    from biarticular import dynamics
+    from biarticular.adaptation import PaperAdaptation, PredictionSample
+
+    est = dynamics.matrix_entries(arm.params, np.zeros(2), np.zeros(2))
+    a, b = PaperAdaptation(arm.params, est), PaperAdaptation(arm.params, est)
+    for _ in range(100):
+        q, v, v_r, a_r, acc = rng.normal(size=(5, 2))
+        s, tau = rng.normal(size=2), rng.normal(size=2)
+        sample = PredictionSample(q, v, acc, tau)
+        np.testing.assert_array_equal(a._regressor(q, v, v_r, a_r),
+                                      dynamics.paper_regressor(v_r, a_r))
+        a.update(1e-3, q, v, v_r, a_r, s, sample)
+        b._update(1e-3, b._regressor(q, v, v_r, a_r), s, sample)
+        np.testing.assert_array_equal(a.estimate, b.estimate)
+
+
 def _torque_sequence(muscles, rng, n=300):
     """Postures along a smooth path and torques, some far outside what the muscles reach."""
     t = np.linspace(0.0, 3.0, n)
