@@ -395,3 +395,22 @@ def test_real_muscle_set_along_the_bend_stretch_trajectory(arm):
         d = qp.solve(R[k], tau[k]).check()
         np.testing.assert_allclose(d.forces, daqp_forces(R[k], tau[k], muscles.f_max),
                                    atol=1e-6 * muscles.f_max.max())
+
+
+@pytest.mark.parametrize("solver", ["osqp", *sorted(set(qpsolvers.available_solvers) - {"osqp"})])
+def test_paper_preset_at_rest_is_rejected_clearly_by_both_methods(arm, solver):
+    """Issue 3 item 5: the paper's geometry at q = 0 has R = 0 (all points on one line)."""
+    muscles = biarticular.load_muscles(arm, "paper")
+    R = muscles.moment_arms(np.zeros(2))
+    assert np.linalg.matrix_rank(R) == 0  # numpy's SVD, not the library's rank test
+    tau = np.array([5.0, -1.0])
+    with pytest.raises(ValueError, match=r"pinv: R has rank 0 < 2 at this posture"):
+        PseudoInverseDistributor().solve(R, tau)
+    qp = QPDistributor(muscles.f_max, solver=solver, names=muscles.names)
+    with pytest.raises(InfeasibleTorque, match=r"R has rank 0 < 2 at this posture") as err:
+        qp.solve(R, tau)
+    # With R = 0 no force produces any torque, so the shortfall is the whole torque.
+    np.testing.assert_allclose(err.value.shortfall, tau, atol=1e-12)
+    assert np.all(err.value.forces >= 0) and np.all(err.value.forces <= muscles.f_max)
+    # Zero torque is the one torque R = 0 can produce; least effort is then F = 0.
+    np.testing.assert_allclose(qp.solve(R, np.zeros(2)).check().forces, 0.0, atol=1e-9)
