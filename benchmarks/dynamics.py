@@ -31,6 +31,20 @@ def median_time(fn, number: int, repeat: int) -> float:
     return statistics.median(t / number for t in timeit.repeat(fn, number=number, repeat=repeat))
 
 
+def paired(ours, theirs, number: int, repeat: int) -> tuple[float, float, float]:
+    """Median times of ``ours`` and ``theirs`` and the median of their ratio.
+
+    The two are timed alternately, run after run, so that a load change on a
+    shared machine hits both alike; the ratio is taken per run.
+    """
+    t_ours, t_theirs = [], []
+    for _ in range(repeat):
+        t_ours.append(timeit.timeit(ours, number=number) / number)
+        t_theirs.append(timeit.timeit(theirs, number=number) / number)
+    ratio = statistics.median(b / a for a, b in zip(t_ours, t_theirs, strict=True))
+    return statistics.median(t_ours), statistics.median(t_theirs), ratio
+
+
 def per_call(arm, repeat: int) -> list[tuple[str, float, float]]:
     p, model, data = arm.params, arm.model, arm.data
     rng = np.random.default_rng(0)
@@ -69,12 +83,7 @@ def per_call(arm, repeat: int) -> list[tuple[str, float, float]]:
             lambda: pin.rnea(model, data, q, v, a),
         ),
     ]
-    rows = []
-    for name, ours, theirs in pairs:
-        t_ours = median_time(ours, 2000, repeat)
-        t_pin = median_time(theirs, 2000, repeat)
-        rows.append((name, t_ours, t_pin))
-    return rows
+    return [(name, *paired(ours, theirs, 2000, repeat)) for name, ours, theirs in pairs]
 
 
 def batched(arm, n: int, repeat: int) -> list[tuple[str, float, float]]:
@@ -100,42 +109,28 @@ def batched(arm, n: int, repeat: int) -> list[tuple[str, float, float]]:
     ref = rnea_loop()
     assert np.max(np.abs(dyn.inverse_dynamics(p, q, v, a) - ref)) < 1e-10
 
-    t_rnea = median_time(rnea_loop, 1, repeat)
-    t_reg = median_time(regressor_loop, 1, repeat)
-    rows = [
-        (
-            "inverse_dynamics",
-            median_time(lambda: dyn.inverse_dynamics(p, q, v, a), 1, repeat),
-            t_rnea,
-        ),
-        (
-            "base_regressor @ theta",
-            median_time(lambda: dyn.base_regressor(p, q, v, a) @ theta, 1, repeat),
-            t_rnea,
-        ),
-        (
-            "slotine_li_regressor",
-            median_time(lambda: dyn.slotine_li_regressor(p, q, v, v, a), 1, repeat),
-            t_rnea,
-        ),
+    pairs = [
+        ("inverse_dynamics", lambda: dyn.inverse_dynamics(p, q, v, a), rnea_loop),
+        ("base_regressor @ theta", lambda: dyn.base_regressor(p, q, v, a) @ theta, rnea_loop),
+        ("slotine_li_regressor", lambda: dyn.slotine_li_regressor(p, q, v, v, a), rnea_loop),
         (
             "paper_regressor @ matrix_entries",
-            median_time(
-                lambda: np.einsum(
-                    "...ij,...j->...i", dyn.paper_regressor(v, a), dyn.matrix_entries(p, q, v)
-                ),
-                1,
-                repeat,
+            lambda: np.einsum(
+                "...ij,...j->...i", dyn.paper_regressor(v, a), dyn.matrix_entries(p, q, v)
             ),
-            t_rnea,
+            rnea_loop,
         ),
         (
             "base_regressor vs computeJointTorqueRegressor loop",
-            median_time(lambda: dyn.base_regressor(p, q, v, a), 1, repeat),
-            t_reg,
+            lambda: dyn.base_regressor(p, q, v, a),
+            regressor_loop,
         ),
     ]
-    return [(name, t / n, ref_t / n) for name, t, ref_t in rows]
+    rows = []
+    for name, ours, theirs in pairs:
+        t_ours, t_theirs, ratio = paired(ours, theirs, 1, repeat)
+        rows.append((name, t_ours / n, t_theirs / n, ratio))
+    return rows
 
 
 def main() -> None:
@@ -147,13 +142,13 @@ def main() -> None:
 
     print("Per call, one state (median of runs of 2000 calls)")
     print(f"{'quantity (ours | Pinocchio)':<58} {'ours us':>9} {'pin us':>9} {'pin/ours':>9}")
-    for name, ours, theirs in per_call(arm, args.repeat):
-        print(f"{name:<58} {ours * 1e6:9.2f} {theirs * 1e6:9.2f} {theirs / ours:9.2f}")
+    for name, ours, theirs, ratio in per_call(arm, args.repeat):
+        print(f"{name:<58} {ours * 1e6:9.2f} {theirs * 1e6:9.2f} {ratio:9.2f}")
 
     print(f"\nBatched, N = {args.n:,} states, per state (median of {args.repeat} runs)")
     print(f"{'closed form (one call)':<58} {'ours us':>9} {'loop us':>9} {'speed-up':>9}")
-    for name, ours, theirs in batched(arm, args.n, args.repeat):
-        print(f"{name:<58} {ours * 1e6:9.3f} {theirs * 1e6:9.3f} {theirs / ours:9.1f}")
+    for name, ours, theirs, ratio in batched(arm, args.n, args.repeat):
+        print(f"{name:<58} {ours * 1e6:9.3f} {theirs * 1e6:9.3f} {ratio:9.1f}")
 
 
 if __name__ == "__main__":
