@@ -229,18 +229,20 @@ def noise_experiment(quick: bool, out: Path) -> dict[tuple[str, float], Run]:
                 measured_acceleration=acc,
                 noise={"q": level, "v": VELOCITY_RATIO * level}))
     rows = []
-    for (_acc, level), r in runs.items():
+    for (acc, level), r in runs.items():
         s = r.result.summary()
+        eiv = (np.abs(errors_in_variables_bias(r.result.scenario, r.result)).max()
+               if acc == "difference" else "-")
         rows.append([
             r.label, level, VELOCITY_RATIO * level, s["max_tracking_error"],
-            s["rms_tracking_error"], max(s["parameter_error_per_estimate"]),
+            s["rms_tracking_error"], max(s["parameter_error_per_estimate"]), eiv,
             s["infeasible_steps"], r.seconds,
         ])
     print_table(
         f"(c) measurement noise, sigma_v = {VELOCITY_RATIO:g} sigma_q "
         f"(QP, {sc.control_rate:g} Hz, {sc.duration:g} s, errors after 1 s)",
         ["run", "sigma_q rad", "sigma_v rad/s", "max|e|", "rms|e|", "theta err end",
-         "infeas.", "wall s"],
+         "EIV predicted", "infeas.", "wall s"],
         rows,
     )
     level = sc.noise["q"]
@@ -353,6 +355,13 @@ def _plot_noise(runs: dict[tuple[str, float], Run], path: Path) -> None:
                          label=f"rms, {acc}")
         axes[1].semilogy(x, [max(d["parameter_error_per_estimate"]) for d in summ],
                          marker=marker, label=f"{acc} acceleration")
+    predicted = [
+        np.abs(errors_in_variables_bias(runs["difference", s].result.scenario,
+                                        runs["difference", s].result)).max()
+        for s in NOISE_LEVELS
+    ]
+    axes[1].semilogy(x[1:], predicted[1:], "k:", marker="x",
+                     label="difference, errors-in-variables prediction")
     for ax in axes[:2]:
         ax.set_xticks(x, ticks)
         ax.set_xlabel(r"$\sigma_q$ (rad), $\sigma_v$ = 10 $\sigma_q$ (rad/s)")

@@ -151,9 +151,9 @@ def test_biarticular_flexor_failure_qp_keeps_tracking_pinv_loses_its_share():
 def test_noise_biases_identification_through_the_differenced_acceleration():
     """(c) sigma_q = 1e-4 rad, sigma_v = 1e-3 rad/s, difference acceleration.
 
-    Shortened to 4 s (from 10): the estimates settle on their biased values
-    within 1 s (docs/figures/experiment_noise.png), so the end of a 4 s run
-    shows the bias (measured 0.34 at 4 s and at 10 s). Thresholds: tracking
+    Shortened to 4 s (from 10): the bias builds up within the first second
+    (docs/figures/experiment_noise.png) and then only creeps (measured 0.34 at
+    4 s, 0.37 at 10 s), so a 4 s run shows it. Thresholds: tracking
     error after 1 s < 1e-3 rad; parameter error at the end > 0.1 with the
     differenced acceleration, equal within 15 % to the errors-in-variables
     bias predicted in closed form, but < 0.01 with the same noise and the exact
