@@ -466,11 +466,10 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
     sd_q, sd_v = scenario.noise["q"], scenario.noise["v"]
 
     k_est = law.estimate.shape[0]
-    out = {
-        "q": np.empty((n, 2)), "v": np.empty((n, 2)), "q_des": np.empty((n, 2)),
-        "v_des": np.empty((n, 2)), "s": np.empty((n, 2)), "tau_cmd": np.empty((n, 2)),
-        "tau": np.empty((n, 2)), "forces": np.zeros((n, n_m)), "estimates": np.empty((n, k_est)),
-    }  # fmt: skip
+    out = {"forces": np.zeros((n, n_m)), "estimates": np.empty((n, k_est))}
+    # The joint-vector records, one tuple of floats per step, made arrays after
+    # the run: cheaper than seven (2,) row assignments per step.
+    joint_rows: list[tuple[float, ...]] = []
     infeasible = np.zeros(n, dtype=bool)
     limit_violation = np.zeros(n, dtype=bool)
     (qmin1, qmin2), (qmax1, qmax2) = arm.q_min.tolist(), arm.q_max.tolist()
@@ -533,12 +532,13 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
             else:
                 tau_applied = tau_cmd
 
-            out["q"][k], out["v"][k] = q, v
-            out["q_des"][k], out["v_des"][k] = q_d, v_d
-            out["s"][k], out["tau_cmd"][k], out["tau"][k] = sv.s, tau_cmd, tau_applied
+            q1, q2 = q.tolist()
+            joint_rows.append((
+                q1, q2, *v.tolist(), *q_d, *v_d, *sv.s.tolist(), *tau_cmd.tolist(),
+                *tau_applied.tolist(),
+            ))  # fmt: skip
             if use_muscles:
                 out["forces"][k] = F
-            q1, q2 = q.tolist()
             limit_violation[k] = q1 < qmin1 or q2 < qmin2 or q1 > qmax1 or q2 > qmax2
             _check_divergence(t, q, v, law.estimate, tau_cmd, law.labels)
 
@@ -552,6 +552,10 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
                 bar.update(step_report)
     finally:
         bar.close()
+
+    rows = np.array(joint_rows).reshape(n, 7, 2)
+    for i, name in enumerate(("q", "v", "q_des", "v_des", "s", "tau_cmd", "tau")):
+        out[name] = rows[:, i].copy()
 
     # What the estimates estimate, for the true (loaded) arm: one batched call
     # per payload segment instead of one per step (the paper's P depends on q, q').
@@ -582,9 +586,11 @@ def _check_divergence(t, q, v, estimate, tau, labels) -> None:
     worst = max(
         abs(v[0]), abs(v[1]), abs(q[0]) / MAX_ANGLE * MAX_SPEED, abs(q[1]) / MAX_ANGLE * MAX_SPEED
     )
+    est = estimate.tolist()
     if (
         worst < MAX_SPEED
-        and float(np.abs(estimate).max()) < MAX_ESTIMATE
+        and max(map(abs, est)) < MAX_ESTIMATE
+        and math.isfinite(sum(est))  # a NaN anywhere (max may skip it)
         and math.isfinite(tau[0] + tau[1])
     ):
         return  # the common case, cheaply (NaN fails every comparison above)

@@ -230,6 +230,22 @@ def test_activations_with_undefined_samples_match_per_sample_calls(muscles, rng)
     assert 0 < undefined < 60  # both kinds of samples were exercised
 
 
+@pytest.mark.parametrize(
+    ("estimate", "match"),
+    [([1.0, np.nan, 2.0], "estimate H12"), ([1.0, 2.0, -2e6], "estimate H21"),
+     ([np.inf, 1.0, 1.0], "estimate H11")],
+)
+def test_divergence_check_sees_any_bad_estimate(estimate, match):
+    """The cheap common-case test must not let a NaN or a huge estimate through."""
+    from biarticular.adaptation import PAPER_LABELS
+    from biarticular.simulation import _check_divergence
+
+    with pytest.raises(SimulationDiverged, match=match):
+        _check_divergence(0.5, np.zeros(2), np.zeros(2), np.array(estimate), np.zeros(2),
+                          PAPER_LABELS)
+    _check_divergence(0.5, np.zeros(2), np.zeros(2), np.ones(3), np.zeros(2), PAPER_LABELS)
+
+
 def _composite_law_reference(theta, P, dt, Y_r, s, Y, tau, xi, rls, forgetting, trace0, lo, hi):
     """The base law's step written out with numpy (np.linalg.inv, np.eye, np.clip)."""
     theta_new = theta - dt * (P @ (Y_r.T @ s))
