@@ -210,6 +210,8 @@ def load_arm(urdf: str | Path | None = None, *, gravity: bool = True) -> Arm:
             chain that is not serial, non-parallel axes, a centre of mass off
             the link line.
     """
+    if urdf is not None and not isinstance(urdf, (str, Path)):
+        raise TypeError(f"urdf must be a path (str or pathlib.Path) or None, got {urdf!r}")
     path = Path(urdf) if urdf is not None else default_urdf()
     if not path.is_file():
         raise ModelError(f"{path}: no such URDF file")
@@ -291,8 +293,9 @@ def load_arm(urdf: str | Path | None = None, *, gravity: bool = True) -> Arm:
         if inertia.mass > 0 and off > GEOMETRY_TOL * scale:
             raise ModelError(
                 f"{path}: the centre of mass of the link moved by joint {model.names[jid]!r} "
-                f"is {off:.3g} m off the link line (the line through the joints at q = 0); "
-                "the closed-form dynamics need it on the line"
+                f"is {off:.3g} m off the link line (the line through the joints at q = 0, "
+                "continued past the elbow for the second link: a forearm bent at q = 0 is not "
+                "supported); the closed-form dynamics need it on the line"
             )
         return along
 

@@ -183,8 +183,10 @@ def verify(arm: Arm, n: int = 1000, seed: int = 0) -> VerificationReport:
         a ``VerificationReport``; ``report.ok`` is False if a row that must
         hold fails.
     """
-    if n < 1:
-        raise ValueError(f"n must be a positive number of states, got {n}")
+    if not isinstance(arm, Arm):
+        raise TypeError(f"verify needs an Arm (biarticular.load_arm()), got {type(arm).__name__}")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"n must be a positive whole number of states, got {n!r}")
     p, model, data = arm.params, arm.model, arm.data
     s = sample_states(arm, n, seed)
     q, v, a, vr, ar = s["q"], s["v"], s["a"], s["v_r"], s["a_r"]

@@ -379,8 +379,6 @@ def test_bad_options_are_named():
 
 
 def test_real_muscle_set_along_the_bend_stretch_trajectory(arm):
-    if not hasattr(biarticular, "load_muscles"):
-        pytest.skip("biarticular.load_muscles not available yet")
     muscles = biarticular.load_muscles(arm)
     from biarticular.dynamics import inverse_dynamics
 

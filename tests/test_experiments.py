@@ -193,7 +193,6 @@ def test_cli_simulate_writes_a_result_that_loads(tmp_path):
     ``Result.load`` carrying the file's scenario, its printed JSON summary is
     the loaded result's, and its first 0.5 s equal an in-process run of the
     same seeded scenario."""
-    pytest.importorskip("biarticular.reproduce")
     path = SCENARIOS / "noise.toml"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(
         [str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])}

@@ -247,8 +247,6 @@ def test_curves_reject_nan():
 def test_real_muscle_set_round_trip(arm):
     import biarticular
 
-    if not hasattr(biarticular, "load_muscles"):
-        pytest.skip("biarticular.load_muscles not available yet")
     muscles = biarticular.load_muscles(arm)
     rng = np.random.default_rng(7)
     q = rng.uniform(arm.q_min, arm.q_max, (50, 2))

@@ -165,6 +165,11 @@ def test_antiparallel_elbow_axis_and_tilted_plane_verify(tmp_path):
     assert report.ok, report.table()
 
 
+def test_urdf_argument_of_the_wrong_type():
+    with pytest.raises(TypeError, match="urdf must be a path"):
+        load_arm(3)
+
+
 def test_missing_file(tmp_path):
     with pytest.raises(ModelError, match=r"nope\.urdf: no such URDF file"):
         load_arm(tmp_path / "nope.urdf")
@@ -257,10 +262,13 @@ def test_installed_package_finds_its_urdf_from_another_directory(tmp_path):
         pytest.skip("biarticular is not installed (run `pip install .`)")
     code = (
         "import biarticular; a = biarticular.load_arm(); print(a.urdf_path); "
-        "print(biarticular.__file__)"
+        "print(biarticular.__file__); "
+        "print(len(biarticular.load_muscles(a, 'paper').names), "
+        "len(biarticular.load_muscles(a).names))"
     )
     out = subprocess.run(
         [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, check=True
     ).stdout.split()
     assert out[0].endswith("arm.urdf")
     assert str(dist.locate_file("")) in out[1]  # imported from site-packages, not the checkout
+    assert out[2:] == ["6", "6"]  # both muscle data files are shipped too

@@ -42,9 +42,13 @@ def test_report_with_a_failing_row_is_not_ok():
         bad["G"]
 
 
-def test_verify_rejects_bad_n(arm):
+def test_verify_rejects_bad_arguments(arm):
     with pytest.raises(ValueError, match="n must be a positive"):
         biarticular.verify(arm, n=0)
+    with pytest.raises(ValueError, match="n must be a positive whole number of states, got '5'"):
+        biarticular.verify(arm, n="5")
+    with pytest.raises(TypeError, match="verify needs an Arm"):
+        biarticular.verify(arm.params)
 
 
 def test_cli_table(capsys):

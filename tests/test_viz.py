@@ -21,11 +21,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+import biarticular.viz as viz
 from biarticular.muscles import load_muscles
 from biarticular.scenario import Scenario
 from biarticular.simulation import simulate
-
-viz = pytest.importorskip("biarticular.viz")
 
 REPO = Path(__file__).resolve().parent.parent
 WINDOW = (800, 600)
