@@ -5,8 +5,8 @@ fixed-step RK4 (``substeps`` steps per control period). The muscle forces F are
 held constant over a control period (zero-order hold) and the moment arms are
 sampled at the control instant, so the joint torque tau = R(q_k)^T F_k is held
 too. (Re-evaluating R at each RK4 stage changes tau by O(dt |q'| |dR/dq|) and
-would cost four single-state ``MuscleSet.moment_arms`` calls per period, about
-1.6 ms each today.) With ``distribution="none"`` the commanded torque is
+would cost four single-state moment-arm evaluations per period, ~45 us each,
+as much as the rest of a period.) With ``distribution="none"`` the commanded torque is
 applied directly (ideal joint actuators).
 
 Per control period k at t_k = k dt (dt = 1 / control_rate):
