@@ -28,6 +28,7 @@ Per control period k at t_k = k dt (dt = 1 / control_rate):
 
 from __future__ import annotations
 
+import array
 import math
 import sys
 from dataclasses import dataclass, field
@@ -467,9 +468,9 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
 
     k_est = law.estimate.shape[0]
     out = {"forces": np.zeros((n, n_m)), "estimates": np.empty((n, k_est))}
-    # The joint-vector records, one tuple of floats per step, made arrays after
-    # the run: cheaper than seven (2,) row assignments per step.
-    joint_rows: list[tuple[float, ...]] = []
+    # The joint-vector records, 14 raw doubles per step made arrays after the
+    # run: cheaper than seven (2,) row assignments per step, and compact.
+    joint_rows = array.array("d")
     infeasible = np.zeros(n, dtype=bool)
     limit_violation = np.zeros(n, dtype=bool)
     (qmin1, qmin2), (qmax1, qmax2) = arm.q_min.tolist(), arm.q_max.tolist()
@@ -533,7 +534,7 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
                 tau_applied = tau_cmd
 
             q1, q2 = q.tolist()
-            joint_rows.append((
+            joint_rows.extend((
                 q1, q2, *v.tolist(), *q_d, *v_d, *sv.s.tolist(), *tau_cmd.tolist(),
                 *tau_applied.tolist(),
             ))  # fmt: skip
@@ -553,7 +554,7 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
     finally:
         bar.close()
 
-    rows = np.array(joint_rows).reshape(n, 7, 2)
+    rows = np.frombuffer(joint_rows, dtype=float).reshape(n, 7, 2)
     for i, name in enumerate(("q", "v", "q_des", "v_des", "s", "tau_cmd", "tau")):
         out[name] = rows[:, i].copy()
 
