@@ -220,57 +220,93 @@ class MuscleSet:
         self._py_segs = list(
             zip(ia, ib, joint, map(float, radius), map(float, sense), owner, strict=True)
         )
+        self._py_elbow0 = (float(self._elbow0[0]), float(self._elbow0[1]))
+        # Torso points never move: their (position, zero derivatives) tuples, and
+        # the moving points by body, so that a posture only recomputes the latter.
+        self._py_static = [
+            (x, y, 0.0, 0.0, 0.0, 0.0) if b == 0 else None for b, x, y in self._py_points
+        ]
+        self._py_moving = [
+            [(i, x, y) for i, (b, x, y) in enumerate(self._py_points) if b == body]
+            for body in (1, 2)
+        ]
+        # A shoulder wrap whose first point is on the torso: the distance, angle and
+        # tangent angle of that point about the (fixed) shoulder are constants;
+        # computed once here with the very operations _evaluate_one would use.
+        self._py_fixed_start = []
+        for a, _b, j, r, _sense, _owner in self._py_segs:
+            fixed = None
+            if j == 0 and self._py_points[a][0] == 0:
+                px, py = self._py_points[a][1] - 0.0, self._py_points[a][2] - 0.0
+                rp = math.hypot(px, py)
+                fixed = (rp, math.atan2(py, px), math.acos(min(1.0, r / rp)))
+            self._py_fixed_start.append(fixed)
 
     def _evaluate_one(self, q1: float, q2: float) -> tuple[np.ndarray, np.ndarray]:
-        """``_evaluate`` for one posture in plain floats: same formulas, ~6x faster.
+        """``_evaluate`` for one posture in plain floats: same formulas, ~8x faster.
 
         numpy's per-call overhead dominates at one posture; the batched path is
-        the reference (the tests compare the two).
+        the reference (the tests compare the two). Work skipped because its
+        result is known: torso points and their constants about the shoulder
+        (``_flatten``), and the straight-line direction of a segment that wraps.
         """
+        cos, sin, hypot, atan2, acos, sqrt = (
+            math.cos, math.sin, math.hypot, math.atan2, math.acos, math.sqrt
+        )
         es = self._elbow_sign
-        c1, s1 = math.cos(q1), math.sin(q1)
+        c1, s1 = cos(q1), sin(q1)
         th2 = q1 + es * q2
-        c2, s2 = math.cos(th2), math.sin(th2)
-        ex0, ey0 = float(self._elbow0[0]), float(self._elbow0[1])
+        c2, s2 = cos(th2), sin(th2)
+        ex0, ey0 = self._py_elbow0
         ex, ey = c1 * ex0 - s1 * ey0, s1 * ex0 + c1 * ey0
-        pts = []
-        for body, x, y in self._py_points:
-            if body == 0:
-                pts.append((x, y, 0.0, 0.0, 0.0, 0.0))
-            elif body == 1:
-                px, py = c1 * x - s1 * y, s1 * x + c1 * y
-                pts.append((px, py, -py, px, 0.0, 0.0))
-            else:
-                rx, ry = c2 * x - s2 * y, s2 * x + c2 * y
-                px, py = ex + rx, ey + ry
-                pts.append((px, py, -py, px, -es * ry, es * rx))
+        pts = self._py_static[:]
+        upper, forearm = self._py_moving
+        for i, x, y in upper:
+            px, py = c1 * x - s1 * y, s1 * x + c1 * y
+            pts[i] = (px, py, -py, px, 0.0, 0.0)
+        for i, x, y in forearm:
+            rx, ry = c2 * x - s2 * y, s2 * x + c2 * y
+            px, py = ex + rx, ey + ry
+            pts[i] = (px, py, -py, px, -es * ry, es * rx)
         lengths = [0.0] * 6
         grads = [[0.0, 0.0] for _ in range(6)]
-        for ia, ib, joint, r, sense, owner in self._py_segs:
+        for (ia, ib, joint, r, sense, owner), fixed in zip(
+            self._py_segs, self._py_fixed_start, strict=True
+        ):
             ax, ay, a1x, a1y, a2x, a2y = pts[ia]
             bx, by, b1x, b1y, b2x, b2y = pts[ib]
-            dx, dy = bx - ax, by - ay
-            L = math.hypot(dx, dy)
-            if L > DEGENERATE_LENGTH:
-                upx, upy = uqx, uqy = dx / L, dy / L
-            else:
-                upx = upy = uqx = uqy = 0.0
-            c1x = c1y = cx = cy = 0.0
+            wrapped = False
+            c1x = c1y = 0.0
             if joint >= 0:
+                cx = cy = 0.0
                 if joint == 1:
                     cx, cy, c1x, c1y = ex, ey, -ey, ex
-                px, py, qx, qy = ax - cx, ay - cy, bx - cx, by - cy
-                rp, rq = math.hypot(px, py), math.hypot(qx, qy)
-                al_p, al_q = math.atan2(py, px), math.atan2(qy, qx)
+                if fixed is None:
+                    px, py = ax - cx, ay - cy
+                    rp = hypot(px, py)
+                    al_p, gp = atan2(py, px), acos(min(1.0, r / rp))
+                else:
+                    rp, al_p, gp = fixed
+                qx, qy = bx - cx, by - cy
+                rq = hypot(qx, qy)
+                al_q = atan2(qy, qx)
                 sweep = (sense * (al_q - al_p)) % TWO_PI
-                gp, gq = math.acos(min(1.0, r / rp)), math.acos(min(1.0, r / rq))
+                gq = acos(min(1.0, r / rq))
                 arc = sweep - gp - gq
                 if arc > 0.0:
+                    wrapped = True
                     bp, bq = al_p + sense * gp, al_q - sense * gq
-                    tp, tq = math.sqrt(rp * rp - r * r), math.sqrt(rq * rq - r * r)
+                    tp, tq = sqrt(rp * rp - r * r), sqrt(rq * rq - r * r)
                     L = tp + tq + r * arc
-                    upx, upy = (cx + r * math.cos(bp) - ax) / tp, (cy + r * math.sin(bp) - ay) / tp
-                    uqx, uqy = (bx - cx - r * math.cos(bq)) / tq, (by - cy - r * math.sin(bq)) / tq
+                    upx, upy = (cx + r * cos(bp) - ax) / tp, (cy + r * sin(bp) - ay) / tp
+                    uqx, uqy = (bx - cx - r * cos(bq)) / tq, (by - cy - r * sin(bq)) / tq
+            if not wrapped:
+                dx, dy = bx - ax, by - ay
+                L = hypot(dx, dy)
+                if L > DEGENERATE_LENGTH:
+                    upx, upy = uqx, uqy = dx / L, dy / L
+                else:
+                    upx = upy = uqx = uqy = 0.0
             lengths[owner] += L
             g = grads[owner]
             g[0] += (

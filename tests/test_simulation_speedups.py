@@ -166,11 +166,17 @@ def test_held_torque_rk4_is_bit_identical_to_rk4_step(arm, rng):
         np.testing.assert_array_equal(got_v, want_v)
 
 
-def test_single_posture_moment_arms_match_the_batched_path(muscles, rng):
-    q = rng.uniform(-0.5, 2.5, size=(300, 2))
-    batched = muscles.moment_arms(q)  # (300, 6, 2): the vectorized numpy path
-    for qk, Rk in zip(q, batched, strict=True):
+@pytest.mark.parametrize("preset", ["default", "paper"])
+def test_single_posture_moment_arms_match_the_batched_path(arm, rng, preset):
+    from biarticular import load_muscles
+
+    muscles = load_muscles(arm, preset)
+    q = rng.uniform(-1.5, 3.0, size=(400, 2))  # wrapped and unwrapped segments
+    batched = muscles.moment_arms(q)  # (400, 6, 2): the vectorized numpy path
+    lengths = muscles.lengths(q)
+    for qk, Rk, Lk in zip(q, batched, lengths, strict=True):
         np.testing.assert_allclose(muscles._moment_arms_one(qk), Rk, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(muscles._evaluate_one(*qk)[0], Lk, rtol=0, atol=1e-14)
 
 
 def test_batched_segment_sums_match_a_per_segment_loop(muscles, rng):
