@@ -518,8 +518,11 @@ class QPDistributor:
             # Polishing lands on the bounds to ~1e-15; clip that dust so that a
             # disabled muscle is exactly 0. Anything larger shows in the residual check.
             forces = np.minimum(np.maximum(x, 0.0), self._f_max)
-            scale = self.tol * max(1.0, float(np.abs(tau).max()))
-            ok = bool((np.abs(tau - R.T @ forces) <= scale).all())
+            # |tau - R^T F| <= tol max(1, |tau|_inf) per joint, in floats (runs every step).
+            t1, t2 = tau.tolist()
+            r1, r2 = (R.T @ forces).tolist()
+            scale = self.tol * max(1.0, abs(t1), abs(t2))
+            ok = abs(t1 - r1) <= scale and abs(t2 - r2) <= scale
         return forces, status, iters, ok
 
     def _finish(self, R, tau, forces, status, iters, ok, t0) -> Distribution:

@@ -388,6 +388,7 @@ class _Distributor:
         else:
             self.solver = distribution.PseudoInverseDistributor()
         self.alive = np.ones(len(self.names), dtype=bool)
+        self.all_alive = True
 
     def fail(self, name: str) -> None:
         if name not in self.names:
@@ -396,6 +397,7 @@ class _Distributor:
             )
         i = self.names.index(name)
         self.alive[i] = False
+        self.all_alive = False
         if self.kind == "qp":
             self.solver.disable(name)
 
@@ -410,7 +412,7 @@ class _Distributor:
         except InfeasibleTorque as exc:
             F = np.asarray(exc.forces, dtype=float)
             infeasible = True
-        if self.alive.all():
+        if self.all_alive:
             return F, infeasible
         return np.where(self.alive, F, 0.0), infeasible
 
