@@ -74,7 +74,7 @@ def per_call(arm, repeat: int) -> list[tuple[str, float, float]]:
         ),
         (
             "Y theta (base_regressor | computeJointTorqueRegressor)",
-            lambda: dyn.base_regressor(p, q, v, a) @ theta,
+            lambda: np.einsum("...ij,j->...i", dyn.base_regressor(p, q, v, a), theta),
             lambda: pin.computeJointTorqueRegressor(model, data, q, v, a),
         ),
         (
@@ -111,7 +111,13 @@ def batched(arm, n: int, repeat: int) -> list[tuple[str, float, float]]:
 
     pairs = [
         ("inverse_dynamics", lambda: dyn.inverse_dynamics(p, q, v, a), rnea_loop),
-        ("base_regressor @ theta", lambda: dyn.base_regressor(p, q, v, a) @ theta, rnea_loop),
+        (
+            # einsum: numpy's matmul over a stack of 2 x 5 matrices is slower
+            # than building the regressor
+            "base_regressor, einsum with theta",
+            lambda: np.einsum("...ij,j->...i", dyn.base_regressor(p, q, v, a), theta),
+            rnea_loop,
+        ),
         ("slotine_li_regressor", lambda: dyn.slotine_li_regressor(p, q, v, v, a), rnea_loop),
         (
             "paper_regressor @ matrix_entries",

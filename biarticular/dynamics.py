@@ -201,19 +201,30 @@ def matrix_entries(p: ArmParams, q, v, form: str = "paper") -> np.ndarray:
     These are matrix *entries*: they change with the posture (q) and, for C,
     with the velocity. ``paper_regressor(v, a) @ P`` is the inverse dynamics.
     """
+    if form not in CORIOLIS_FORMS:
+        raise ValueError(f"form must be one of {CORIOLIS_FORMS}, got {form!r}")
     q, v = _joint("q", q), _joint("v", v)
-    H = mass_matrix(p, q)
-    C = coriolis_matrix(p, q, v, form=form)
-    G = gravity_torque(p, q)
-    shape = np.broadcast_shapes(H.shape[:-2], C.shape[:-2], G.shape[:-1])
-    return np.concatenate(
-        [
-            np.broadcast_to(H.reshape(H.shape[:-2] + (4,)), shape + (4,)),
-            np.broadcast_to(C.reshape(C.shape[:-2] + (4,)), shape + (4,)),
-            np.broadcast_to(G, shape + (2,)),
-        ],
-        axis=-1,
-    )
+    shape = _batch(q=q, v=v)
+    q, v = _canonical(p, q), _canonical(p, v)
+    th = base_parameters(p)
+    q1, q2, v1, v2 = q[..., 0], q[..., 1], v[..., 0], v[..., 1]
+    kc, h = th[1] * np.cos(q2), th[1] * np.sin(q2)
+    g12 = th[4] * np.cos(q1 + q2 + p.gravity_angle)
+    # entry-major (10, ...) for contiguous writes, returned as a (..., 10) view
+    P = np.empty((10, *shape))
+    P[0] = th[0] + 2.0 * kc
+    P[1] = P[2] = th[2] + kc
+    P[3] = th[2]
+    P[4] = (-2.0 if form == "paper" else -1.0) * h * v2
+    P[5] = -h * v2 if form == "paper" else -h * (v1 + v2)
+    P[6] = h * v1
+    P[7] = 0.0
+    P[8] = th[3] * np.cos(q1 + p.gravity_angle) + g12
+    P[9] = g12
+    if p.elbow_sign != 1.0:
+        # T M T for H and C (entries 12, 21 change sign), T G for G
+        P[[1, 2, 5, 6, 9]] *= p.elbow_sign
+    return np.moveaxis(P, 0, -1)
 
 
 def paper_regressor(v, a) -> np.ndarray:
@@ -278,16 +289,18 @@ def slotine_li_regressor(p: ArmParams, q, v, v_r, a_r) -> np.ndarray:
     vr1, vr2, ar1, ar2 = vr[..., 0], vr[..., 1], ar[..., 0], ar[..., 1]
     c, s = np.cos(q2), np.sin(q2)
     g12 = np.cos(q1 + q2 + p.gravity_angle)
-    Y = np.zeros(shape + (10,))
-    Y[..., 0] = ar1
-    Y[..., 1] = c * (2.0 * ar1 + ar2) - s * (v2 * vr1 + (v1 + v2) * vr2)
-    Y[..., 2] = ar2
-    Y[..., 3] = np.cos(q1 + p.gravity_angle)
-    Y[..., 4] = g12
-    Y[..., 6] = c * ar1 + s * v1 * vr1
-    Y[..., 7] = ar1 + ar2
-    Y[..., 9] = g12
-    Y = Y.reshape(shape + (2, 5))
+    # entry-major storage (10, ...): each entry is written contiguously, which
+    # is what makes a batch fast; the result is a (..., 2, 5) view of it
+    Y = np.zeros((10, *shape))
+    Y[0] = ar1
+    Y[1] = c * (2.0 * ar1 + ar2) - s * (v2 * vr1 + (v1 + v2) * vr2)
+    Y[2] = ar2
+    Y[3] = np.cos(q1 + p.gravity_angle)
+    Y[4] = g12
+    Y[6] = c * ar1 + s * v1 * vr1
+    Y[7] = ar1 + ar2
+    Y[9] = g12
+    Y = np.moveaxis(Y.reshape((2, 5, *shape)), (0, 1), (-2, -1))
     if p.elbow_sign != 1.0:
         Y = Y * np.array([1.0, p.elbow_sign])[:, None]
     return Y

@@ -7,6 +7,7 @@ import subprocess
 import sys
 import textwrap
 from importlib import metadata
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -257,7 +258,7 @@ def test_branching_tree_is_not_a_serial_chain(tmp_path):
 
 def test_installed_package_finds_its_urdf_from_another_directory(tmp_path):
     try:
-        dist = metadata.distribution("biarticular")
+        metadata.distribution("biarticular")
     except metadata.PackageNotFoundError:
         pytest.skip("biarticular is not installed (run `pip install .`)")
     code = (
@@ -270,5 +271,6 @@ def test_installed_package_finds_its_urdf_from_another_directory(tmp_path):
         [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, check=True
     ).stdout.split()
     assert out[0].endswith("arm.urdf")
-    assert str(dist.locate_file("")) in out[1]  # imported from site-packages, not the checkout
+    checkout = Path(__file__).resolve().parent.parent
+    assert not Path(out[1]).resolve().is_relative_to(checkout)  # the installed copy
     assert out[2:] == ["6", "6"]  # both muscle data files are shipped too
