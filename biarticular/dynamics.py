@@ -41,6 +41,12 @@ def _joint(name: str, x) -> np.ndarray:
     return as_array(name, x, (2,))
 
 
+def _check_params(p) -> None:
+    if not isinstance(p, ArmParams):
+        hint = " (use arm.params)" if hasattr(p, "params") else ""
+        raise TypeError(f"p must be an ArmParams{hint}, got {type(p).__name__}")
+
+
 def _batch(**arrays: np.ndarray) -> tuple:
     """Common batch shape of joint vectors, with a ValueError naming them if none."""
     return batch_shape(*arrays.values(), trailing=1, names=tuple(arrays))
@@ -70,6 +76,7 @@ def mass_matrix(p: ArmParams, q) -> np.ndarray:
 
     with J_i = m_i c_i^2 + I_i (the paper prints m_i d_i^2; EQUATIONS.md §2).
     """
+    _check_params(p)
     q = _canonical(p, _joint("q", q))
     k = p.m2 * p.d1 * p.c2 * np.cos(q[..., 1])
     H = np.empty(q.shape[:-1] + (2, 2))
@@ -81,6 +88,7 @@ def mass_matrix(p: ArmParams, q) -> np.ndarray:
 
 def mass_matrix_derivative(p: ArmParams, q, v) -> np.ndarray:
     """Time derivative H'(q, q') = sum_j dH/dq_j q'_j, shape (..., 2, 2), kg m^2/s."""
+    _check_params(p)
     q = _canonical(p, _joint("q", q))
     v = _canonical(p, _joint("v", v))
     h = p.m2 * p.d1 * p.c2 * np.sin(q[..., 1])
@@ -104,6 +112,7 @@ def coriolis_matrix(p: ArmParams, q, v, form: str = "paper") -> np.ndarray:
       C12 = -h (q1' + q2'), C21 = h q1', C22 = 0; H' - 2C is skew-symmetric,
       the property the adaptive law's Lyapunov proof uses.
     """
+    _check_params(p)
     if form not in CORIOLIS_FORMS:
         raise ValueError(f"form must be one of {CORIOLIS_FORMS}, got {form!r}")
     q = _canonical(p, _joint("q", q))
@@ -130,6 +139,7 @@ def gravity_torque(p: ArmParams, q) -> np.ndarray:
 
     phi = ``p.gravity_angle`` (0 for the project's arm: q = 0 horizontal).
     """
+    _check_params(p)
     q = _canonical(p, _joint("q", q))
     a1 = q[..., 0] + p.gravity_angle
     a12 = a1 + q[..., 1]
@@ -152,6 +162,7 @@ def inverse_dynamics(p: ArmParams, q, v, a) -> np.ndarray:
     Evaluated as Y(q, v, a) theta written out (one pass over the batch, no
     intermediate matrices), which is what makes the batched call fast.
     """
+    _check_params(p)
     q, v, a = _joint("q", q), _joint("v", v), _joint("a", a)
     shape = _batch(q=q, v=v, a=a)
     # at least 2-d, so that the in-place ufuncs below always get arrays
@@ -201,6 +212,7 @@ def matrix_entries(p: ArmParams, q, v, form: str = "paper") -> np.ndarray:
     These are matrix *entries*: they change with the posture (q) and, for C,
     with the velocity. ``paper_regressor(v, a) @ P`` is the inverse dynamics.
     """
+    _check_params(p)
     if form not in CORIOLIS_FORMS:
         raise ValueError(f"form must be one of {CORIOLIS_FORMS}, got {form!r}")
     q, v = _joint("q", q), _joint("v", v)
@@ -254,6 +266,7 @@ def base_parameters(p: ArmParams) -> np.ndarray:
 
     Units: kg m^2, kg m^2, kg m^2, N m, N m.
     """
+    _check_params(p)
     return np.array(
         [
             p.J1 + p.J2 + p.m2 * p.d1**2,
@@ -280,6 +293,7 @@ def slotine_li_regressor(p: ArmParams, q, v, v_r, a_r) -> np.ndarray:
     ``p`` is used only for the geometry (gravity_angle, elbow_sign), never for
     inertial values. With v_r = v and a_r = a this is ``base_regressor``.
     """
+    _check_params(p)
     q = _canonical(p, _joint("q", q))
     v = _canonical(p, _joint("v", v))
     vr = _canonical(p, _joint("v_r", v_r))
@@ -312,6 +326,7 @@ def base_regressor(p: ArmParams, q, v, a) -> np.ndarray:
     Linear-in-parameters form of eq. (1) with the constant ``base_parameters``;
     equal to ``slotine_li_regressor(p, q, v, v, a)``.
     """
+    _check_params(p)
     q, v, a = _joint("q", q), _joint("v", v), _joint("a", a)
     _batch(q=q, v=v, a=a)
     return slotine_li_regressor(p, q, v, v, a)

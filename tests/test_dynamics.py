@@ -199,3 +199,10 @@ def test_batch_shapes_that_do_not_broadcast_raise_value_error():
         dyn.slotine_li_regressor(
             ARM.params, np.zeros(2), np.zeros((3, 2)), np.zeros((5, 2)), np.zeros(2)
         )
+
+
+def test_params_of_the_wrong_type_are_named():
+    with pytest.raises(TypeError, match=r"p must be an ArmParams \(use arm.params\), got Arm"):
+        dyn.mass_matrix(ARM, [0.0, 0.0])
+    with pytest.raises(TypeError, match="p must be an ArmParams, got dict"):
+        dyn.base_parameters({"m1": 1.0})
