@@ -13,8 +13,15 @@ public API; ``None`` values are left out of the file (TOML has no null).
 
 from __future__ import annotations
 
+import dataclasses
+import difflib
+import itertools
 import math
+import numbers
+import os
 import sys
+import warnings
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
@@ -24,6 +31,7 @@ import tomli_w
 from .adaptation import ADAPTATIONS, PAPER_GAMMA, PAPER_XI
 from .control import DEFAULT_K, DEFAULT_LAMBDA, DEFAULT_PHI_MARGIN, SWITCHING
 from .errors import ModelError
+from .muscles import MUSCLE_NAMES, PRESETS
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -114,107 +122,85 @@ class Scenario:
 
     # ------------------------------------------------------------------ checks
     def validate(self) -> None:
-        """Raise ``ValueError`` naming the first field that is not usable."""
+        """Check every field and normalise it in place (floats, lists, sorted events).
 
-        def pair(name: str, positive: bool = True, allow_zero: bool = False) -> list[float]:
-            value = getattr(self, name)
-            arr = np.broadcast_to(np.asarray(value, dtype=float), (2,)) if _numeric(value) else None
-            if arr is None or not np.all(np.isfinite(arr)):
-                raise ValueError(f"Scenario.{name} must be a number or 2 numbers, got {value!r}")
-            if positive and (np.any(arr < 0) if allow_zero else np.any(arr <= 0)):
-                raise ValueError(f"Scenario.{name} must be positive, got {value!r}")
-            return [float(x) for x in arr]
+        Raises:
+            ValueError: naming the first unusable field as ``Scenario.<field>``,
+                its value and what is expected.
 
-        def choice(name: str, options: tuple[str, ...]) -> None:
-            if getattr(self, name) not in options:
-                raise ValueError(
-                    f"Scenario.{name} must be one of {options}, got {getattr(self, name)!r}"
-                )
-
-        def positive(name: str) -> None:
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"Scenario.{name} must be a positive number, got {value!r}")
-
-        self.amplitude = pair("amplitude", positive=False)
-        self.Lambda = pair("Lambda")
-        self.K = pair("K", allow_zero=True)
-        if self.phi is not None:
-            self.phi = pair("phi")
+        Warns:
+            UserWarning: a payload or muscle-failure time after ``duration``
+                (the event would never happen; not an error, since a scenario
+                is often shortened with ``replace(duration=...)``).
+        """
+        if self.arm is not None:
+            self.arm = _path_text("arm", self.arm, "a URDF path (str) or None")
+        self.gravity = _flag("gravity", self.gravity)
+        self.muscle_preset = _muscle_preset(self.muscle_preset)
+        self.amplitude = _pair("amplitude", self.amplitude, "rad")
+        self.w = _number("w", self.w, "rad/s", low=0.0)
         if self.q0 is not None:
-            self.q0 = pair("q0", positive=False)
-        positive("w")
-        positive("duration")
-        positive("control_rate")
-        if not (isinstance(self.substeps, int) and self.substeps >= 1):
-            raise ValueError(f"Scenario.substeps must be an integer >= 1, got {self.substeps!r}")
-        if not self.phi_margin > 1.0:
-            raise ValueError(f"Scenario.phi_margin must be > 1, got {self.phi_margin!r}")
-        choice("switching", SWITCHING)
-        choice("adaptation", ADAPTATIONS)
-        choice("distribution", DISTRIBUTIONS)
-        choice("measured_acceleration", MEASURED_ACCELERATION)
-        if not 0.0 < self.forgetting <= 1.0:
-            raise ValueError(f"Scenario.forgetting must be in (0, 1], got {self.forgetting!r}")
-        if not (_numeric(self.xi) and float(self.xi) >= 0):
-            raise ValueError(f"Scenario.xi must be a non-negative number, got {self.xi!r}")
-        if not (_numeric(self.gamma) and np.all(np.asarray(self.gamma, dtype=float) >= 0)):
-            raise ValueError(f"Scenario.gamma must be non-negative number(s), got {self.gamma!r}")
-        if self.theta_bounds is not None and len(self.theta_bounds) == 0:
-            self.theta_bounds = None  # TOML spelling of "no projection"
-        if self.theta_bounds is not None:
-            tb = list(self.theta_bounds)
-            if len(tb) != 2 or not tb[0] <= tb[1]:
-                raise ValueError(
-                    "Scenario.theta_bounds must be [lower, upper] factors, "
-                    f"got {self.theta_bounds!r}"
-                )
-            self.theta_bounds = [float(tb[0]), float(tb[1])]
-        if not _numeric(self.initial_estimates):
+            self.q0 = _pair("q0", self.q0, "rad")
+        self.duration = _number("duration", self.duration, "s", low=0.0)
+        self.control_rate = _number("control_rate", self.control_rate, "Hz", low=0.0)
+        self.substeps = _integer("substeps", self.substeps, minimum=1)
+        self.Lambda = _pair("Lambda", self.Lambda, "1/s", low=0.0)
+        self.K = _pair("K", self.K, "N m", low=0.0, low_inclusive=True)
+        _choice("switching", self.switching, SWITCHING)
+        if self.phi is not None:
+            self.phi = _pair("phi", self.phi, "rad/s", low=0.0)
+        self.phi_margin = _number("phi_margin", self.phi_margin, "", low=1.0)
+        _choice("adaptation", self.adaptation, ADAPTATIONS)
+        k = 10 if self.adaptation == "paper" else 5
+        self.gamma = self._per_estimate("gamma", self.gamma, k, low=0.0)
+        self.xi = self._per_estimate("xi", self.xi, k, low=0.0)
+        self.rls = _flag("rls", self.rls)
+        self.forgetting = _number("forgetting", self.forgetting, "", low=0.0, high=1.0)
+        self.theta_bounds = _theta_bounds(self.theta_bounds)
+        self.initial_estimates = self._per_estimate("initial_estimates", self.initial_estimates, k)
+        _choice("measured_acceleration", self.measured_acceleration, MEASURED_ACCELERATION)
+        _choice("distribution", self.distribution, DISTRIBUTIONS)
+        if not (isinstance(self.qp_solver, str) and self.qp_solver):
             raise ValueError(
-                "Scenario.initial_estimates must be a scale or a vector, "
-                f"got {self.initial_estimates!r}"
+                f"Scenario.qp_solver must be a qpsolvers solver name (str), got {self.qp_solver!r}"
             )
-        if np.ndim(self.initial_estimates) == 1:
-            k = 10 if self.adaptation == "paper" else 5
-            if len(self.initial_estimates) != k:
-                raise ValueError(
-                    f"Scenario.initial_estimates: adaptation={self.adaptation!r} needs {k} "
-                    f"values, got {len(self.initial_estimates)}"
-                )
-        events = []
-        for item in self.payload:
-            if len(item) != 2:
-                raise ValueError(
-                    f"Scenario.payload entries must be (time s, mass kg), got {item!r}"
-                )
-            t, m = float(item[0]), float(item[1])
-            if not (math.isfinite(t) and t >= 0 and math.isfinite(m) and m >= 0):
-                raise ValueError(
-                    f"Scenario.payload entry {item!r}: need time >= 0 s and mass >= 0 kg"
-                )
-            events.append((t, m))
-        self.payload = sorted(events)
-        failures = {}
-        for name, t in dict(self.muscle_failures).items():
-            if not (isinstance(t, (int, float)) and math.isfinite(t) and t >= 0):
-                raise ValueError(
-                    f"Scenario.muscle_failures[{name!r}] must be a time >= 0 s, got {t!r}"
-                )
-            failures[str(name)] = float(t)
-        self.muscle_failures = failures
+        self.payload = _payload(self.payload)
+        self.muscle_failures = _muscle_failures(self.muscle_failures)
         if self.muscle_failures and self.distribution == "none":
-            raise ValueError("Scenario.muscle_failures needs muscles (distribution 'pinv' or 'qp')")
-        noise = dict(self.noise)
-        unknown = set(noise) - {"q", "v"}
-        if unknown:
-            raise ValueError(f"Scenario.noise keys are 'q' and 'v', got {sorted(unknown)}")
-        for key in ("q", "v"):
-            value = float(noise.get(key, 0.0))
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"Scenario.noise[{key!r}] must be a standard deviation >= 0")
-            noise[key] = value
-        self.noise = noise
+            raise ValueError(
+                f"Scenario.muscle_failures {self.muscle_failures!r} needs muscles "
+                "(distribution 'pinv' or 'qp'), got distribution='none'"
+            )
+        self.noise = _noise(self.noise)
+        self.seed = _integer("seed", self.seed, minimum=0)
+        for t, m in self.payload:
+            if t > self.duration:
+                _warn(
+                    f"Scenario.payload event ({t} s, {m} kg) is after the end of the run "
+                    f"(duration = {self.duration} s): it will not happen"
+                )
+        for name, t in self.muscle_failures.items():
+            if t > self.duration:
+                _warn(
+                    f"Scenario.muscle_failures[{name!r}] at {t} s is after the end of the run "
+                    f"(duration = {self.duration} s): it will not happen"
+                )
+
+    def _per_estimate(self, name: str, value, k: int, low: float | None = None):
+        """A scalar (float) or exactly ``k`` values (list), k set by the adaptation law."""
+        what = f"a number or {k} numbers (one per estimate of adaptation={self.adaptation!r})"
+        if _is_real(value) or (isinstance(value, np.ndarray) and value.ndim == 0):
+            return _number(name, value.item() if isinstance(value, np.ndarray) else value,
+                           "", low=low, low_inclusive=True, what=what)  # fmt: skip
+        values = _real_sequence(name, value, what)
+        if len(values) != k:
+            raise ValueError(
+                f"Scenario.{name} must be a number or {k} numbers: adaptation="
+                f"{self.adaptation!r} needs {k} values, got {len(values)} ({value!r})"
+            )
+        if low is not None and min(values) < low:
+            raise ValueError(f"Scenario.{name} must be >= {low}, got {value!r}")
+        return values
 
     # ----------------------------------------------------------- constructors
     @classmethod
@@ -282,20 +268,44 @@ class Scenario:
 
     @classmethod
     def from_dict(cls, data: dict, *, source: str = "scenario") -> Scenario:
-        """Build from a dict (e.g. parsed TOML); unknown keys are an error."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
+        """Build from a dict (e.g. parsed TOML), validated.
+
+        Raises:
+            ValueError: ``source``, then an unknown key (with close matches and
+                the known fields) or the first unusable field's message.
+        """
+        return cls._from_mapping(data, source, ValueError)
+
+    @classmethod
+    def _from_mapping(cls, data, source: str, error: type[ValueError]) -> Scenario:
+        # ``error`` is ModelError for files (from_toml, load), ValueError for dicts.
+        if not isinstance(data, Mapping):
+            raise error(f"{source}: a scenario must be a mapping of fields, got {data!r}")
+        known = [f.name for f in fields(cls)]
+        unknown = [key for key in data if key not in known]
         if unknown:
-            raise ValueError(
-                f"{source}: unknown scenario field(s) {unknown}; known: {sorted(known)}"
+            lines = []
+            for key in unknown:
+                close = difflib.get_close_matches(str(key), known, n=3)
+                hint = f" (did you mean {', '.join(map(repr, close))}?)" if close else ""
+                lines.append(f"{key!r}{hint}")
+            raise error(
+                f"{source}: unknown scenario field(s) {'; '.join(lines)}; known fields: "
+                f"{', '.join(known)}"
             )
-        kwargs = dict(data)
-        if "payload" in kwargs:
-            kwargs["payload"] = [tuple(item) for item in kwargs["payload"]]
-        try:
-            return cls(**kwargs)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"{source}: {exc}") from exc
+        # Warnings (events after the end) are re-issued with the file's name.
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                scenario = cls(**data)
+            except (TypeError, ValueError) as exc:
+                raise error(f"{source}: {exc}") from exc
+        for w in caught:
+            if w.category is UserWarning:
+                _warn(f"{source}: {w.message}")
+            else:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        return scenario
 
     def to_toml(self) -> str:
         """The scenario as TOML text."""
@@ -303,12 +313,17 @@ class Scenario:
 
     @classmethod
     def from_toml(cls, text: str, *, source: str = "scenario TOML") -> Scenario:
-        """Parse TOML text written by ``to_toml`` (or by hand)."""
+        """Parse TOML text written by ``to_toml`` (or by hand).
+
+        Raises:
+            ModelError: ``source`` and the problem: invalid TOML, an unknown key
+                (with close matches) or an unusable field value.
+        """
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise ModelError(f"{source}: not valid TOML: {exc}") from exc
-        return cls.from_dict(data, source=source)
+        return cls._from_mapping(data, source, ModelError)
 
     def save(self, path) -> Path:
         """Write the scenario to a TOML file; returns the path."""
@@ -318,7 +333,12 @@ class Scenario:
 
     @classmethod
     def load(cls, path) -> Scenario:
-        """Read a scenario TOML file (``ModelError`` if missing or not TOML)."""
+        """Read a scenario TOML file.
+
+        Raises:
+            ModelError: the file and the problem: missing, invalid TOML, an
+                unknown key (with close matches) or an unusable field value.
+        """
         path = Path(path)
         if not path.is_file():
             raise ModelError(f"{path}: no such scenario file")
@@ -340,12 +360,215 @@ def asdict_safe(data: dict) -> dict:
     return clean(data)
 
 
-def _numeric(value) -> bool:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        return False
-    return arr.ndim <= 1 and bool(np.all(np.isfinite(arr)))
+# --------------------------------------------------------------- field checks
+# Each returns the normalised value or raises a ValueError that names the field
+# as ``Scenario.<field>``, shows the value and says what is expected.
+
+
+def _is_real(value) -> bool:
+    """A real number that is not a bool (``numbers.Real`` counts True as 1)."""
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def _range_text(low, high, low_inclusive: bool) -> str:
+    if low is not None and high is not None:
+        return f" in {'[' if low_inclusive else '('}{low:g}, {high:g}]"
+    if low is not None:
+        return f" {'>=' if low_inclusive else '>'} {low:g}"
+    return ""
+
+
+def _number(
+    name: str,
+    value,
+    unit: str,
+    *,
+    low: float | None = None,
+    high: float | None = None,
+    low_inclusive: bool = False,
+    what: str | None = None,
+) -> float:
+    """A finite real in ``(low, high]`` (``[low, high]`` if ``low_inclusive``) as float."""
+    expected = what or "a number" + _range_text(low, high, low_inclusive)
+    if unit:
+        expected += f" ({unit})"
+    if not (_is_real(value) and math.isfinite(value)):
+        raise ValueError(f"Scenario.{name} must be {expected}, got {value!r}")
+    x = float(value)
+    too_low = low is not None and (x < low if low_inclusive else x <= low)
+    if too_low or (high is not None and x > high):
+        raise ValueError(f"Scenario.{name} must be {expected}, got {value!r}")
+    return x
+
+
+def _real_sequence(name: str, value, what: str) -> list[float]:
+    """A list / tuple / 1-D array of finite reals (no bools, no strings) as floats."""
+    if isinstance(value, np.ndarray) and value.ndim == 1:
+        items = value.tolist()
+    elif isinstance(value, (list, tuple)):
+        items = list(value)
+    else:
+        raise ValueError(f"Scenario.{name} must be {what}, got {value!r}")
+    for x in items:
+        if not (_is_real(x) and math.isfinite(x)):
+            raise ValueError(f"Scenario.{name} must be {what}, got {value!r} (entry {x!r})")
+    return [float(x) for x in items]
+
+
+def _pair(
+    name: str, value, unit: str, *, low: float | None = None, low_inclusive: bool = False
+) -> list[float]:
+    """One value per joint: a scalar (broadcast) or exactly 2 values, as 2 floats."""
+    bound = _range_text(low, None, low_inclusive)
+    what = f"a number or 2 numbers{bound} ({unit}, one per joint)"
+    if _is_real(value) or (isinstance(value, np.ndarray) and value.ndim == 0):
+        x = value.item() if isinstance(value, np.ndarray) else value
+        values = [_number(name, x, unit, low=low, low_inclusive=low_inclusive, what=what)] * 2
+    else:
+        values = _real_sequence(name, value, what)
+        if len(values) != 2:
+            raise ValueError(
+                f"Scenario.{name} must be {what}, got {len(values)} values: {value!r}"
+            )
+    for x in values:
+        if low is not None and (x < low if low_inclusive else x <= low):
+            raise ValueError(f"Scenario.{name} must be {what}, got {value!r}")
+    return values
+
+
+def _integer(name: str, value, *, minimum: int) -> int:
+    if not (isinstance(value, numbers.Integral) and not isinstance(value, (bool, np.bool_))):
+        raise ValueError(f"Scenario.{name} must be an integer >= {minimum}, got {value!r}")
+    if value < minimum:
+        raise ValueError(f"Scenario.{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def _flag(name: str, value) -> bool:
+    # Only real booleans: "no" or "false" (a typo in a TOML file) are truthy.
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"Scenario.{name} must be True or False (a bool), got {value!r}")
+    return bool(value)
+
+
+def _choice(name: str, value, options: tuple[str, ...]) -> None:
+    if not (isinstance(value, str) and value in options):
+        close = difflib.get_close_matches(value, options, n=1) if isinstance(value, str) else []
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ValueError(f"Scenario.{name} must be one of {options}, got {value!r}{hint}")
+
+
+def _path_text(name: str, value, what: str) -> str:
+    if isinstance(value, os.PathLike):
+        value = os.fspath(value)  # stored as str: TOML has no path type
+    if not (isinstance(value, str) and value):
+        raise ValueError(f"Scenario.{name} must be {what}, got {value!r}")
+    return value
+
+
+def _muscle_preset(value) -> str:
+    what = f"one of {tuple(PRESETS)} or the path of an existing .toml muscle file"
+    value = _path_text("muscle_preset", value, what)
+    if value in PRESETS:
+        return value
+    if not value.endswith(".toml"):
+        close = difflib.get_close_matches(value, tuple(PRESETS), n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ValueError(f"Scenario.muscle_preset must be {what}, got {value!r}{hint}")
+    if not Path(value).is_file():
+        raise ValueError(f"Scenario.muscle_preset: no such muscle file {value!r} ({what})")
+    return value
+
+
+def _theta_bounds(value) -> list[float] | None:
+    what = "[lower, upper] factors of the URDF's theta (lower <= upper), or None / []"
+    if value is None:
+        return None
+    bounds = _real_sequence("theta_bounds", value, what)
+    if not bounds:
+        return None  # TOML spelling of "no projection"
+    if len(bounds) != 2 or not bounds[0] <= bounds[1]:
+        raise ValueError(f"Scenario.theta_bounds must be {what}, got {value!r}")
+    return bounds
+
+
+def _payload(value) -> list[tuple[float, float]]:
+    what = "a list of (time s, mass kg) pairs with time >= 0 and mass >= 0"
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if not isinstance(value, (list, tuple)):
+        raise ValueError(f"Scenario.payload must be {what}, got {value!r}")
+    events = []
+    for i, item in enumerate(value):
+        ok = isinstance(item, (list, tuple, np.ndarray)) and len(item) == 2
+        t, m = (item[0], item[1]) if ok else (None, None)
+        ok = ok and all(_is_real(x) and math.isfinite(x) and x >= 0 for x in (t, m))
+        if not ok:
+            raise ValueError(f"Scenario.payload[{i}] = {item!r}: payload must be {what}")
+        events.append((float(t), float(m)))
+    events.sort()
+    for (t0, m0), (t1, m1) in itertools.pairwise(events):
+        if t0 == t1:
+            # Both would be applied in the same step and only one would count.
+            raise ValueError(
+                f"Scenario.payload has two masses at t = {t0} s ({m0} kg and {m1} kg); "
+                "give one (time s, mass kg) pair per time"
+            )
+    return events
+
+
+def _muscle_failures(value) -> dict[str, float]:
+    what = "a {muscle name: time s} mapping, time >= 0"
+    if not isinstance(value, Mapping):
+        raise ValueError(f"Scenario.muscle_failures must be {what}, got {value!r}")
+    failures = {}
+    for name, t in value.items():
+        if name not in MUSCLE_NAMES:
+            close = (
+                difflib.get_close_matches(name, MUSCLE_NAMES, n=2) if isinstance(name, str) else []
+            )
+            hint = f" (did you mean {' or '.join(map(repr, close))}?)" if close else ""
+            raise ValueError(
+                f"Scenario.muscle_failures names an unknown muscle {name!r}{hint}; "
+                f"muscles: {', '.join(MUSCLE_NAMES)}"
+            )
+        if not (_is_real(t) and math.isfinite(t) and t >= 0):
+            raise ValueError(
+                f"Scenario.muscle_failures[{name!r}] must be a time >= 0 s, got {t!r}"
+            )
+        failures[name] = float(t)
+    return failures
+
+
+def _noise(value) -> dict[str, float]:
+    if not isinstance(value, Mapping):
+        raise ValueError(
+            f"Scenario.noise must be a mapping {{'q': std rad, 'v': std rad/s}}, got {value!r}"
+        )
+    unknown = sorted(set(value) - {"q", "v"}, key=repr)
+    if unknown:
+        raise ValueError(f"Scenario.noise keys are 'q' and 'v', got {unknown} in {value!r}")
+    noise = {}
+    for key, unit in (("q", "rad"), ("v", "rad/s")):
+        x = value.get(key, 0.0)
+        if not (_is_real(x) and math.isfinite(x) and x >= 0):
+            raise ValueError(
+                f"Scenario.noise[{key!r}] must be a standard deviation >= 0 ({unit}), got {x!r}"
+            )
+        noise[key] = float(x)
+    return noise
+
+
+def _warn(message: str) -> None:
+    """``UserWarning`` pointed at the first caller outside this module and dataclasses."""
+    internal = {__file__, dataclasses.__file__}
+    level, frame = 2, sys._getframe(1)  # stacklevel 2 is the frame that called _warn
+    while frame is not None and (
+        frame.f_code.co_filename in internal or frame.f_code.co_filename.startswith("<")
+    ):
+        level += 1
+        frame = frame.f_back
+    warnings.warn(message, UserWarning, stacklevel=level)
 
 
 __all__ = ["DISTRIBUTIONS", "MEASURED_ACCELERATION", "Scenario"]
