@@ -21,7 +21,8 @@ Tables (markdown, to paste into docs/control.md):
    QP, base law): controller + adaptation, moment arms, distribution, plant
    RK4, activations after the run; the loop's fast path, the public
    (validating) path of this tree, and the baseline tree's public path (what
-   its loop called).
+   its loop called); median of 3 x ``--repeats`` interleaved passes over the
+   1001 recorded states.
 """
 
 from __future__ import annotations
@@ -190,12 +191,17 @@ def stages(baseline, repeats: int) -> list[list[str]]:
     rows = []
 
     def add(name, fast, public, base_fn, calls=n):
-        f = per_call(fast, calls, repeats)
-        p = per_call(public, calls, repeats)
+        # Interleaved, one call of each per repeat, so that a burst of load from
+        # other processes hits all three alike.
+        fns = [fast, public] + ([base_fn] if base_fn is not None else [])
+        times = [[] for _ in fns]
+        for _ in range(repeats):
+            for fn, acc in zip(fns, times, strict=True):
+                acc.append(per_call(fn, calls, 1))
+        f, p, *b = (statistics.median(acc) for acc in times)
         row = [name, f"{f:.1f}", f"{p:.1f}", f"{p / f:.2f}"]
-        if base_fn is not None:
-            b = per_call(base_fn, calls, repeats)
-            row += [f"{b:.1f}", f"{b / f:.2f}"]
+        if b:
+            row += [f"{b[0]:.1f}", f"{b[0] / f:.2f}"]
         rows.append(row)
         print("  " + " | ".join(row), file=sys.stderr)
 
@@ -293,7 +299,7 @@ def main(argv=None) -> None:
     print(markdown(header, runs))
 
     print("stages ...", file=sys.stderr)
-    rows = stages(baseline, args.repeats)
+    rows = stages(baseline, max(3 * args.repeats, 9))
     header = ["stage (us per control step)", "fast path", "public path", "ratio"]
     if baseline:
         header += [label, "speed-up"]

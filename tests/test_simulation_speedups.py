@@ -7,11 +7,15 @@ Two kinds of checks:
   against reference results written by the code *before* the speed-ups
   (tests/data/simulation_reference/, commit e5dfa22), to 1e-12;
 * each fast path against the public, validating function it shortcuts, on
-  random states: single-posture moment arms vs the batched numpy path, the
-  float controller vs ``SlidingModeController``, the constant-torque RK4 step
-  vs ``rk4_step``, the float matrix entries vs ``dynamics.matrix_entries``,
-  the RLS update vs a plain numpy transcription of the law, the QP fast path
-  vs ``QPDistributor.solve``.
+  random states: the float controller and desired sample vs
+  ``SlidingModeController`` and ``BendStretch.sample`` (bit for bit), the
+  held-torque RK4 vs ``rk4_step`` (bit for bit), single-posture moment arms
+  vs the batched numpy path, the batched segment sums vs a per-segment loop,
+  the base law's update vs a numpy transcription of the law (np.linalg.inv,
+  np.clip), the paper law's split update vs ``update``, the QP and pinv fast
+  paths vs ``solve`` (infeasible torques and a disabled muscle included), the
+  activation mask vs what ``hill.activation_from_force`` refuses, and the
+  cheap divergence test on NaN and huge estimates.
 
 Regenerate the references (only when a change of results is intended) with the
 old code on the path: ``PYTHONPATH=<old tree> python tests/test_simulation_speedups.py``.
@@ -31,10 +35,13 @@ from biarticular.simulation import Result, simulate
 
 REFERENCE_DIR = Path(__file__).parent / "data" / "simulation_reference"
 NOISE = {"q": 1e-5, "v": 1e-4}
-#: Reference-run tolerance. Results are not bit-identical by construction
-#: everywhere, and the loop amplifies round-off: a 1e-15 rad change of q0
-#: moves the forces by ~1e-10 N after 0.4 s (measured), so arrays are compared
-#: relative to their own scale.
+#: Reference-run tolerance, relative to each array's largest value (and at
+#: least 1). The loop's arrays are in fact bit-identical to the reference (the
+#: fast paths repeat the same floating-point operations in the same order);
+#: the activations, recomputed after the run by the batched muscle path, move
+#: by < 5e-14. Sensitivity, measured by perturbing the desired trajectory in
+#: the loop: a 1-ulp change passes, a relative change of 1e-14 fails one run
+#: (the loop amplifies it), 1e-12 fails six of the eight.
 RTOL = 1e-12
 
 
