@@ -64,9 +64,10 @@ class Scenario:
             bound K lambda_max(H^-1) dt / 2 at this control rate.
         phi_margin: margin over that bound when phi is None (> 1).
         adaptation: ``"paper"`` | ``"base"`` | ``"none"``.
-        gamma: tracking adaptation gain, a scalar or one per estimate (the
-            paper: Gamma^-1 = 0.0015).
-        xi: prediction-error gain (the paper: Xi = 0.001); 0 disables it.
+        gamma: tracking adaptation gain, a scalar or one per estimate (10 for
+            "paper", 5 for "base" / "none"; the paper: Gamma^-1 = 0.0015).
+        xi: prediction-error gain (the paper: Xi = 0.001); 0 disables it. A
+            scalar, or 10 values for "paper" (the base law takes one weight).
         rls: least-squares gain for the base law.
         forgetting: RLS forgetting factor per control step (1 = none).
         theta_bounds: (lower, upper) factors times the URDF's base parameters
@@ -153,7 +154,11 @@ class Scenario:
         _choice("adaptation", self.adaptation, ADAPTATIONS)
         k = 10 if self.adaptation == "paper" else 5
         self.gamma = self._per_estimate("gamma", self.gamma, k, low=0.0)
-        self.xi = self._per_estimate("xi", self.xi, k, low=0.0)
+        if self.adaptation == "paper":
+            self.xi = self._per_estimate("xi", self.xi, k, low=0.0)
+        else:  # the base law weighs the prediction error with one scalar
+            what = f"a number >= 0 (one weight for adaptation={self.adaptation!r})"
+            self.xi = _number("xi", self.xi, "", low=0.0, low_inclusive=True, what=what)
         self.rls = _flag("rls", self.rls)
         self.forgetting = _number("forgetting", self.forgetting, "", low=0.0, high=1.0)
         self.theta_bounds = _theta_bounds(self.theta_bounds)
@@ -188,7 +193,9 @@ class Scenario:
 
     def _per_estimate(self, name: str, value, k: int, low: float | None = None):
         """A scalar (float) or exactly ``k`` values (list), k set by the adaptation law."""
-        what = f"a number or {k} numbers (one per estimate of adaptation={self.adaptation!r})"
+        bound = _range_text(low, None, True)
+        per = f"one per estimate of adaptation={self.adaptation!r}"
+        what = f"a number or {k} numbers{bound} ({per})"
         if _is_real(value) or (isinstance(value, np.ndarray) and value.ndim == 0):
             return _number(name, value.item() if isinstance(value, np.ndarray) else value,
                            "", low=low, low_inclusive=True, what=what)  # fmt: skip
@@ -199,7 +206,7 @@ class Scenario:
                 f"{self.adaptation!r} needs {k} values, got {len(values)} ({value!r})"
             )
         if low is not None and min(values) < low:
-            raise ValueError(f"Scenario.{name} must be >= {low}, got {value!r}")
+            raise ValueError(f"Scenario.{name} must be {what}, got {value!r}")
         return values
 
     # ----------------------------------------------------------- constructors
