@@ -57,7 +57,10 @@ def load_baseline(rev: str):
         ["git", "archive", rev, "biarticular", "urdf"], cwd=ROOT, capture_output=True, check=True
     ).stdout
     with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
-        tar.extractall(tmp, filter="data")
+        try:
+            tar.extractall(tmp, filter="data")
+        except TypeError:  # Python < 3.10.12 / 3.11.4: no extraction filters (own archive)
+            tar.extractall(tmp)
     (tmp / "biarticular").rename(tmp / "biarticular_baseline")
     sys.path.insert(0, str(tmp))
     return importlib.import_module("biarticular_baseline")
