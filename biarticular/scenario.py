@@ -49,7 +49,8 @@ class Scenario:
     Attributes:
         arm: URDF path; None for the project's arm.
         gravity: gravity in the plane of motion (False: horizontal-plane mode).
-        muscle_preset: ``load_muscles`` preset, ``"default"`` or ``"paper"``.
+        muscle_preset: ``load_muscles`` preset, ``"default"`` or ``"paper"``, or
+            the path of an existing ``.toml`` muscle file (checked at once).
         amplitude: (2,) peak-to-peak bend-stretch amplitude per joint (rad).
         w: bend-stretch angular frequency (rad/s).
         q0: (2,) initial posture (rad); None = q_d(0). The arm starts at rest.
@@ -81,12 +82,17 @@ class Scenario:
         distribution: ``"pinv"`` (eq. 25-26) | ``"qp"`` | ``"none"`` (ideal
             joint-torque actuators, no muscles).
         qp_solver: qpsolvers name for the QP distributor.
-        payload: list of (time s, mass kg): from that time on a point mass at
-            the hand (0 drops it). The controller is not told.
+        payload: list of (time s, mass kg), time >= 0, mass >= 0, one per
+            time (kept sorted): from that time on a point mass at the hand (0
+            drops it). The controller is not told.
         muscle_failures: {muscle name: time s}: from then on the muscle makes
             no force, and the QP distributor is told to leave it out.
         noise: {"q": std rad, "v": std rad/s} of Gaussian measurement noise.
-        seed: random seed of the noise.
+        seed: random seed of the noise, an integer >= 0.
+
+    Numbers are real numbers, never bools (numpy scalars are fine and stored
+    as Python floats / ints); flags are real bools. ``validate`` says which
+    field is wrong, its value and what it should be.
     """
 
     arm: str | None = None
