@@ -126,17 +126,12 @@ def segment(P, Q, C, dP, dQ, dC, radius, sense, active=True):
             the segments' leading dimensions).
     """
     g = wrap_geometry(P, Q, C, radius, sense, active)
-    grad = _dot2(g["u_q"], dQ) - _dot2(g["u_p"], dP) + _dot2(g["u_p"] - g["u_q"], dC)
+    grad = (
+        np.einsum("...i,...ij->...j", g["u_q"], dQ)
+        - np.einsum("...i,...ij->...j", g["u_p"], dP)
+        + np.einsum("...i,...ij->...j", g["u_p"] - g["u_q"], dC)
+    )
     return g["length"], grad, g["sweep"]
-
-
-def _dot2(u: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """u^T d for in-plane vectors u (..., 2) and derivatives d (..., 2, nq).
-
-    Written out: ``np.einsum("...i,...ij->...j")`` does not use BLAS and costs
-    ~10x more on a trajectory of postures.
-    """
-    return u[..., 0, None] * d[..., 0, :] + u[..., 1, None] * d[..., 1, :]
 
 
 def sample_wrap(

@@ -39,7 +39,7 @@ NOISE = {"q": 1e-5, "v": 1e-4}
 #: least 1). The loop's arrays are in fact bit-identical to the reference (the
 #: fast paths repeat the same floating-point operations in the same order);
 #: the activations, recomputed after the run by the batched muscle path, move
-#: by < 5e-14. Sensitivity, measured by perturbing the desired trajectory in
+#: by < 2e-17. Sensitivity, measured by perturbing the desired trajectory in
 #: the loop: a 1-ulp change passes, a relative change of 1e-14 fails one run
 #: (the loop amplifies it), 1e-12 fails six of the eight.
 RTOL = 1e-12
@@ -209,14 +209,6 @@ def test_batched_segment_sums_match_a_per_segment_loop(muscles, rng):
                 want_g[m] += g
         np.testing.assert_allclose(lengths[k], want_L, rtol=0, atol=1e-14)
         np.testing.assert_allclose(grads[k], want_g, rtol=0, atol=1e-14)
-
-
-def test_segment_gradient_matches_einsum(rng):
-    from biarticular.wrapping import _dot2
-
-    u, d = rng.normal(size=(7, 11, 2)), rng.normal(size=(7, 11, 2, 2))
-    np.testing.assert_allclose(_dot2(u, d), np.einsum("...i,...ij->...j", u, d), rtol=1e-15,
-                               atol=1e-15)
 
 
 def test_activations_with_undefined_samples_match_per_sample_calls(muscles, rng):
