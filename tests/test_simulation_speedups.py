@@ -5,7 +5,7 @@ Two kinds of checks:
 * whole runs: ``simulate`` on fixed scenarios (QP and pinv, base and paper
   laws, noise, a muscle failure, payload events, 1 and 10 kHz, a divergence)
   against reference results written by the code *before* the speed-ups
-  (tests/data/simulation_reference/, commit e5dfa22), to 1e-12;
+  (tests/data/simulation_reference/, commit e5dfa22), to 1e-8 relative;
 * each fast path against the public, validating function it shortcuts, on
   random states: the float controller and desired sample vs
   ``SlidingModeController`` and ``BendStretch.sample`` (bit for bit), the
@@ -41,8 +41,12 @@ NOISE = {"q": 1e-5, "v": 1e-4}
 #: the activations, recomputed after the run by the batched muscle path, move
 #: by < 2e-17. Sensitivity, measured by perturbing the desired trajectory in
 #: the loop: a 1-ulp change passes, a relative change of 1e-14 fails one run
-#: (the loop amplifies it), 1e-12 fails six of the eight.
-RTOL = 1e-12
+#: (the loop amplifies it), 1e-12 fails six of the eight. The tolerance is
+#: 1e-8, not 1e-12: on this machine the runs agree bit for bit, but another
+#: numpy/libm (a newer wheel, another CPU's SIMD sin/cos) may change last bits,
+#: which the closed loop amplifies by orders of magnitude; a change of logic
+#: (a dropped term, a wrong sign, a stale estimate) moves results far more.
+RTOL = 1e-8
 
 
 def reference_scenarios() -> dict[str, Scenario]:
