@@ -22,7 +22,10 @@ from __future__ import annotations
 
 import json
 import math
+import multiprocessing
+import os
 import time
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -220,6 +223,7 @@ def reproduce(
     duration: float = 10.0,
     control_rate: float = 10_000.0,
     progress: bool = True,
+    workers: int | None = None,
 ) -> Reproduction:
     """Run the paper's experiment with pinv and QP distribution and draw Fig. 4.
 
@@ -229,17 +233,19 @@ def reproduce(
         duration: simulated time (s); the paper's is 10.
         control_rate: control frequency (Hz); 10 kHz reaches the paper's
             accuracy, 1 kHz is ~50 times less accurate (docs/control.md).
-        progress: progress bars (only on a terminal).
+        progress: progress bars (only on a terminal; only when the runs are
+            not spread over processes).
+        workers: processes for the two runs; None = one per core, at most 2.
+            The runs are independent and deterministic, so the results do not
+            depend on it (tested).
 
     Returns:
         a ``Reproduction`` with both results, the as-printed outcome, the figures.
     """
-    results, wall = {}, {}
-    for d in DISTRIBUTIONS:
-        start = time.perf_counter()
-        scenario = paper_experiment(d, duration=duration, control_rate=control_rate)
-        results[d] = simulate(scenario, progress=progress)
-        wall[d] = time.perf_counter() - start
+    scenarios = {
+        d: paper_experiment(d, duration=duration, control_rate=control_rate) for d in DISTRIBUTIONS
+    }
+    results, wall = _run_all(scenarios, workers=workers, progress=progress)
     rep = Reproduction(
         results=results,
         as_printed=run_as_printed(duration=min(duration, 1.0)),
@@ -258,8 +264,47 @@ def reproduce(
             rep.figures.append(plot_estimates(result, run_dir / "parameter_estimates.png"))
         rep.figures.append(plot_comparison(results, out / "fig4_pinv_vs_qp.png"))
         (out / "comparison.md").write_text(rep.table() + "\n")
-        (out / "summary.json").write_text(json.dumps(rep.as_dict(), indent=2, default=float))
+        (out / "summary.json").write_text(
+            json.dumps(_json_safe(rep.as_dict()), indent=2, allow_nan=False, default=str)
+        )
     return rep
+
+
+def _timed_run(scenario: Scenario, progress: bool) -> tuple[Result, float]:
+    start = time.perf_counter()
+    result = simulate(scenario, progress=progress)
+    return result, time.perf_counter() - start
+
+
+def _run_all(
+    scenarios: dict[str, Scenario], *, workers: int | None, progress: bool
+) -> tuple[dict[str, Result], dict[str, float]]:
+    """Simulate each scenario, in parallel processes when there are cores for it."""
+    if workers is None:
+        workers = min(len(scenarios), os.cpu_count() or 1)
+    if workers <= 1:
+        timed = {k: _timed_run(sc, progress) for k, sc in scenarios.items()}
+    else:
+        # spawn, not fork: a forked child would inherit Pinocchio's and OSQP's
+        # state, and fork is deprecated in threaded processes
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+            futures = {k: pool.submit(_timed_run, sc, False) for k, sc in scenarios.items()}
+            timed = {k: f.result() for k, f in futures.items()}
+    return {k: r for k, (r, _) in timed.items()}, {k: w for k, (_, w) in timed.items()}
+
+
+def _json_safe(value):
+    """Floats as JSON numbers, NaN and infinities as null (JSON has neither)."""
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
 
 
 def _settled_range(r: Result, joint: int, settle: float = 1.0) -> tuple[float, float]:
@@ -418,7 +463,9 @@ def cli_simulate(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     saved = result.save(out / f"{path.stem}.npz")
     summary = result.summary()
-    (out / f"{path.stem}.json").write_text(json.dumps(summary, indent=2, default=float))
+    (out / f"{path.stem}.json").write_text(
+        json.dumps(_json_safe(summary), indent=2, allow_nan=False, default=str)
+    )
     width = max(len(k) for k in summary)
     for key, value in summary.items():
         print(f"{key:<{width}}  {value}")

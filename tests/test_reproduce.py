@@ -132,3 +132,30 @@ def test_cli_simulate_saves_a_result_that_loads(tmp_path, capsys):
 def test_cli_simulate_missing_file(tmp_path, capsys):
     assert main(["simulate", str(tmp_path / "nope.toml")]) == 1
     assert "nope.toml" in capsys.readouterr().err
+
+
+def test_parallel_and_serial_runs_give_the_same_results():
+    serial = reproduce(None, duration=0.3, control_rate=500.0, progress=False, workers=1)
+    parallel = reproduce(None, duration=0.3, control_rate=500.0, progress=False, workers=2)
+    for dist in ("pinv", "qp"):
+        a, b = serial.results[dist], parallel.results[dist]
+        for name in ("q", "v", "tau", "forces", "estimates"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert set(parallel.wall_time) == {"pinv", "qp"}
+
+
+def _strict_json(text: str):
+    def reject(constant):
+        raise ValueError(f"non-standard JSON constant {constant}")
+
+    return json.loads(text, parse_constant=reject)
+
+
+def test_written_json_is_strict_json(short_reproduction, tmp_path, capsys):
+    _strict_json((short_reproduction.out / "summary.json").read_text())
+    # a 0.2 s run has no settled window: whatever the summary cannot compute
+    # must come out as null, not NaN
+    path = biarticular.Scenario(duration=0.2, control_rate=500.0).save(tmp_path / "s.toml")
+    assert main(["simulate", str(path), "--out", str(tmp_path), "--no-progress"]) == 0
+    capsys.readouterr()
+    _strict_json((tmp_path / "s.json").read_text())
