@@ -1,28 +1,49 @@
-"""Speed of ``biarticular.simulate``: whole runs and the stages of one control step.
+"""Speed and accuracy of the control loop: one control step, whole 10 s runs, stages.
 
-    python -m benchmarks.simulation                  # about 2 minutes on 2 busy cores
-    python -m benchmarks.simulation --quick          # shorter runs, fewer repeats
-    python -m benchmarks.simulation --baseline-rev none   # no baseline tree
+    python -m benchmarks.control_loop                  # about 7 minutes on 2 busy cores
+    python -m benchmarks.control_loop --quick          # shorter runs, fewer repeats (~1.5 min)
+    python -m benchmarks.control_loop --baseline-rev none   # no baseline tree
 
-Baseline: the code before the speed-ups (git revision ``e5dfa22`` by default),
-extracted with ``git archive`` into a temporary directory and imported as the
-package ``biarticular_baseline``, so that both are timed in the same process,
-interleaved run by run (the machine's load then affects both alike). Ratios
-are baseline time / current time (larger is faster).
+Issue 4, item 9. Configurations: adaptation ``base`` (the default scenario,
+``Scenario()``), ``paper`` (``Scenario.paper(switching="sat")``: the ten-entry
+law; as printed, with sgn, it diverges) and ``none`` (known model: fixed
+estimates equal to the true theta) x distribution ``none`` (ideal joint
+actuators), ``pinv`` (eq. 25-26) and ``qp`` (OSQP). Every other knob is the
+scenario's default (sat switching, phi = 1.5 x the discrete bound at the
+run's own rate, Lambda = K = 20, exact measured acceleration).
 
 Tables (markdown, to paste into docs/control.md):
 
-1. whole runs: wall time per simulated second and per control step, median
-   of ``--repeats`` runs, for 1 kHz / 10 kHz x distribution none / pinv / qp x
-   adaptation base (the default scenario) / paper (``Scenario.paper`` with
-   ``switching="sat"``; as printed, with sgn, it diverges). The wall time
-   includes loading the arm and muscles and the activations after the run.
-2. stages, each function timed on the states recorded from one run (1 kHz,
-   QP, base law): controller + adaptation, moment arms, distribution, plant
-   RK4, activations after the run; the loop's fast path, the public
-   (validating) path of this tree, and the baseline tree's public path (what
-   its loop called); median of 3 x ``--repeats`` interleaved passes over the
-   1001 recorded states.
+1. **control step**: the loop's work for one control period except the plant:
+   the prediction sample (R(q)^T F of the last period and the acceleration
+   from ABA), the desired sample, s, q_r', q_r'' and the control law
+   (eq. 9-11), the adaptation step, R(q) and the distribution. Timed by
+   replaying the states of a 1 s, 1 kHz run of the same configuration through
+   the same calls ``simulate`` makes (the replay must reproduce the run's
+   commanded torques exactly, else the benchmark stops); median over
+   ``3 x --repeats`` passes of 1001 steps.
+2. **whole runs**: wall time of ``simulate`` for the 10 s scenario at 1 kHz
+   (median of ``--repeats``) and at 10 kHz (median of ``--repeats-10k``;
+   1 by default, a 10 s run at 10 kHz takes 10-30 s here), including loading
+   the arm and muscles and the activations after the run, with the run's max
+   tracking error after the first second.
+3. **goals** of the issue, PASS / MISS: one control step with QP <= 50 us
+   (median); the 10 s default scenario at 1 kHz < 2 s; at 10 kHz with the
+   base law and a boundary layer, max tracking error after the first second
+   <= 6e-6 rad (the paper's number).
+4. **stages** of one control step on the states of a 1 s, 1 kHz run (QP, base
+   law): the loop's fast path, the public (validating) path of this tree and,
+   if available, the baseline tree's public path; plus what the QP costs
+   alone (the OSQP update + solve call) and with another backend (daqp
+   through qpsolvers).
+
+Baseline (optional): the code before the speed-ups (git revision ``e5dfa22``
+by default), extracted with ``git archive`` into a temporary directory and
+imported as the package ``biarticular_baseline``, so that both are timed in
+the same process, interleaved run by run (the machine's load then affects
+both alike). It needs the git history; without it (a shallow clone, a
+tarball) the baseline columns are left out with a note. Ratios are baseline
+time / current time (larger is faster).
 """
 
 from __future__ import annotations
@@ -44,14 +65,32 @@ import pinocchio as pin
 
 import biarticular
 from biarticular import simulation as sim
+from biarticular.adaptation import PredictionSample
 
 ROOT = Path(__file__).resolve().parents[1]
 BASELINE_REV = "e5dfa22"
+LAWS = ("base", "paper", "none")
+DISTRIBUTIONS = ("none", "pinv", "qp")
+LAW_LABEL = {"base": "base", "paper": "paper (sat)", "none": "none (known model)"}
+
+GOAL_STEP_US = 50.0  # one control step with QP, median (us)
+GOAL_RUN_S = 2.0  # the 10 s default scenario at 1 kHz (s)
+GOAL_ERROR = 6e-6  # max tracking error after 1 s at 10 kHz, base law, sat (rad)
 
 
 # ------------------------------------------------------------------ baseline
 def load_baseline(rev: str):
-    """The package at git revision ``rev``, importable beside the current one."""
+    """The package at git revision ``rev``, importable beside the current one.
+
+    Returns None (with a note on stderr) when the revision is not in this
+    clone's history, so that CI's shallow clones still run the rest.
+    """
+    probe = subprocess.run(["git", "cat-file", "-e", f"{rev}^{{commit}}"], cwd=ROOT,
+                           capture_output=True)  # fmt: skip
+    if probe.returncode != 0:
+        print(f"note: git revision {rev!r} is not available here (shallow clone or no git); "
+              "baseline columns left out", file=sys.stderr)  # fmt: skip
+        return None
     tmp = Path(tempfile.mkdtemp(prefix="biarticular_baseline_"))
     archive = subprocess.run(
         ["git", "archive", rev, "biarticular", "urdf"], cwd=ROOT, capture_output=True, check=True
@@ -66,49 +105,179 @@ def load_baseline(rev: str):
     return importlib.import_module("biarticular_baseline")
 
 
-# ---------------------------------------------------------------- whole runs
+def revision() -> str:
+    """The current tree's short git revision (+ "-dirty" for uncommitted library edits)."""
+    try:
+        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
+                             capture_output=True, text=True, check=True).stdout.strip()  # fmt: skip
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "biarticular"], cwd=ROOT,
+                               capture_output=True, text=True).stdout.strip()  # fmt: skip
+        return rev + ("-dirty" if dirty else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+# ----------------------------------------------------------------- scenarios
 def make_scenario(pkg, rate: float, distribution: str, law: str, duration: float):
+    """The benchmarked configuration ``law`` x ``distribution`` in package ``pkg``."""
+    common = {"distribution": distribution, "control_rate": rate, "duration": duration}
     if law == "paper":
-        return pkg.Scenario.paper(
-            switching="sat", distribution=distribution, control_rate=rate, duration=duration
-        )
-    return pkg.Scenario(distribution=distribution, control_rate=rate, duration=duration)
+        return pkg.Scenario.paper(switching="sat", **common)
+    if law == "none":
+        return pkg.Scenario(adaptation="none", initial_estimates=1.0, **common)
+    return pkg.Scenario(**common)
 
 
-def time_run(pkg, scenario) -> float:
+def time_run(pkg, scenario):
+    """(wall time in s, result) of one ``simulate`` call."""
     t0 = time.perf_counter()
-    pkg.simulate(scenario, progress=False)
-    return time.perf_counter() - t0
+    result = pkg.simulate(scenario, progress=False)
+    return time.perf_counter() - t0, result
 
 
-def whole_runs(baseline, repeats: int, d1k: float, d10k: float) -> list[list[str]]:
+def markdown(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+# -------------------------------------------------------------- control step
+class StepReplay:
+    """Replays the states of a recorded run through the loop's per-step calls.
+
+    Everything ``simulate`` does in one control period except the plant (RK4)
+    and the records: the prediction sample of the last period, the desired
+    sample, the sliding variables, the control law, the adaptation step, R(q)
+    and the distribution. Noise-free, so the measured state is the true one
+    and R(q) is evaluated once per step, as in the loop.
+    """
+
+    def __init__(self, law: str, distribution: str, duration: float = 1.0) -> None:
+        sc = make_scenario(biarticular, 1000.0, distribution, law, duration)
+        self.scenario = sc
+        self.result = biarticular.simulate(sc, progress=False)
+        self.arm = sc.load_arm()
+        self.model, self.data = self.arm.model, self.arm.model.createData()
+        self.muscles = sc.load_muscles(self.arm) if distribution != "none" else None
+        self.ctrl = sim.make_controller(sc, self.arm)
+        self.law0 = sim.make_adaptation(sc, self.arm)
+        self.traj = biarticular.trajectory.BendStretch(amplitude=sc.amplitude, w=sc.w)
+        self.dt = 1.0 / sc.control_rate
+
+    def run(self) -> np.ndarray:
+        """One pass over the recorded states; returns the commanded torques (N, 2)."""
+        law = copy.deepcopy(self.law0)
+        ctrl, traj, muscles, dt = self.ctrl, self.traj, self.muscles, self.dt
+        model, data = self.model, self.data
+        dist = sim._Distributor(self.scenario, muscles) if muscles is not None else None
+        qs, vs, ts = self.result.q, self.result.v, self.result.t
+        out = np.empty((len(ts), 2))
+        F = tau_prev = None
+        for k in range(len(ts)):
+            q, v = qs[k], vs[k]
+            R = muscles._moment_arms_one(q) if dist is not None else None
+            sample = None
+            if k > 0:
+                tau_now = R.T @ F if dist is not None else tau_prev
+                sample = PredictionSample(q, v, np.array(pin.aba(model, data, q, v, tau_now)),
+                                          tau_now)  # fmt: skip
+            q_d, v_d, a_d = sim._desired_one(traj, ts[k])
+            sv = ctrl._sliding_one(q.tolist(), v.tolist(), q_d, v_d, a_d)
+            Y_r = law._regressor(q, v, sv.v_r, sv.a_r)
+            tau_cmd = ctrl._torque_one(Y_r @ law.estimate, sv.s)
+            law._update(dt, Y_r, sv.s, sample)
+            if dist is not None:
+                F, _ = dist.forces(R, tau_cmd)
+                tau_prev = R.T @ F
+            else:
+                tau_prev = tau_cmd
+            out[k] = tau_cmd
+        return out
+
+    def check(self) -> None:
+        """The replay must do what the loop did: the same commanded torques."""
+        tau = self.run()
+        err = float(np.abs(tau - self.result.tau_cmd).max())
+        if not err <= 1e-9:
+            raise SystemExit(
+                f"control-step replay ({self.scenario.adaptation}, {self.scenario.distribution}) "
+                f"differs from simulate by {err:.3g} N m: the loop changed, update StepReplay"
+            )
+
+
+def per_call(fn, n: int, repeats: int) -> float:
+    """Median over ``repeats`` of (time of fn() / n), fn doing n calls; in us."""
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append((time.perf_counter() - t0) / n)
+    return statistics.median(times) * 1e6
+
+
+def control_steps(repeats: int) -> dict[tuple[str, str], float]:
+    """Median us per control step for every law x distribution, passes interleaved."""
+    replays = {(law, d): StepReplay(law, d) for law in LAWS for d in DISTRIBUTIONS}
+    for rp in replays.values():
+        rp.check()
+    times: dict[tuple[str, str], list[float]] = {key: [] for key in replays}
+    for _ in range(repeats):
+        for key, rp in replays.items():
+            times[key].append(per_call(rp.run, len(rp.result.t), 1))
+    return {key: statistics.median(acc) for key, acc in times.items()}
+
+
+# ---------------------------------------------------------------- whole runs
+def whole_runs(baseline, rate: float, duration: float, repeats: int) -> list[dict]:
+    """One dict per configuration: medians (s) now and before, and the run's summary."""
     rows = []
-    for rate, duration in ((1000.0, d1k), (10000.0, d10k)):
-        for dist in ("none", "pinv", "qp"):
-            for law in ("base", "paper"):
-                now = make_scenario(biarticular, rate, dist, law, duration)
-                old = make_scenario(baseline, rate, dist, law, duration) if baseline else None
-                t_now, t_old = [], []
-                time_run(biarticular, now)  # warm-up (imports, first OSQP setup)
+    for law in LAWS:
+        for dist in DISTRIBUTIONS:
+            now = make_scenario(biarticular, rate, dist, law, duration)
+            old = make_scenario(baseline, rate, dist, law, duration) if baseline else None
+            # warm-up: imports, the first OSQP set-up, caches
+            time_run(biarticular, now.replace(duration=0.05))
+            if old is not None:
+                time_run(baseline, make_scenario(baseline, rate, dist, law, 0.05))
+            t_now, t_old, result = [], [], None
+            for _ in range(repeats):
+                wall, result = time_run(biarticular, now)
+                t_now.append(wall)
                 if old is not None:
-                    time_run(baseline, old)
-                for _ in range(repeats):
-                    t_now.append(time_run(biarticular, now))
-                    if old is not None:
-                        t_old.append(time_run(baseline, old))
-                steps = round(duration * rate)
-                m_now = statistics.median(t_now)
-                row = [
-                    f"{rate / 1000:g} kHz", dist, "paper (sat)" if law == "paper" else "base",
-                    f"{m_now / duration:.2f}", f"{m_now / steps * 1e6:.0f}",
-                ]  # fmt: skip
-                if old is not None:
-                    m_old = statistics.median(t_old)
-                    row += [f"{m_old / duration:.2f}", f"{m_old / steps * 1e6:.0f}",
-                            f"{m_old / m_now:.2f}"]  # fmt: skip
-                rows.append(row)
-                print("  " + " | ".join(row), file=sys.stderr)
+                    t_old.append(time_run(baseline, old)[0])
+            summary = result.summary()
+            row = {
+                "rate": rate, "law": law, "distribution": dist, "duration": duration,
+                "steps": round(duration * rate), "now": statistics.median(t_now),
+                "before": statistics.median(t_old) if t_old else None,
+                "error": summary["max_tracking_error"],
+                "infeasible": summary["infeasible_steps"],
+            }  # fmt: skip
+            rows.append(row)
+            print(f"  {rate / 1000:g} kHz {law:>5} {dist:>4}: {row['now']:.2f} s"
+                  + (f" (before {row['before']:.2f} s)" if row["before"] else "")
+                  + f", error {row['error']:.2e} rad", file=sys.stderr)  # fmt: skip
     return rows
+
+
+def whole_run_table(rows: list[dict], step_us: dict) -> tuple[list[str], list[list[str]]]:
+    with_before = any(r["before"] is not None for r in rows)
+    header = ["rate", "adaptation", "distribution", f"wall s ({rows[0]['duration']:g} s run)",
+              "us per step",
+              "of which control step", "max error after 1 s (rad)"]  # fmt: skip
+    if with_before:
+        header += ["before: wall s", "speed-up"]
+    out = []
+    for r in rows:
+        row = [f"{r['rate'] / 1000:g} kHz", LAW_LABEL[r["law"]], r["distribution"],
+               f"{r['now']:.2f}", f"{r['now'] / r['steps'] * 1e6:.0f}",
+               f"{step_us[(r['law'], r['distribution'])]:.0f}" if r["rate"] == 1000.0 else "",
+               f"{r['error']:.2e}"]  # fmt: skip
+        if with_before:
+            row += [f"{r['before']:.2f}", f"{r['before'] / r['now']:.2f}"] if r["before"] else [
+                "", ""]  # fmt: skip
+        out.append(row)
+    return header, out
 
 
 # -------------------------------------------------------------------- stages
@@ -138,16 +307,6 @@ class Recording:
             for q, v, tau in zip(self.q, self.v, self.tau, strict=True)
         ]
         self.model, self.data = model, data
-
-
-def per_call(fn, n: int, repeats: int) -> float:
-    """Median over ``repeats`` of (time of fn() / n), fn doing n calls; in us."""
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append((time.perf_counter() - t0) / n)
-    return statistics.median(times) * 1e6
 
 
 def control_public(rec: Recording):
@@ -185,6 +344,45 @@ def control_fast(rec: Recording):
     return run
 
 
+def daqp_direct(rec: Recording):
+    """The same QP handed straight to daqp's compiled active-set solver.
+
+    Six simple bounds 0 <= F <= F_max and the two equality rows R^T F = tau
+    (daqp's sense 5), the cost of ``QPDistributor``. None if daqp is missing.
+    The forces are checked against the QP distributor's (1e-6 N).
+    """
+    try:
+        import ctypes
+
+        import daqp
+    except ImportError:
+        return None
+    d = biarticular.QPDistributor(rec.muscles.f_max, names=rec.muscles.names)
+    n = d.n
+    H = np.diag(d._cost_diagonal())
+    f = np.zeros(n)
+    upper, lower = np.empty(n + 2), np.empty(n + 2)
+    upper[:n], lower[:n] = d.f_max, 0.0
+    sense = np.zeros(n + 2, dtype=ctypes.c_int)
+    sense[n:] = 5  # equality rows
+    worst = 0.0
+    for R, tau, F in zip(rec.R[::50], rec.tau_cmd[::50], rec.forces[::50], strict=True):
+        upper[n:] = lower[n:] = tau
+        x, _, flag, _ = daqp.solve(H, f, np.ascontiguousarray(R.T), upper, lower, sense)
+        worst = max(worst, float(np.abs(np.asarray(x) - F).max()) if flag > 0 else np.inf)
+    if not worst < 1e-6:
+        print(f"note: daqp's forces differ from the QP distributor's by {worst:.3g} N; "
+              "its row is left out", file=sys.stderr)  # fmt: skip
+        return None
+
+    def run():
+        for R, tau in zip(rec.R, rec.tau_cmd, strict=True):
+            upper[n:] = lower[n:] = tau
+            daqp.solve(H, f, np.ascontiguousarray(R.T), upper, lower, sense)
+
+    return run
+
+
 def stages(baseline, repeats: int) -> list[list[str]]:
     result = biarticular.simulate(make_scenario(biarticular, 1000.0, "qp", "base", 1.0),
                                   progress=False)  # fmt: skip
@@ -195,16 +393,19 @@ def stages(baseline, repeats: int) -> list[list[str]]:
 
     def add(name, fast, public, base_fn, calls=n):
         # Interleaved, one call of each per repeat, so that a burst of load from
-        # other processes hits all three alike.
-        fns = [fast, public] + ([base_fn] if base_fn is not None else [])
+        # other processes hits all of them alike.
+        fns = [fast] + [fn for fn in (public, base_fn) if fn is not None]
         times = [[] for _ in fns]
         for _ in range(repeats):
             for fn, acc in zip(fns, times, strict=True):
                 acc.append(per_call(fn, calls, 1))
-        f, p, *b = (statistics.median(acc) for acc in times)
-        row = [name, f"{f:.1f}", f"{p:.1f}", f"{p / f:.2f}"]
-        if b:
-            row += [f"{b[0]:.1f}", f"{b[0] / f:.2f}"]
+        meds = iter(statistics.median(acc) for acc in times)
+        f = next(meds)
+        p = next(meds) if public is not None else None
+        b = next(meds) if base_fn is not None else None
+        row = [name, f"{f:.1f}", f"{p:.1f}" if p else "-", f"{p / f:.2f}" if p else "-"]
+        if baseline:
+            row += [f"{b:.1f}", f"{b / f:.2f}"] if b else ["-", "-"]
         rows.append(row)
         print("  " + " | ".join(row), file=sys.stderr)
 
@@ -218,9 +419,10 @@ def stages(baseline, repeats: int) -> list[list[str]]:
         lambda: [r.muscles.moment_arms(q) for q in r.q],
         (lambda: [o.muscles.moment_arms(q) for q in o.q]) if o else None)  # fmt: skip
 
-    def qp_loop(pkg_rec, fast: bool):
+    def qp_loop(pkg_rec, fast: bool, solver: str = "osqp"):
         def run():
-            d = pkg_rec.pkg.QPDistributor(pkg_rec.muscles.f_max, names=pkg_rec.muscles.names)
+            d = pkg_rec.pkg.QPDistributor(pkg_rec.muscles.f_max, names=pkg_rec.muscles.names,
+                                          solver=solver)  # fmt: skip
             solve = d._forces if fast else d.solve
             for R, tau in zip(pkg_rec.R, pkg_rec.tau_cmd, strict=True):
                 solve(R, tau)
@@ -237,6 +439,25 @@ def stages(baseline, repeats: int) -> list[list[str]]:
         return run
 
     add("distribution qp", qp_loop(r, True), qp_loop(r, False), qp_loop(o, False) if o else None)
+
+    def osqp_call():
+        # The compiled OSQP object alone: data update + solve, what any Python
+        # wrapper around this solver must pay at least.
+        d = biarticular.QPDistributor(r.muscles.f_max, names=r.muscles.names)
+        d._forces(r.R[0], r.tau_cmd[0])  # set-up
+        handle, ax, lb, ub = d._osqp, d._ax_buf, d._l_buf, d._u_buf
+        for R, tau in zip(r.R, r.tau_cmd, strict=True):
+            ax.reshape(d.n, 3)[:, :2] = R
+            handle.update(Ax=ax)
+            lb[:2] = ub[:2] = tau
+            handle.update(l=lb, u=ub)
+            handle.solve()
+
+    add("  of which OSQP update + solve", osqp_call, None, None)
+    add("distribution qp, daqp via qpsolvers", qp_loop(r, True, "daqp"), None, None)
+    daqp_fn = daqp_direct(r)
+    if daqp_fn is not None:
+        add("  daqp.solve called directly", daqp_fn, None, None)
     add("distribution pinv", pinv_loop(r, True), pinv_loop(r, False),
         pinv_loop(o, False) if o else None)  # fmt: skip
 
@@ -260,49 +481,90 @@ def stages(baseline, repeats: int) -> list[list[str]]:
 
         return run
 
-    act_rows_fast = activations(r)
-
     def act_public():
         hill = biarticular.hill
         L, V = r.muscles.lengths(r.q), r.muscles.velocities(r.q, r.v)
         hill.activation_from_force(r.forces, L, V, r.muscles)
 
-    add("activations after the run (per sample)", act_rows_fast, act_public,
+    add("activations after the run (per sample)", activations(r), act_public,
         activations(o) if o else None)  # fmt: skip
     return rows
 
 
-def markdown(header: list[str], rows: list[list[str]]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(row) + " |" for row in rows]
-    return "\n".join(lines)
+# --------------------------------------------------------------------- goals
+def goals(step_us: dict, runs_1k: list[dict], runs_10k: list[dict]) -> list[list[str]]:
+    def find(rows, law, dist):
+        return next(r for r in rows if r["law"] == law and r["distribution"] == dist)
+
+    def verdict(ok: bool) -> str:
+        return "PASS" if ok else "MISS"
+
+    out = []
+    for law in LAWS:
+        us = step_us[(law, "qp")]
+        out.append([f"control step, QP, {LAW_LABEL[law]}", f"{us:.0f} us",
+                    f"<= {GOAL_STEP_US:g} us", verdict(us <= GOAL_STEP_US)])  # fmt: skip
+    r = find(runs_1k, "base", "qp")
+    wall = r["now"] * 10.0 / r["duration"]  # the goal is for 10 s simulated
+    scaled = "" if r["duration"] == 10.0 else f", scaled from a {r['duration']:g} s run"
+    out.append([f"default scenario (QP, base), 10 s at 1 kHz{scaled}", f"{wall:.2f} s",
+                f"< {GOAL_RUN_S:g} s", verdict(wall < GOAL_RUN_S)])  # fmt: skip
+    for dist in DISTRIBUTIONS:
+        r = find(runs_10k, "base", dist)
+        name = f"10 kHz, base law, sat, {dist}: max error after 1 s ({r['duration']:g} s run)"
+        out.append([name, f"{r['error']:.2e} rad", f"<= {GOAL_ERROR:g} rad",
+                    verdict(r["error"] <= GOAL_ERROR)])  # fmt: skip
+    return out
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--baseline-rev", default=BASELINE_REV,
                     help="git revision of the baseline, or 'none'")  # fmt: skip
-    ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--duration-1k", type=float, default=1.0, help="simulated s at 1 kHz")
-    ap.add_argument("--duration-10k", type=float, default=0.2, help="simulated s at 10 kHz")
-    ap.add_argument("--quick", action="store_true", help="3 repeats, 0.5 s / 0.1 s runs")
+    ap.add_argument("--repeats", type=int, default=3, help="whole runs at 1 kHz (median)")
+    ap.add_argument("--repeats-10k", type=int, default=1, help="whole runs at 10 kHz (median)")
+    ap.add_argument("--duration", type=float, default=10.0, help="simulated s of a whole run")
+    ap.add_argument("--duration-10k", type=float, default=None,
+                    help="simulated s at 10 kHz (default: --duration)")  # fmt: skip
+    ap.add_argument("--quick", action="store_true",
+                    help="2 s runs at 1 kHz and 1.3 s at 10 kHz, 2 repeats (not the goals' 10 s)")
+    ap.add_argument("--no-stages", action="store_true", help="skip the stage table")
     args = ap.parse_args(argv)
     if args.quick:
-        args.repeats, args.duration_1k, args.duration_10k = 3, 0.5, 0.1
+        args.repeats, args.duration, args.duration_10k = 2, 2.0, 1.3
+    d10k = args.duration_10k if args.duration_10k is not None else args.duration
     baseline = None if args.baseline_rev == "none" else load_baseline(args.baseline_rev)
     label = f"baseline {args.baseline_rev}" if baseline else ""
+    step_repeats = max(3 * args.repeats, 9)
 
-    print("whole runs ...", file=sys.stderr)
-    runs = whole_runs(baseline, args.repeats, args.duration_1k, args.duration_10k)
-    header = ["rate", "distribution", "adaptation", "s per simulated s", "us per step"]
-    if baseline:
-        header += [f"{label}: s per sim. s", "us per step", "speed-up"]
-    print(f"\n### Whole runs (median of {args.repeats}; {args.duration_1k:g} s at 1 kHz, "
-          f"{args.duration_10k:g} s at 10 kHz)\n")  # fmt: skip
-    print(markdown(header, runs))
+    print(f"# benchmarks.control_loop, tree {revision()}"
+          + (f", {label}" if baseline else ", no baseline"))  # fmt: skip
+    print("control steps ...", file=sys.stderr)
+    step_us = control_steps(step_repeats)
+    print(f"\n### One control step (us, median of {step_repeats} passes over the 1001 states "
+          "of a 1 s, 1 kHz run)\n")  # fmt: skip
+    rows = [[LAW_LABEL[law]] + [f"{step_us[(law, d)]:.0f}" for d in DISTRIBUTIONS] for law in LAWS]
+    print(markdown(["adaptation", *(f"distribution {d}" for d in DISTRIBUTIONS)], rows))
 
+    print("whole runs at 1 kHz ...", file=sys.stderr)
+    runs_1k = whole_runs(baseline, 1000.0, args.duration, args.repeats)
+    print("whole runs at 10 kHz ...", file=sys.stderr)
+    runs_10k = whole_runs(None, 10000.0, d10k, args.repeats_10k)
+    header, rows = whole_run_table(runs_1k, step_us)
+    _, rows_10k = whole_run_table(runs_10k, step_us)
+    if len(header) > len(rows_10k[0]):  # no baseline at 10 kHz (per-step cost as at 1 kHz)
+        rows_10k = [row + ["", ""] for row in rows_10k]
+    print(f"\n### Whole runs ({args.duration:g} s at 1 kHz, median of {args.repeats}; "
+          f"{d10k:g} s at 10 kHz, median of {args.repeats_10k}; 'before' at 1 kHz only)\n")
+    print(markdown(header, rows + rows_10k))
+
+    print("\n### Goals (issue 4, item 9)\n")
+    print(markdown(["goal", "measured", "target", ""], goals(step_us, runs_1k, runs_10k)))
+
+    if args.no_stages:
+        return
     print("stages ...", file=sys.stderr)
-    rows = stages(baseline, max(3 * args.repeats, 9))
+    rows = stages(baseline, step_repeats)
     header = ["stage (us per control step)", "fast path", "public path", "ratio"]
     if baseline:
         header += [label, "speed-up"]
