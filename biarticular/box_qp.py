@@ -1,0 +1,440 @@
+"""An exact, fast solver for the muscle-force QP: semismooth Newton on its 2-D dual.
+
+The problem solved at every control step by ``QPDistributor`` (docs/distribution.md)
+is
+
+    minimise    sum_i w_i F_i^2                     (w_i > 0, 1/N^2; 1 / F_max,i^2 by default)
+    subject to  R^T F = tau                         (R: (m, 2) moment arms in m, tau: (2,) N m)
+                0 <= F_i <= u_i                     (u_i = F_max,i in N; 0 for a disabled muscle)
+
+It has only two equality constraints, so its Lagrange dual lives in R^2. For a
+multiplier lambda (2,) (units 1/(N m)) the Lagrangian
+``sum_i w_i F_i^2 - lambda . (R^T F - tau)`` separates per muscle and its minimiser
+over the box is a clipped linear function:
+
+    F_i(lambda) = clip((r_i . lambda) / (2 w_i), 0, u_i)                 (r_i = R[i, :])
+    g(lambda)   = sum_i phi_i(r_i . lambda) + lambda . tau
+    phi_i(z)    = min_{0 <= F <= u_i} (w_i F^2 - z F)
+    grad g      = tau - R^T F(lambda)
+
+g is concave, continuously differentiable and piecewise quadratic (each phi_i is
+0, -z^2 / (4 w_i) or w_i u_i^2 - z u_i on three intervals of z).
+
+**Why the answer is exact.** If grad g(lambda) = 0, then F = F(lambda) is inside
+the box, satisfies R^T F = tau, and minimises the Lagrangian over the box for
+that lambda; writing ``2 w_i F_i - r_i . lambda = mu_lower,i - mu_upper,i`` gives
+multipliers mu_lower = max(., 0) (nonzero only where F_i = 0) and mu_upper
+(nonzero only where F_i = u_i): the KKT conditions of the primal hold, and the
+problem is strictly convex, so F is its unique minimiser. Nothing is
+approximated: the only error is the stopping test |tau - R^T F|_inf <= tol
+max(1 N m, |tau|_inf), and ``BoxQPResult.kkt_residual()`` re-checks all four
+conditions from the returned numbers.
+
+**Convergence.** The generalised Hessian of -g is ``H = sum_{i free} r_i r_i^T / (2 w_i)``
+over the muscles strictly inside their bounds at lambda. The step
+``lambda += t (H + mu I)^-1 grad g`` is an ascent direction (``H + mu I`` is
+positive definite; mu > 0 only when H is near-singular, a Levenberg shift),
+and the backtracking (Armijo) line search on g makes every step increase g,
+so the iterates converge to a maximiser whenever g is bounded above. g has
+finitely many quadratic pieces (one per active set), and near a maximiser with
+a non-singular H, the full step t = 1 is taken and lands exactly on the
+maximiser of the quadratic piece of the current active set; once the active
+set is the optimal one (finite identification) that is the optimum itself, up
+to round-off: semismooth Newton on a piecewise quadratic converges in finitely
+many steps. From the previous control step's lambda (warm start) the active set
+is usually already right, and the solve takes one or two iterations.
+
+**Infeasible torques.** A torque outside the zonotope Z = {R^T F : 0 <= F <= u}
+makes g unbounded above (the iterates run away along a normal of Z). When the
+iteration stalls (a rank-deficient free set at two successive iterates, a
+failed line search, or more than a few iterations) one closed-form
+support-function test decides: with generators g_i = u_i r_i, tau is in Z iff
+``n . tau <= h(n) = sum_i max(0, n . g_i)`` for every unit normal n of an edge of
+Z, and in 2-D those normals are +-perp(g_i) (plus +-g_i / |g_i|, which matter
+only when all g_i are parallel and Z is a segment). tau outside Z by more than
+the tolerance gives status "infeasible"; a "solved" status always carries the
+residual it was accepted with, so it is never wrong.
+
+The core loop runs on plain Python floats: with m = 6 the per-call overhead of
+numpy (about a microsecond per operation) would cost more than the arithmetic.
+It works for any number of muscles m (it is O(m) per iteration).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._validation import as_array
+
+__all__ = ["BoxQPResult", "in_zonotope", "kkt_terms", "solve_box_qp"]
+
+#: Statuses of ``BoxQPResult.status``.
+STATUSES = ("solved", "infeasible", "max_iter")
+
+# Iterations after which a problem that has not converged is tested for feasibility.
+_CHECK_AFTER = 8
+# Multiple of I in the shift, relative to the trace of the all-free Hessian.
+_SHIFT = 1e-9
+# H counts as near-singular when det H <= _SINGULAR (tr H)^2 (1/cond ~ _SINGULAR).
+_SINGULAR = 1e-10
+
+
+@dataclass(frozen=True, slots=True)
+class BoxQPResult:
+    """The solution of ``solve_box_qp``, with what is needed to check it.
+
+    Attributes:
+        forces: (m,) muscle tensions F (N), always within 0 <= F <= u. Meaningful
+            (the unique minimiser) when ``status == "solved"``; otherwise the
+            box minimiser of the Lagrangian at the last multiplier.
+        lam: (2,) the equality multiplier lambda (1/(N m)), the dual variable.
+        iterations: Newton iterations taken (0: the start point was optimal).
+        status: "solved", "infeasible" (tau outside the reachable set) or
+            "max_iter".
+        residual: (2,) tau - R^T F (N m).
+        R, tau, weights, upper: the problem, (m, 2) m, (2,) N m, (m,) 1/N^2, (m,) N.
+    """
+
+    forces: np.ndarray
+    lam: np.ndarray
+    iterations: int
+    status: str
+    residual: np.ndarray
+    R: np.ndarray
+    tau: np.ndarray
+    weights: np.ndarray
+    upper: np.ndarray
+
+    @property
+    def solved(self) -> bool:
+        return self.status == "solved"
+
+    def kkt_terms(self) -> dict[str, float]:
+        """The four KKT violations of (forces, lam); see ``kkt_terms`` (the function)."""
+        return kkt_terms(self.R, self.tau, self.weights, self.upper, self.forces, self.lam)
+
+    def kkt_residual(self) -> float:
+        """Largest KKT violation (N and N m mixed, both absolute); 0 at an exact optimum."""
+        return max(self.kkt_terms().values())
+
+
+def kkt_terms(R, tau, weights, upper, forces, lam) -> dict[str, float]:
+    """KKT violations of ``min sum w F^2, R^T F = tau, 0 <= F <= u`` at (forces, lam).
+
+    With the Lagrangian ``sum w F^2 - lam . (R^T F - tau) - mu_lo . F + mu_up . (F - u)``,
+    stationarity reads ``2 w_i F_i - r_i . lam = mu_lo,i - mu_up,i``; its left side
+    s_i, split by sign, defines mu_lo = max(s, 0) and mu_up = max(-s, 0) (so dual
+    feasibility mu >= 0 holds and stationarity is exact). What remains, all
+    computed from the arguments alone:
+
+    * ``"equality"``: max_j |(R^T F - tau)_j| (N m);
+    * ``"bounds"``: max_i max(0, -F_i, F_i - u_i) (N);
+    * ``"complementarity"``: max_i of min(mu_lo,i / (2 w_i), |F_i|) and
+      min(mu_up,i / (2 w_i), |u_i - F_i|) (N): a multiplier pushing a force
+      off a bound it is not on. Dividing by 2 w_i expresses it as a force: it
+      is how far F_i is from the Lagrangian's unconstrained minimiser
+      (r_i . lam) / (2 w_i);
+    * ``"stationarity"``: max_i |2 w_i F_i - r_i . lam - (mu_lo,i - mu_up,i)| / (2 w_i)
+      (N): zero up to round-off by the split, kept so that a caller sees all
+      four.
+
+    Args: R (m, 2) m, tau (2,) N m, weights (m,) 1/N^2, upper (m,) N,
+    forces (m,) N, lam (2,) 1/(N m).
+    """
+    R = np.asarray(R, dtype=float)
+    tau = np.asarray(tau, dtype=float)
+    w = np.asarray(weights, dtype=float)
+    u = np.asarray(upper, dtype=float)
+    F = np.asarray(forces, dtype=float)
+    lam = np.asarray(lam, dtype=float)
+    s = 2.0 * w * F - R @ lam
+    mu_lo, mu_up = np.maximum(s, 0.0), np.maximum(-s, 0.0)
+    two_w = 2.0 * w
+    return {
+        "equality": float(np.max(np.abs(R.T @ F - tau))),
+        "bounds": float(max(0.0, np.max(-F), np.max(F - u))),
+        "complementarity": float(max(np.max(np.minimum(mu_lo / two_w, np.abs(F))),
+                                     np.max(np.minimum(mu_up / two_w, np.abs(u - F))))),
+        "stationarity": float(np.max(np.abs(s - (mu_lo - mu_up)) / two_w)),
+    }
+
+
+# --------------------------------------------------------------------------- feasibility
+
+
+def _zonotope_excess(r0, r1, u, t0: float, t1: float) -> float:
+    """max over edge normals n of n . tau - h(n) (N m; <= 0 iff tau in Z).
+
+    Z = {R^T F : 0 <= F <= u} = sum_i [0, g_i] with g_i = u_i r_i. Its support
+    function is h(n) = sum_i max(0, n . g_i); in 2-D the edge normals are
+    +-perp(g_i), and +-g_i / |g_i| close the list when Z is a segment. An
+    empty list (every g_i = 0, Z = {0}) leaves |tau|.
+    """
+    m = len(u)
+    g0 = [r0[i] * u[i] for i in range(m)]
+    g1 = [r1[i] * u[i] for i in range(m)]
+    excess = -math.inf
+    any_gen = False
+    for i in range(m):
+        norm = math.hypot(g0[i], g1[i])
+        if norm == 0.0:
+            continue
+        any_gen = True
+        for n0, n1 in ((-g1[i] / norm, g0[i] / norm), (g0[i] / norm, g1[i] / norm)):
+            hp = hm = 0.0  # h(n), h(-n)
+            for j in range(m):
+                d = n0 * g0[j] + n1 * g1[j]
+                if d > 0.0:
+                    hp += d
+                else:
+                    hm -= d
+            nt = n0 * t0 + n1 * t1
+            excess = max(excess, nt - hp, -nt - hm)
+    return excess if any_gen else math.hypot(t0, t1)
+
+
+def in_zonotope(R, tau, upper, tol: float = 0.0) -> bool:
+    """Whether tau (2,) N m is in {R^T F : 0 <= F <= upper}, to ``tol`` N m (closed form).
+
+    The support-function test of the module docstring; R (m, 2) m, upper (m,) N.
+    """
+    R = as_array("R", R, (2,))
+    if R.ndim != 2:
+        raise ValueError(f"R must have shape (m, 2), got shape {R.shape}")
+    tau = _vector("tau", tau, 2)
+    u = _vector("upper", upper, R.shape[0])
+    excess = _zonotope_excess(R[:, 0].tolist(), R[:, 1].tolist(), u.tolist(),
+                              float(tau[0]), float(tau[1]))
+    return excess <= tol
+
+
+# --------------------------------------------------------------------------- Newton
+
+
+def _evaluate(r0, r1, c, w, u, l0: float, l1: float, t0: float, t1: float):
+    """F(lambda), grad g, H (free set), g and a magnitude scale of g, at lambda.
+
+    c_i = 1 / (2 w_i). Returns (F, gr0, gr1, h00, h01, h11, n_free, g, g_scale).
+    """
+    F = [0.0] * len(u)
+    s0 = s1 = h00 = h01 = h11 = 0.0
+    g = l0 * t0 + l1 * t1
+    g_scale = abs(g)
+    n_free = 0
+    for i in range(len(u)):
+        a, b = r0[i], r1[i]
+        z = a * l0 + b * l1
+        f = z * c[i]
+        if f <= 0.0:
+            continue  # slack: F = 0, phi = 0
+        ui = u[i]
+        if f >= ui:
+            f = ui  # saturated (or disabled, u = 0: F is then exactly 0.0)
+            phi = (w[i] * ui - z) * ui
+        else:
+            phi = -0.5 * z * f
+            ci = c[i]
+            h00 += a * a * ci
+            h01 += a * b * ci
+            h11 += b * b * ci
+            n_free += 1
+        F[i] = f
+        s0 += a * f
+        s1 += b * f
+        g += phi
+        g_scale += abs(phi)
+    return F, t0 - s0, t1 - s1, h00, h01, h11, n_free, g, g_scale
+
+
+def _newton(r0, r1, w, u, t0: float, t1: float, l0: float | None, l1: float | None, tol_abs: float,
+            max_iter: int):
+    """The semismooth Newton iteration on lists; returns (F, l0, l1, iterations, status)."""
+    m = len(u)
+    c = [0.5 / wi for wi in w]
+    # Hessian with every muscle that can pull counted free: the Levenberg model
+    # where the free set is rank-deficient, and the default start point.
+    a00 = a01 = a11 = 0.0
+    for i in range(m):
+        if u[i] > 0.0:
+            a00 += r0[i] * r0[i] * c[i]
+            a01 += r0[i] * r1[i] * c[i]
+            a11 += r1[i] * r1[i] * c[i]
+    trace = a00 + a11
+    if trace == 0.0:
+        F = [0.0] * m
+        ok = max(abs(t0), abs(t1)) <= tol_abs  # no muscle can make torque
+        return F, l0, l1, 0, "solved" if ok else "infeasible"
+    shift = _SHIFT * trace
+    if l0 is None:
+        # Cold start: the multiplier of the problem without bounds (weighted least
+        # norm, F = C R lam with R^T C R lam = tau); exact if no bound is active.
+        det = a00 * a11 - a01 * a01
+        if det > _SINGULAR * trace * trace:
+            l0, l1 = (a11 * t0 - a01 * t1) / det, (a00 * t1 - a01 * t0) / det
+        else:
+            l0 = l1 = 0.0
+    F, gr0, gr1, h00, h01, h11, _, g, g_scale = _evaluate(r0, r1, c, w, u, l0, l1, t0, t1)
+    if max(abs(gr0), abs(gr1)) <= tol_abs:
+        return F, l0, l1, 0, "solved"
+    checked = False
+    singular_run = 0
+    for k in range(1, max_iter + 1):
+        tr = h00 + h11
+        det = h00 * h11 - h01 * h01
+        if det <= _SINGULAR * tr * tr or tr <= _SINGULAR * trace:
+            # Free set of rank < 2: a Levenberg-type shift keeps the step defined.
+            # Shifting by the all-free Hessian (plus a multiple of I, in case the
+            # muscles are all parallel) gives a step of the right length in the
+            # directions H does not see, where a bare mu I would give ~1/mu.
+            h00 += a00 + shift
+            h01 += a01
+            h11 += a11 + shift
+            det = h00 * h11 - h01 * h01
+            singular_run += 1
+        else:
+            singular_run = 0
+        d0 = (h11 * gr0 - h01 * gr1) / det
+        d1 = (h00 * gr1 - h01 * gr0) / det
+        slope = gr0 * d0 + gr1 * d1  # > 0: H + shift is positive definite
+        t = 1.0
+        accepted = False
+        for _ in range(60):
+            n0, n1 = l0 + t * d0, l1 + t * d1
+            trial = _evaluate(r0, r1, c, w, u, n0, n1, t0, t1)
+            # Armijo on g, with a round-off allowance: near the optimum the gain
+            # (~ slope / 2) is below the last bits of g itself.
+            if trial[7] >= g + 1e-4 * t * slope - 1e-13 * (g_scale + trial[8]):
+                accepted = True
+                break
+            t *= 0.5
+        if not accepted:
+            break
+        l0, l1 = n0, n1
+        F, gr0, gr1, h00, h01, h11, _, g, g_scale = trial
+        if max(abs(gr0), abs(gr1)) <= tol_abs:
+            return F, l0, l1, k, "solved"
+        if not checked and (k >= _CHECK_AFTER or singular_run >= 2):
+            checked = True
+            if _zonotope_excess(r0, r1, u, t0, t1) > tol_abs:
+                return F, l0, l1, k, "infeasible"
+    else:
+        k = max_iter
+    # Stalled (line search failed) or out of iterations: never report "solved".
+    status = "infeasible" if _zonotope_excess(r0, r1, u, t0, t1) > 0.0 else "max_iter"
+    return F, l0, l1, k, status
+
+
+# --------------------------------------------------------------------------- public
+
+
+def _vector(name: str, value, n: int) -> np.ndarray:
+    arr = as_array(name, value)
+    if arr.shape != (n,):
+        raise ValueError(f"{name} must have shape ({n},), got shape {arr.shape}")
+    return arr
+
+
+def solve_box_qp(R, tau, weights, upper, *, lam0=None, tol: float = 1e-10,
+                 max_iter: int = 50) -> BoxQPResult:
+    """Solve ``min sum_i w_i F_i^2  s.t.  R^T F = tau, 0 <= F <= u`` exactly.
+
+    Semismooth Newton on the 2-D dual (module docstring): F_i(lambda) =
+    clip((r_i . lambda) / (2 w_i), 0, u_i), lambda updated by
+    ``lambda += t (H + mu I)^-1 (tau - R^T F(lambda))`` with
+    ``H = sum_{free i} r_i r_i^T / (2 w_i)``, Armijo backtracking on the dual g.
+
+    Args:
+        R: (m, 2) moment arms r_i = R[i, :] (m), R = -dL/dq.
+        tau: (2,) joint torque (N m).
+        weights: (m,) cost weights w_i > 0 (1/N^2), e.g. 1 / F_max^2.
+        upper: (m,) upper bounds u_i >= 0 (N); 0 disables a muscle (its force
+            is then exactly 0.0).
+        lam0: (2,) start multiplier (1/(N m)), e.g. the previous control step's
+            ``result.lam``; None starts from the multiplier of the problem
+            without bounds, lambda = (R^T W^-1 R / 2)^-1 tau over the enabled
+            muscles (the answer itself when no bound is active).
+        tol: stopping tolerance, |tau - R^T F|_inf <= tol max(1 N m, |tau|_inf).
+        max_iter: maximum number of Newton iterations.
+
+    Returns:
+        ``BoxQPResult`` with status "solved", "infeasible" (tau outside the
+        reachable set {R^T F : 0 <= F <= u}) or "max_iter".
+
+    Raises:
+        ValueError: naming the argument: wrong shape, NaN/inf, weights <= 0,
+            upper < 0, tol <= 0, max_iter < 1.
+    """
+    lists = _fast_lists(R, tau, weights, upper)
+    if lists is None:
+        R, tau, weights, upper = _checked(R, tau, weights, upper)
+        lists = _fast_lists(R, tau, weights, upper)
+        if lists is None:  # cannot happen after _checked; never solve unchecked input
+            raise ValueError("solve_box_qp: input failed its checks")
+    r0, r1, w, u, t0, t1 = lists
+    if lam0 is None:
+        l0 = l1 = None
+    elif (type(lam0) is np.ndarray and lam0.shape == (2,) and lam0.dtype == np.float64
+          and math.isfinite(lam0[0] + lam0[1])):
+        l0, l1 = lam0.tolist()
+    else:
+        lam = _vector("lam0", lam0, 2)
+        l0, l1 = float(lam[0]), float(lam[1])
+    if not (isinstance(tol, (int, float)) and tol > 0.0 and math.isfinite(tol)):
+        raise ValueError(f"tol must be a positive number, got {tol!r}")
+    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
+        raise ValueError(f"max_iter must be an integer >= 1, got {max_iter!r}")
+    tol_abs = float(tol) * max(1.0, abs(t0), abs(t1))
+    F, l0, l1, k, status = _newton(r0, r1, w, u, t0, t1, l0, l1, tol_abs, int(max_iter))
+    s0 = s1 = 0.0
+    for i in range(len(F)):
+        s0 += r0[i] * F[i]
+        s1 += r1[i] * F[i]
+    return BoxQPResult(
+        forces=np.array(F), lam=np.array([l0, l1]), iterations=k, status=status,
+        residual=np.array([t0 - s0, t1 - s1]), R=R, tau=tau, weights=weights, upper=upper,
+    )
+
+
+def _fast_lists(R, tau, weights, upper):
+    """(r0, r1, w, u, t0, t1) as Python floats if the input is already valid, else None.
+
+    The control loop's path: float64 arrays of the right shapes, checked through
+    the lists the solver uses anyway (a sum is finite iff every term is, barring
+    overflow, which only sends the input to the full checks).
+    """
+    if not (type(R) is np.ndarray and type(tau) is np.ndarray and type(weights) is np.ndarray
+            and type(upper) is np.ndarray and R.dtype == np.float64 and R.ndim == 2):
+        return None
+    m = R.shape[0]
+    if m == 0 or R.shape[1] != 2 or tau.shape != (2,) or weights.shape != (m,) \
+            or upper.shape != (m,) or tau.dtype != np.float64:
+        return None
+    r = R.T.tolist()
+    t0, t1 = tau.tolist()
+    w = weights.tolist()
+    u = upper.tolist()
+    if not (math.isfinite(sum(r[0]) + sum(r[1]) + t0 + t1 + sum(w) + sum(u))
+            and min(w) > 0.0 and min(u) >= 0.0):
+        return None
+    return r[0], r[1], w, u, float(t0), float(t1)
+
+
+def _checked(R, tau, weights, upper):
+    """Float arrays of the four inputs, or a ValueError naming the first bad argument."""
+    R = as_array("R", R, (2,))
+    if R.ndim != 2 or R.shape[0] == 0:
+        raise ValueError(f"R must have shape (m, 2) with m >= 1, got shape {R.shape}")
+    m = R.shape[0]
+    tau = _vector("tau", tau, 2)
+    w = _vector("weights", weights, m)
+    u = _vector("upper", upper, m)
+    bad = np.flatnonzero(w <= 0.0)
+    if bad.size:
+        raise ValueError(f"weights[{bad[0]}] is {w[bad[0]]}; weights must be > 0")
+    bad = np.flatnonzero(u < 0.0)
+    if bad.size:
+        raise ValueError(f"upper[{bad[0]}] is {u[bad[0]]} N; upper bounds must be >= 0")
+    return R, tau, w, u
