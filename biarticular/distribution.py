@@ -26,6 +26,8 @@ returns that best effort with an ``InfeasibleTorqueWarning`` instead.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import time
 import warnings
 from collections.abc import Sequence
@@ -35,6 +37,7 @@ import numpy as np
 
 from ._validation import as_array
 from .errors import ConstraintViolation, InfeasibleTorque
+from .muscles import MUSCLE_NAMES  # the one definition; re-exported here for convenience
 
 __all__ = [
     "JOINT_NAMES",
@@ -46,15 +49,6 @@ __all__ = [
     "distribute",
 ]
 
-#: The paper's muscles 1..6, in order (docs/architecture.md).
-MUSCLE_NAMES: tuple[str, ...] = (
-    "shoulder_flexor",
-    "shoulder_extensor",
-    "elbow_flexor",
-    "elbow_extensor",
-    "biarticular_flexor",
-    "biarticular_extensor",
-)
 #: Joint names used in messages.
 JOINT_NAMES: tuple[str, str] = ("shoulder", "elbow")
 
@@ -64,6 +58,11 @@ DEFAULT_TOL = 1e-6
 
 class InfeasibleTorqueWarning(UserWarning):
     """Emitted with ``on_infeasible="warn"`` when a best-effort distribution is returned."""
+
+
+class _RankDeficient(ValueError):
+    """The pseudo-inverse's R has rank < 2 (a ``ValueError``, so callers that catch
+    that keep working); lets the simulation tell it from other bad input."""
 
 
 # --------------------------------------------------------------------------- result
@@ -178,16 +177,25 @@ def _names(names, n: int) -> tuple[str, ...]:
     return names
 
 
-def _check_problem(R, tau, n: int) -> tuple[np.ndarray, np.ndarray]:
+def _check_problem(R, tau, n: int, source: str) -> tuple[np.ndarray, np.ndarray]:
+    """Checked float copies of R (n, 2) and tau (2,); ``source`` names what set n."""
     # Fast path for the common case (float arrays of the right shape, finite): this
     # runs every control step, so skip the generic checks when nothing is wrong.
     if (type(R) is np.ndarray and type(tau) is np.ndarray and R.dtype == np.float64
             and tau.dtype == np.float64 and R.shape == (n, 2) and tau.shape == (2,)
             and np.isfinite(R).all() and np.isfinite(tau).all()):
         return R, tau
-    R = as_array("R", R, (n, 2))
-    if R.ndim != 2:
-        raise ValueError(f"R must have shape ({n}, 2) (one posture per solve), got shape {R.shape}")
+    R = as_array("R", R)
+    if R.ndim == 2 and R.shape[1] == 2 and R.shape[0] != n:
+        # The usual mistake is the other argument's length, not R's: name both.
+        raise ValueError(
+            f"R has {R.shape[0]} rows (muscles) but {source} has {n} entries: R must have "
+            f"shape ({n}, 2), one row per entry of {source}, got shape {R.shape}"
+        )
+    if R.shape != (n, 2):
+        raise ValueError(
+            f"R must have shape ({n}, 2) (one posture per solve, no batch), got shape {R.shape}"
+        )
     tau = as_array("tau", tau, (2,))
     if tau.ndim != 1:
         raise ValueError(f"tau must have shape (2,) (one torque per solve), got shape {tau.shape}")
@@ -238,7 +246,7 @@ class PseudoInverseDistributor:
         """
         t0 = time.perf_counter()
         n = self.k_c.shape[0]
-        R, tau = _check_problem(R, tau, n)
+        R, tau = _check_problem(R, tau, n, "k_c")
         forces = self._forces(R, tau)
         n_inf = np.full(n, np.inf)
         return Distribution(
@@ -260,7 +268,7 @@ class PseudoInverseDistributor:
         disc = max(half_tr * half_tr - det, 0.0) ** 0.5
         l_max, l_min = half_tr + disc, half_tr - disc
         if not l_min > self.rank_tol**2 * l_max:
-            raise ValueError(
+            raise _RankDeficient(
                 f"pinv: R has rank {_rank(R, self.rank_tol)} < 2 at this posture (singular "
                 f"values {np.linalg.svd(R, compute_uv=False)} m): (R^T)^+ = R (R^T R)^-1 of "
                 "eq. (26) does not exist and some joint torques need no or infinite force"
@@ -268,6 +276,20 @@ class PseudoInverseDistributor:
         b = tau - R.T @ self.k_c
         y = np.array([M[1, 1] * b[0] - M[0, 1] * b[1], M[0, 0] * b[1] - M[1, 0] * b[0]]) / det
         return self.k_c + R @ y
+
+
+def _osqp_quiet() -> contextlib.AbstractContextManager:
+    """Swallow what OSQP prints during a solve despite ``verbose=False``.
+
+    With polishing on and no bound active at the optimum (e.g. the paper's
+    geometry at q = 0, R = 0), OSQP writes "Polishing not needed - no active
+    set detected at optimal point" through Python's ``sys.stdout``. Turning
+    polishing off instead would change the least-violation forces (by up to
+    hundreds of N where R is singular: the minimiser is then not unique and
+    polishing is what lands on the least-effort one). Used on the fallback
+    solves only, never on the per-step warm-started one.
+    """
+    return contextlib.redirect_stdout(io.StringIO())
 
 
 class _OSQPHandle:
@@ -460,6 +482,12 @@ class QPDistributor:
                 return self.names.index(muscle)
             except ValueError:
                 raise ValueError(f"no muscle named {muscle!r}; muscles are {self.names}") from None
+        # bool is an int subclass and float(1.7) truncates: both are mistakes, not indices.
+        if isinstance(muscle, (bool, np.bool_)) or not isinstance(muscle, (int, np.integer)):
+            raise ValueError(
+                f"muscle must be a muscle name (str) or an integer index 0..{self.n - 1}, "
+                f"got {muscle!r} ({type(muscle).__name__})"
+            )
         i = int(muscle)
         if not 0 <= i < self.n:
             raise ValueError(f"muscle index {muscle} out of range 0..{self.n - 1}")
@@ -490,7 +518,7 @@ class QPDistributor:
                 and the shortfall tau - R^T F per joint.
         """
         t0 = time.perf_counter()
-        R, tau = _check_problem(R, tau, self.n)
+        R, tau = _check_problem(R, tau, self.n, "f_max")
         forces, status, iters, ok = self._first_solve(R, tau)
         return self._finish(R, tau, forces, status, iters, ok, t0)
 
@@ -585,15 +613,20 @@ class QPDistributor:
     # order column i holds (R[i, 0], R[i, 1], 1), so Ax = [R | 1].ravel() updates R
     # without touching the sparsity pattern; P is the diagonal of the cost.
 
-    def _setup_osqp(self, R: np.ndarray) -> None:
+    def _osqp_matrices(self, R: np.ndarray):
+        """(P, A) of the main problem in OSQP's CSC form, in the layout above."""
         import scipy.sparse as sp  # OSQP's API takes scipy CSC matrices (osqp depends on scipy)
 
         n = self.n
         P = sp.diags(self._c * self._cost_scale(), format="csc")
         rows = np.column_stack([np.zeros(n, int), np.ones(n, int), 2 + np.arange(n)]).ravel()
         A = sp.csc_matrix((self._ax(R), rows, 3 * np.arange(n + 1)), shape=(2 + n, n))
+        return P, A
+
+    def _setup_osqp(self, R: np.ndarray) -> None:
+        P, A = self._osqp_matrices(R)
         l, u = self._bounds(np.zeros(2))
-        self._osqp = _OSQPHandle(P, np.zeros(n), A, l, u, self._settings)
+        self._osqp = _OSQPHandle(P, np.zeros(self.n), A, l, u, self._settings)
 
     def _ax(self, R: np.ndarray) -> np.ndarray:
         buf = np.ones((self.n, 3))
@@ -635,16 +668,12 @@ class QPDistributor:
         """One cold OSQP solve with tight tolerances (fallback path only)."""
         if self.solver != "osqp":
             return self._solve_qpsolvers(R, tau)
-        import scipy.sparse as sp  # see _setup_osqp
-
-        n = self.n
-        P = sp.diags(self._c * self._cost_scale(), format="csc")
-        rows = np.column_stack([np.zeros(n, int), np.ones(n, int), 2 + np.arange(n)]).ravel()
-        A = sp.csc_matrix((self._ax(R), rows, 3 * np.arange(n + 1)), shape=(2 + n, n))
+        P, A = self._osqp_matrices(R)
         l, u = self._bounds(tau)
         settings = {**self._settings, "eps_abs": 1e-10, "eps_rel": 1e-10, "max_iter": 100000,
                     "warm_starting": False, "check_termination": 25}
-        x, _, status, iters, ok = _OSQPHandle(P, np.zeros(n), A, l, u, settings).solve()
+        with _osqp_quiet():
+            x, _, status, iters, ok = _OSQPHandle(P, np.zeros(self.n), A, l, u, settings).solve()
         return x, status, iters, ok and bool(np.isfinite(x).all())
 
     def _solve_qpsolvers(self, R, tau):
@@ -673,7 +702,7 @@ class QPDistributor:
         shortfall by ~delta only.
         """
         import osqp
-        import scipy.sparse as sp  # see _setup_osqp
+        import scipy.sparse as sp  # see _osqp_matrices
 
         n = self.n
         c = self._c * self._cost_scale()
@@ -692,7 +721,8 @@ class QPDistributor:
             self._lv.setup(P, -R @ tau, box, np.zeros(n), f_max, **settings)
         else:
             self._lv.update(Px=H[self._lv_idx], q=-R @ tau, l=np.zeros(n), u=f_max)
-        res = self._lv.solve(raise_error=False)
+        with _osqp_quiet():
+            res = self._lv.solve(raise_error=False)
         forces = np.clip(np.asarray(res.x, dtype=float), 0.0, f_max)
         if not np.all(np.isfinite(forces)):
             # Cannot happen for a box-constrained convex QP unless OSQP breaks; never

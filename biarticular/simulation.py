@@ -45,6 +45,7 @@ from .adaptation import (
     PredictionSample,
 )
 from .control import SlidingModeController, default_phi
+from .distribution import _RankDeficient
 from .errors import InfeasibleTorque, ModelError, SimulationDiverged
 from .scenario import Scenario
 from .trajectory import BendStretch
@@ -226,34 +227,55 @@ class Result:
         """(N, 2) q - q_des (rad)."""
         return self.q - self.q_des
 
-    def summary(self, settle: float = 1.0) -> dict:
-        """Headline numbers (SI units).
+    def summary(self, settle: float | None = None) -> dict:
+        """Headline numbers (SI units); no NaN for a valid run.
 
-        Keys: ``max_tracking_error`` and ``rms_tracking_error`` (rad, both
-        joints, t >= ``settle`` s), ``max_tracking_error_per_joint`` (2,),
+        Keys: ``settle`` (s, the start of the tracking-error window),
+        ``max_tracking_error`` and ``rms_tracking_error`` (rad, both joints,
+        t >= ``settle``), ``max_tracking_error_per_joint`` (2,),
         ``peak_torque`` (2,) max |tau| (N m), ``torque_range`` ((min, max) per
-        joint), ``min_force`` (N), ``negative_force_share`` (fraction of
-        (sample, muscle) forces below -1e-9 N), ``infeasible_steps``,
-        ``limit_violation_steps``, ``undefined_activations``,
-        ``parameter_error`` (|est - true| / |true| at the end, 2-norm) and
-        ``parameter_error_per_estimate`` (k,).
+        joint), ``min_force`` (N; None without muscles),
+        ``negative_force_share`` (fraction of (sample, muscle) forces below
+        -1e-9 N), ``infeasible_steps``, ``limit_violation_steps``,
+        ``undefined_activations``, ``parameter_error`` (|est - true| / |true|
+        at the end, 2-norm) and ``parameter_error_per_estimate`` (k,).
+
+        Args:
+            settle: start of the tracking-error window (s). None: after the
+                first second, ``min(1.0, T / 2)`` for a run of T s, so that
+                a run of 2 s or less still has half its samples in it.
+
+        Raises:
+            ValueError: ``settle`` leaves no sample (after the end of the run,
+                or not a finite number).
         """
+        end = float(self.t[-1])
+        if settle is None:
+            settle = min(1.0, 0.5 * end)
+        elif isinstance(settle, bool) or not (
+            isinstance(settle, (int, float, np.integer, np.floating)) and math.isfinite(settle)
+        ):
+            raise ValueError(f"settle must be a finite number of seconds, got {settle!r}")
+        settle = float(settle)
         after = self.t >= settle - 1e-12
-        err = np.abs(self.tracking_error[after]) if np.any(after) else np.zeros((0, 2))
+        if not np.any(after):
+            raise ValueError(
+                f"settle = {settle:g} s leaves no sample: the run ends at t = {end:g} s"
+            )
+        err = np.abs(self.tracking_error[after])
         end_est, end_true = self.estimates[-1], self.true_values[-1]
         scale = np.where(np.abs(end_true) > 1e-12, np.abs(end_true), 1.0)
         has_muscles = len(self.muscle_names) > 0
         return {
-            "max_tracking_error": float(err.max()) if err.size else math.nan,
-            "max_tracking_error_per_joint": err.max(axis=0).tolist()
-            if err.size
-            else [math.nan] * 2,
-            "rms_tracking_error": float(np.sqrt(np.mean(err**2))) if err.size else math.nan,
+            "settle": settle,
+            "max_tracking_error": float(err.max()),
+            "max_tracking_error_per_joint": err.max(axis=0).tolist(),
+            "rms_tracking_error": float(np.sqrt(np.mean(err**2))),
             "peak_torque": np.abs(self.tau).max(axis=0).tolist(),
             "torque_range": [
                 [float(self.tau[:, j].min()), float(self.tau[:, j].max())] for j in (0, 1)
             ],
-            "min_force": float(self.forces.min()) if has_muscles else math.nan,
+            "min_force": float(self.forces.min()) if has_muscles else None,
             "negative_force_share": float(np.mean(self.forces < -1e-9)) if has_muscles else 0.0,
             "infeasible_steps": int(self.infeasible.sum()),
             "limit_violation_steps": int(self.limit_violation.sum()),
@@ -287,11 +309,13 @@ class Result:
         }
 
     def save(self, path) -> Path:
-        """Write an .npz with every array and the scenario as TOML text."""
+        """Write an .npz with every array, the scenario as TOML text and
+        ``format_version`` (``RESULT_FORMAT_VERSION``)."""
         path = Path(path)
         arrays = {name: getattr(self, name) for name in self._ARRAYS}
         np.savez_compressed(
             path,
+            format_version=np.array(RESULT_FORMAT_VERSION),
             scenario_toml=np.array(self.scenario.to_toml()),
             labels=np.array(self.labels, dtype=str),
             muscle_names=np.array(self.muscle_names, dtype=str),
@@ -301,7 +325,15 @@ class Result:
 
     @classmethod
     def load(cls, path) -> Result:
-        """Read an .npz written by ``save``."""
+        """Read an .npz written by ``save``.
+
+        Raises:
+            ModelError: naming the file: missing, not an .npz, no or a newer
+                ``format_version``, a missing array, or an array whose shape
+                does not fit the record (leading length N = len(t), trailing
+                2 for joint arrays, the muscles for forces / activations, the
+                labels for estimates / true values).
+        """
         path = Path(path)
         if not path.is_file():
             raise ModelError(f"{path}: no such result file")
@@ -315,6 +347,8 @@ class Result:
         ]
         if missing:
             raise ModelError(f"{path}: not a biarticular result, missing {missing}")
+        _check_format_version(path, data)
+        _check_shapes(path, data)
         scenario = Scenario.from_toml(
             str(data["scenario_toml"]), source=f"{path} (embedded scenario)"
         )
@@ -325,6 +359,76 @@ class Result:
             muscle_names=tuple(str(x) for x in data["muscle_names"]),
             scenario=scenario,
         )
+
+
+#: Version of the .npz layout written by ``Result.save``; ``Result.load`` reads
+#: this version and refuses files without one or with a newer one.
+RESULT_FORMAT_VERSION = 1
+
+
+def _check_format_version(path: Path, data: dict) -> None:
+    if "format_version" not in data:
+        raise ModelError(
+            f"{path}: a result without format_version (written before results were "
+            f"versioned, or not by Result.save); this biarticular reads format_version "
+            f"{RESULT_FORMAT_VERSION}: run the simulation again and save it"
+        )
+    raw = data["format_version"]
+    if raw.shape != () or raw.dtype.kind not in "iu":
+        raise ModelError(
+            f"{path}: format_version must be an integer, got {raw!r} (dtype {raw.dtype})"
+        )
+    version = int(raw)
+    if version > RESULT_FORMAT_VERSION:
+        raise ModelError(
+            f"{path}: format_version {version} is newer than this biarticular reads "
+            f"({RESULT_FORMAT_VERSION}); update biarticular"
+        )
+    if version < 1:
+        raise ModelError(f"{path}: format_version {version} is not a valid version (>= 1)")
+
+
+def _check_shapes(path: Path, data: dict) -> None:
+    """Every array's shape against the record's: N = len(t), 2 joints, m muscles, k labels."""
+    for name in ("scenario_toml", "labels", "muscle_names"):
+        want_ndim = 0 if name == "scenario_toml" else 1
+        if data[name].ndim != want_ndim or data[name].dtype.kind != "U":
+            shape = "()" if want_ndim == 0 else "(count,)"
+            raise ModelError(
+                f"{path}: array {name!r} must be text of shape {shape}, got shape "
+                f"{data[name].shape} and dtype {data[name].dtype}"
+            )
+    t = data["t"]
+    if t.ndim != 1 or t.shape[0] < 1:
+        raise ModelError(f"{path}: array 't' has shape {t.shape}, expected (N,) with N >= 1")
+    n = t.shape[0]
+    m = len(data["muscle_names"]) or 6  # forces and activations are zeros (N, 6) without muscles
+    k = len(data["labels"])
+    expected = {
+        "t": ((n,), "N = len(t)"),
+        **{j: ((n, 2), "(N, 2): one column per joint")
+           for j in ("q", "v", "q_des", "v_des", "s", "tau_cmd", "tau")},
+        **{f: ((n, m), f"(N, {m}): one column per muscle")
+           for f in ("forces", "activations")},
+        **{e: ((n, k), f"(N, {k}): one column per label")
+           for e in ("estimates", "true_values")},
+        "infeasible": ((n,), "(N,)"),
+        "limit_violation": ((n,), "(N,)"),
+        "phi": ((2,), "(2,): one per joint"),
+    }
+    for name, (shape, why) in expected.items():
+        got = data[name]
+        if got.shape != shape:
+            raise ModelError(
+                f"{path}: array {name!r} has shape {got.shape}, expected {shape} "
+                f"({why}, N = {n} samples of 't')"
+            )
+        kind = "b" if name in ("infeasible", "limit_violation") else "f"
+        if got.dtype.kind != kind:
+            what = "bool" if kind == "b" else "float"
+            raise ModelError(
+                f"{path}: array {name!r} has dtype {got.dtype}, expected {what}"
+            )
 
 
 # ---------------------------------------------------------------- simulation
@@ -432,8 +536,12 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
             (|q'| > 100 rad/s, |q| > 4 pi, |estimate| > 1e6, non-finite);
             the message names the time and the quantity, ``.state`` holds
             the last values.
-        ValueError / ModelError: an unusable scenario (unknown muscle, ...).
+        ValueError / ModelError: an unusable scenario (unknown muscle, a
+            field set to a bad value after construction, a pseudo-inverse
+            distribution at a posture where R is singular, ...).
     """
+    # A Scenario is mutable: fields set after construction were never checked.
+    scenario.validate()
     arm = scenario.load_arm()
     p = arm.params
     dt = 1.0 / scenario.control_rate
@@ -530,7 +638,10 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
             # 4. distribution
             if use_muscles:
                 R_meas = R_true if sd_q == 0.0 else muscles._moment_arms_one(q_m)
-                F, infeasible[k] = dist.forces(R_meas, tau_cmd)
+                try:
+                    F, infeasible[k] = dist.forces(R_meas, tau_cmd)
+                except _RankDeficient as exc:
+                    raise ValueError(_singular_message(scenario, t, q_m, exc)) from exc
                 tau_applied = R_true.T @ F
             else:
                 tau_applied = tau_cmd
@@ -585,6 +696,25 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
     )
 
 
+def _singular_message(scenario: Scenario, t: float, q_m, exc: Exception) -> str:
+    """Why the pseudo-inverse stopped the run, where, and what to do instead."""
+    where = (
+        f"simulate: at t = {t:.6g} s the pseudo-inverse distribution (eq. 25-26) is undefined "
+        f"at the measured posture q = [{q_m[0]:.6g}, {q_m[1]:.6g}] rad ({exc})"
+    )
+    if scenario.muscle_preset == "paper":
+        remedy = (
+            "muscle_preset='paper' is singular at q = 0 (EQUATIONS.md §6); use the default "
+            "preset, or distribution='qp' which records infeasible steps"
+        )
+    else:
+        remedy = (
+            f"the moment arms of muscle_preset={scenario.muscle_preset!r} are rank-deficient "
+            "there; use distribution='qp', which records infeasible steps"
+        )
+    return f"{where}; {remedy}"
+
+
 def _check_divergence(t, q, v, estimate, tau, labels) -> None:
     worst = max(
         abs(v[0]), abs(v[1]), abs(q[0]) / MAX_ANGLE * MAX_SPEED, abs(q[1]) / MAX_ANGLE * MAX_SPEED
@@ -625,7 +755,8 @@ def _check_divergence(t, q, v, estimate, tau, labels) -> None:
 
 
 def _activations(muscles, q, v, forces) -> np.ndarray:
-    """Hill activations of the recorded forces; NaN where the Hill model has none."""
+    """(N, n) Hill activations of the recorded forces; NaN for each (sample, muscle)
+    the Hill model has none for, the other muscles of that sample unaffected."""
     from . import hill
 
     # One batched evaluation gives both (``lengths`` and ``velocities`` would do two).
@@ -637,13 +768,21 @@ def _activations(muscles, q, v, forces) -> np.ndarray:
         )
     except ValueError:
         pass
-    # Some samples have no activation: a sample is NaN when any of its muscles
-    # has none (what a per-sample call would report), the rest in one call.
-    ok = ~hill._undefined_activation(forces, lengths, velocities, muscles).any(axis=-1)
-    out = np.full(forces.shape, np.nan)
-    if ok.any():
-        out[ok] = hill.activation_from_force(forces[ok], lengths[ok], velocities[ok], muscles)
-    return out
+    # Some (sample, muscle) entries have no activation: only those become NaN. The
+    # Hill inverse is elementwise, so the undefined entries are given a state that
+    # has one (zero force, fibres at their optimal length l_M = l_opt, at rest) for
+    # the batched call and blanked afterwards; every defined entry is computed as before.
+    undefined = hill._undefined_activation(forces, lengths, velocities, muscles)
+    params = hill._Params.of(muscles)
+    optimal = params.l_slack + params.l_opt * np.cos(params.alpha0)  # l_M cos(alpha) = l_MT - l_s
+    rest_length = np.broadcast_to(optimal, lengths.shape)
+    out = hill.activation_from_force(
+        np.where(undefined, 0.0, forces),
+        np.where(undefined, rest_length, lengths),
+        np.where(undefined, 0.0, velocities),
+        muscles,
+    )
+    return np.where(undefined, np.nan, np.asarray(out, dtype=float))
 
 
 def _progress_bar(total: int, enabled: bool):
