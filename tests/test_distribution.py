@@ -339,8 +339,8 @@ def test_distribute_matches_the_classes(rng):
 @pytest.mark.parametrize(
     ("R", "tau", "match"),
     [
-        (np.zeros((5, 2)), [1.0, 0.0], r"R must have shape \(\.\.\., 6, 2\)"),
-        (np.zeros((6, 3)), [1.0, 0.0], r"R must have shape \(\.\.\., 6, 2\)"),
+        (np.zeros((5, 2)), [1.0, 0.0], r"R has 5 rows \(muscles\) but (k_c|f_max) has 6 entries"),
+        (np.zeros((6, 3)), [1.0, 0.0], r"R must have shape \(6, 2\)"),
         (np.zeros((3, 6, 2)), [1.0, 0.0], r"one posture per solve"),
         (np.ones((6, 2)), [1.0, 0.0, 2.0], r"tau must have shape \(\.\.\., 2\)"),
         (np.ones((6, 2)), [1.0, np.nan], r"tau has a non-finite entry"),

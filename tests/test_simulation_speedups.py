@@ -233,7 +233,7 @@ def test_activations_with_undefined_samples_match_per_sample_calls(muscles, rng)
             want = hill.activation_from_force(F[k], lengths[k], velocities[k], muscles)
         except ValueError:
             undefined += 1
-            assert np.all(np.isnan(got[k])), k
+            assert np.isnan(got[k]).any(), k  # per muscle since the NaN mask is per muscle
             continue
         np.testing.assert_allclose(got[k], want, rtol=1e-13, atol=1e-15)
     assert 0 < undefined < 60  # both kinds of samples were exercised
