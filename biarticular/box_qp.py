@@ -285,13 +285,12 @@ def _newton(r0, r1, w, u, t0: float, t1: float, l0: float | None, l1: float | No
         tr = h00 + h11
         det = h00 * h11 - h01 * h01
         if det <= _SINGULAR * tr * tr or tr <= _SINGULAR * trace:
-            # Free set of rank < 2: a Levenberg-type shift keeps the step defined.
-            # Shifting by the all-free Hessian (plus a multiple of I, in case the
-            # muscles are all parallel) gives a step of the right length in the
-            # directions H does not see, where a bare mu I would give ~1/mu.
-            h00 += a00 + shift
-            h01 += a01
-            h11 += a11 + shift
+            # Free set of rank < 2: a tiny Levenberg shift keeps the step defined.
+            # The step is then Newton's in the range of H plus a long move along
+            # its null space, where g is linear up to the next kink; its length
+            # is set by the exact line search below, not by the shift.
+            h00 += shift
+            h11 += shift
             det = h00 * h11 - h01 * h01
             singular_run += 1
         else:
@@ -299,32 +298,106 @@ def _newton(r0, r1, w, u, t0: float, t1: float, l0: float | None, l1: float | No
         d0 = (h11 * gr0 - h01 * gr1) / det
         d1 = (h00 * gr1 - h01 * gr0) / det
         slope = gr0 * d0 + gr1 * d1  # > 0: H + shift is positive definite
-        t = 1.0
-        accepted = False
-        for _ in range(60):
+        trial = None
+        if singular_run == 0:
+            n0, n1 = l0 + d0, l1 + d1
+            trial = _evaluate(r0, r1, c, w, u, n0, n1, t0, t1)
+            # Armijo on g for the full Newton step, with a round-off allowance:
+            # near the optimum the gain (~ slope / 2) is below the last bits of g.
+            if trial[7] < g + 1e-4 * slope - 1e-13 * (g_scale + trial[8]):
+                trial = None
+        if trial is None:
+            # Rank-deficient free set or a rejected full step: maximise g along d
+            # exactly (g is piecewise quadratic along a line, so this is a root of
+            # a monotone piecewise-affine derivative). Along a direction where H
+            # sees nothing, g is linear up to the next kink, which no fixed step
+            # length finds quickly.
+            t = _exact_step(r0, r1, c, u, l0, l1, d0, d1, t0, t1)
+            if t == math.inf:
+                if _zonotope_excess(r0, r1, u, t0, t1) > tol_abs:
+                    return F, l0, l1, k, "infeasible"
+                break  # unbounded in floating point only: a stall
+            if not t > 0.0:
+                break
             n0, n1 = l0 + t * d0, l1 + t * d1
             trial = _evaluate(r0, r1, c, w, u, n0, n1, t0, t1)
-            # Armijo on g, with a round-off allowance: near the optimum the gain
-            # (~ slope / 2) is below the last bits of g itself.
-            if trial[7] >= g + 1e-4 * t * slope - 1e-13 * (g_scale + trial[8]):
-                accepted = True
-                break
-            t *= 0.5
-        if not accepted:
-            break
         l0, l1 = n0, n1
         F, gr0, gr1, h00, h01, h11, _, g, g_scale = trial
         if max(abs(gr0), abs(gr1)) <= tol_abs:
             return F, l0, l1, k, "solved"
-        if not checked and (k >= _CHECK_AFTER or singular_run >= 2):
+        if not checked and (k >= _CHECK_AFTER or singular_run >= 3):
             checked = True
             if _zonotope_excess(r0, r1, u, t0, t1) > tol_abs:
                 return F, l0, l1, k, "infeasible"
     else:
         k = max_iter
-    # Stalled (line search failed) or out of iterations: never report "solved".
-    status = "infeasible" if _zonotope_excess(r0, r1, u, t0, t1) > 0.0 else "max_iter"
+    # Stalled (no ascent left) or out of iterations: never report "solved".
+    status = "infeasible" if _zonotope_excess(r0, r1, u, t0, t1) > tol_abs else "max_iter"
     return F, l0, l1, k, status
+
+
+def _exact_step(r0, r1, c, u, l0: float, l1: float, d0: float, d1: float, t0: float,
+                t1: float) -> float:
+    """argmax_{t >= 0} g(lambda + t d), or inf if g grows without bound along d.
+
+    g'(t) = d . tau - sum_i (r_i . d) F_i(lambda + t d) is nonincreasing and affine
+    between the kinks t where a muscle reaches 0 or u_i; walk the kinks in order
+    to the first where g' <= 0 and interpolate on that affine piece.
+    """
+    m = len(u)
+    z = [r0[i] * l0 + r1[i] * l1 for i in range(m)]
+    dz = [r0[i] * d0 + r1[i] * d1 for i in range(m)]
+    p = d0 * t0 + d1 * t1
+
+    def slope(t: float) -> tuple[float, float, float]:
+        """(g'(t), -g''(t) on the piece to the right of t, round-off scale of g')."""
+        s = p
+        scale = abs(p)
+        curv = 0.0
+        for i in range(m):
+            dzi = dz[i]
+            if dzi == 0.0:
+                continue
+            f = (z[i] + t * dzi) * c[i]
+            # A muscle exactly at a kink counts as free on the right if it moves inwards.
+            if f <= 0.0:
+                if dzi > 0.0 and f == 0.0 and u[i] > 0.0:
+                    curv += dzi * dzi * c[i]
+                continue
+            if f >= u[i]:
+                if dzi < 0.0 and f == u[i]:
+                    curv += dzi * dzi * c[i]
+                f = u[i]
+            else:
+                curv += dzi * dzi * c[i]
+            s -= dzi * f
+            scale += abs(dzi * f)
+        return s, curv, 1e-13 * scale
+
+    kinks = []
+    for i in range(m):
+        if dz[i] != 0.0:
+            for bound in (0.0, u[i] / c[i]):
+                t = (bound - z[i]) / dz[i]
+                if t > 0.0:
+                    kinks.append(t)
+    kinks.sort()
+    t_a = 0.0
+    s_a, curv, eps = slope(0.0)
+    if s_a <= eps:
+        return 0.0
+    for t_b in kinks:
+        if t_b <= t_a:
+            continue
+        s_b, curv_b, eps = slope(t_b)
+        if s_b <= eps:
+            # g' is affine on [t_a, t_b]: its root, exactly (t_b itself when g' stops
+            # at 0 there: a face of the reachable set, g flat beyond).
+            return t_b if s_b >= -eps else t_a + s_a * (t_b - t_a) / (s_a - s_b)
+        t_a, s_a, curv = t_b, s_b, curv_b
+    if curv > 0.0:
+        return t_a + s_a / curv
+    return math.inf
 
 
 # --------------------------------------------------------------------------- public
