@@ -52,6 +52,7 @@ import argparse
 import copy
 import importlib
 import io
+import os
 import statistics
 import subprocess
 import sys
@@ -103,6 +104,14 @@ def load_baseline(rev: str):
     (tmp / "biarticular").rename(tmp / "biarticular_baseline")
     sys.path.insert(0, str(tmp))
     return importlib.import_module("biarticular_baseline")
+
+
+def load() -> str:
+    """The 1-minute load average, to report how busy the machine was."""
+    try:
+        return f"load average {os.getloadavg()[0]:.2f}"
+    except (AttributeError, OSError):  # not on every platform
+        return "load average unknown"
 
 
 def revision() -> str:
@@ -512,8 +521,8 @@ def goals(step_us: dict, runs_1k: list[dict], runs_10k: list[dict]) -> list[list
     for dist in DISTRIBUTIONS:
         r = find(runs_10k, "base", dist)
         name = f"10 kHz, base law, sat, {dist}: max error after 1 s ({r['duration']:g} s run)"
-        out.append([name, f"{r['error']:.2e} rad", f"<= {GOAL_ERROR:g} rad",
-                    verdict(r["error"] <= GOAL_ERROR)])  # fmt: skip
+        ok = verdict(r["error"] <= GOAL_ERROR) if r["duration"] > 1.0 else "n/a (run <= 1 s)"
+        out.append([name, f"{r['error']:.2e} rad", f"<= {GOAL_ERROR:g} rad", ok])
     return out
 
 
@@ -538,7 +547,7 @@ def main(argv=None) -> None:
     step_repeats = max(3 * args.repeats, 9)
 
     print(f"# benchmarks.control_loop, tree {revision()}"
-          + (f", {label}" if baseline else ", no baseline"))  # fmt: skip
+          + (f", {label}" if baseline else ", no baseline") + f"; {load()} at the start")
     print("control steps ...", file=sys.stderr)
     step_us = control_steps(step_repeats)
     print(f"\n### One control step (us, median of {step_repeats} passes over the 1001 states "
@@ -561,15 +570,15 @@ def main(argv=None) -> None:
     print("\n### Goals (issue 4, item 9)\n")
     print(markdown(["goal", "measured", "target", ""], goals(step_us, runs_1k, runs_10k)))
 
-    if args.no_stages:
-        return
-    print("stages ...", file=sys.stderr)
-    rows = stages(baseline, step_repeats)
-    header = ["stage (us per control step)", "fast path", "public path", "ratio"]
-    if baseline:
-        header += [label, "speed-up"]
-    print("\n### Stages, timed on the states of a 1 s run at 1 kHz (QP, base law)\n")
-    print(markdown(header, rows))
+    if not args.no_stages:
+        print("stages ...", file=sys.stderr)
+        rows = stages(baseline, step_repeats)
+        header = ["stage (us per control step)", "fast path", "public path", "ratio"]
+        if baseline:
+            header += [label, "speed-up"]
+        print("\n### Stages, timed on the states of a 1 s run at 1 kHz (QP, base law)\n")
+        print(markdown(header, rows))
+    print(f"\n{load()} at the end (other processes share the {os.cpu_count()} cores)")
 
 
 if __name__ == "__main__":
