@@ -45,7 +45,7 @@ def test_recommended_scenario_reaches_the_papers_tracking_error():
     first second <= 6e-6 rad, the paper's number (EQUATIONS.md §7).
 
     Slow: 13 000 control steps with the muscle geometry and a QP each, about
-    5-15 s on a shared 2-core machine. 1.3 s is the shortest run with a
+    4-15 s on a shared 2-core machine. 1.3 s is the shortest run with a
     window after the settling second that contains a full elbow-extension
     phase (q_d back at 0 at t = 1 s), where the error peaks.
     """
