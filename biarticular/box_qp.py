@@ -34,7 +34,11 @@ conditions from the returned numbers.
 over the muscles strictly inside their bounds at lambda. The step
 ``lambda += t (H + mu I)^-1 grad g`` is an ascent direction (``H + mu I`` is
 positive definite; mu > 0 only when H is near-singular, a Levenberg shift),
-and the backtracking (Armijo) line search on g makes every step increase g,
+and every step increases g: the full step t = 1 when it passes an Armijo test
+on g, else t from an exact line search (g is piecewise quadratic along a line:
+the root of its monotone, piecewise-affine derivative, found by walking the
+kinks where a muscle reaches a bound), which also gives the long steps needed
+along the null space of a rank-deficient H, where g is linear up to a kink;
 so the iterates converge to a maximiser whenever g is bounded above. g has
 finitely many quadratic pieces (one per active set), and near a maximiser with
 a non-singular H, the full step t = 1 is taken and lands exactly on the
@@ -46,8 +50,9 @@ is usually already right, and the solve takes one or two iterations.
 
 **Infeasible torques.** A torque outside the zonotope Z = {R^T F : 0 <= F <= u}
 makes g unbounded above (the iterates run away along a normal of Z). When the
-iteration stalls (a rank-deficient free set at two successive iterates, a
-failed line search, or more than a few iterations) one closed-form
+iteration stalls (a rank-deficient free set at three successive iterates, an
+unbounded or
+stalled line search, or more than a few iterations) one closed-form
 support-function test decides: with generators g_i = u_i r_i, tau is in Z iff
 ``n . tau <= h(n) = sum_i max(0, n . g_i)`` for every unit normal n of an edge of
 Z, and in 2-D those normals are +-perp(g_i) (plus +-g_i / |g_i|, which matter
@@ -417,7 +422,8 @@ def solve_box_qp(R, tau, weights, upper, *, lam0=None, tol: float = 1e-10,
     Semismooth Newton on the 2-D dual (module docstring): F_i(lambda) =
     clip((r_i . lambda) / (2 w_i), 0, u_i), lambda updated by
     ``lambda += t (H + mu I)^-1 (tau - R^T F(lambda))`` with
-    ``H = sum_{free i} r_i r_i^T / (2 w_i)``, Armijo backtracking on the dual g.
+    ``H = sum_{free i} r_i r_i^T / (2 w_i)``; t = 1 if it passes an Armijo test
+    on the dual g, else the exact maximiser of g along the step.
 
     Args:
         R: (m, 2) moment arms r_i = R[i, :] (m), R = -dL/dq.
