@@ -51,8 +51,7 @@ is usually already right, and the solve takes one or two iterations.
 **Infeasible torques.** A torque outside the zonotope Z = {R^T F : 0 <= F <= u}
 makes g unbounded above (the iterates run away along a normal of Z). When the
 iteration stalls (a rank-deficient free set at three successive iterates, an
-unbounded or
-stalled line search, or more than a few iterations) one closed-form
+unbounded or stalled line search, or more than a few iterations) one closed-form
 support-function test decides: with generators g_i = u_i r_i, tau is in Z iff
 ``n . tau <= h(n) = sum_i max(0, n . g_i)`` for every unit normal n of an edge of
 Z, and in 2-D those normals are +-perp(g_i) (plus +-g_i / |g_i|, which matter
