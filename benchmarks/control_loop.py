@@ -254,7 +254,8 @@ def whole_runs(baseline, rate: float, duration: float, repeats: int) -> list[dic
                 t_now.append(wall)
                 if old is not None:
                     t_old.append(time_run(baseline, old)[0])
-            summary = result.summary()
+            # the goal is about the error after the first second (None: the default window)
+            summary = result.summary(settle=1.0 if duration > 1.0 else None)
             row = {
                 "rate": rate, "law": law, "distribution": dist, "duration": duration,
                 "steps": round(duration * rate), "now": statistics.median(t_now),

@@ -54,7 +54,7 @@ def test_recommended_scenario_reaches_the_papers_tracking_error():
     r = simulate(sc, progress=False)
     err = np.abs(r.q - r.q_des)[r.t >= 1.0]  # recomputed from the record
     assert err.size and err.max() <= PAPER_TRACKING_ERROR
-    assert r.summary()["max_tracking_error"] == pytest.approx(err.max(), rel=0, abs=0)
+    assert r.summary(settle=1.0)["max_tracking_error"] == err.max()
     # not trivially small: the first second holds the adaptation transient
     assert np.abs(r.q - r.q_des)[r.t < 1.0].max() > 10 * err.max()
     assert r.summary()["infeasible_steps"] == 0
