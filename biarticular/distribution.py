@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._validation import as_array
+from .box_qp import solve_box_qp
 from .errors import ConstraintViolation, InfeasibleTorque
 from .muscles import MUSCLE_NAMES  # the one definition; re-exported here for convenience
 
@@ -352,8 +353,15 @@ class QPDistributor:
     With ``solver="osqp"`` one OSQP problem is set up here, once, and each
     ``solve`` only updates its matrix values (Ax), bounds and cost (Px, when
     F_max changed), warm-starting from the previous solution; polishing makes
-    the answer exact to the active set. Any other name runs the same problem
-    through ``qpsolvers.solve_problem`` with that backend, for comparison.
+    the answer exact to the active set. With ``solver="newton"`` the exact
+    semismooth Newton method on the problem's two-dimensional dual
+    (``biarticular.box_qp``) solves it, warm-started from the previous step's
+    multiplier: about 3x faster than the reused OSQP object and exact to
+    machine precision (tested against OSQP and daqp). Any other name runs the
+    same problem through ``qpsolvers.solve_problem`` with that backend, for
+    comparison. Whatever the solver, an answer is kept only if it verifies
+    (R^T F = tau within ``tol``); otherwise reachability is decided by the
+    least-violation problem and the torque re-solved cold with OSQP.
 
     A disabled muscle (F_max,i = 0) has bounds 0..0; its default weight, which
     would be 1 / 0, is set to 1 / max(F_max)^2 instead: finite, and irrelevant
@@ -362,7 +370,8 @@ class QPDistributor:
     Args:
         f_max: (n,) maximum isometric forces (N), >= 0.
         weights: (n,) positive weights w_i (1/N^2), or None for 1 / F_max^2.
-        solver: "osqp" (reused object) or a qpsolvers backend name ("daqp", ...).
+        solver: "osqp" (reused object), "newton" (exact dual Newton,
+            ``biarticular.box_qp``) or a qpsolvers backend name ("daqp", ...).
         names: (n,) muscle names for ``disable`` and messages.
         on_infeasible: "raise" (``InfeasibleTorque``) or "warn" (return the
             least-violation forces with status "infeasible" and an
@@ -422,17 +431,19 @@ class QPDistributor:
         self.tol = float(tol)
         self.solver = str(solver)
         self._settings = {**self.OSQP_DEFAULTS, **(osqp_settings or {})}
-        if self.solver != "osqp":
+        if self.solver not in ("osqp", "newton"):
             import qpsolvers
 
             if self.solver not in qpsolvers.available_solvers:
                 raise ValueError(
                     f"solver {self.solver!r} is not installed; qpsolvers has "
-                    f"{sorted(qpsolvers.available_solvers)} (and 'osqp' is the reused OSQP object)"
+                    f"{sorted(qpsolvers.available_solvers)} (and 'osqp' is the reused OSQP "
+                    "object, 'newton' the exact dual Newton solver of biarticular.box_qp)"
                 )
         self._osqp = None  # main problem, built on first use of solver="osqp"
         self._lv = None  # least-violation problem, built on first infeasible torque
         self._last = None  # (x, y) of the last successful OSQP solve, to warm-start after failures
+        self._lam = None  # dual multiplier of the last solve="newton" step, its warm start
 
     # ---------------------------------------------------------------- properties
 
@@ -539,6 +550,8 @@ class QPDistributor:
         """The reused solver's answer, clipped and verified: (forces, status, iterations, ok)."""
         if self.solver == "osqp":
             x, status, iters, ok = self._solve_osqp(R, tau)
+        elif self.solver == "newton":
+            x, status, iters, ok = self._solve_newton(R, tau)
         else:
             x, status, iters, ok = self._solve_qpsolvers(R, tau)
         forces = None
@@ -664,9 +677,18 @@ class QPDistributor:
             self._osqp.warm_start(np.zeros(self.n), np.zeros(self.n + 2))
         return x, status, iters, ok
 
+    def _solve_newton(self, R, tau):
+        """The exact dual Newton solve (``box_qp.solve_box_qp``), warm-started."""
+        result = solve_box_qp(R, tau, self._c, self._f_max, lam0=self._lam)
+        ok = result.status == "solved"
+        # A failed solve's multiplier can be huge (tau outside the reachable set):
+        # the next step starts cold instead.
+        self._lam = result.lam if ok else None
+        return result.forces, result.status, result.iterations, ok
+
     def _solve_fresh(self, R, tau):
         """One cold OSQP solve with tight tolerances (fallback path only)."""
-        if self.solver != "osqp":
+        if self.solver not in ("osqp", "newton"):
             return self._solve_qpsolvers(R, tau)
         P, A = self._osqp_matrices(R)
         l, u = self._bounds(tau)

@@ -81,7 +81,9 @@ class Scenario:
             ``"difference"`` (finite difference of measured velocity).
         distribution: ``"pinv"`` (eq. 25-26) | ``"qp"`` | ``"none"`` (ideal
             joint-torque actuators, no muscles).
-        qp_solver: qpsolvers name for the QP distributor.
+        qp_solver: solver of the QP distributor: ``"osqp"`` (the reused OSQP
+            problem, default), ``"newton"`` (exact dual Newton, ~3x faster) or
+            a qpsolvers backend name.
         payload: list of (time s, mass kg), time >= 0, mass >= 0, one per
             time (kept sorted): from that time on a point mass at the hand (0
             drops it). The controller is not told.

@@ -412,3 +412,37 @@ def test_paper_preset_at_rest_is_rejected_clearly_by_both_methods(arm, solver):
     assert np.all(err.value.forces >= 0) and np.all(err.value.forces <= muscles.f_max)
     # Zero torque is the one torque R = 0 can produce; least effort is then F = 0.
     np.testing.assert_allclose(qp.solve(R, np.zeros(2)).check().forces, 0.0, atol=1e-9)
+
+
+def test_newton_solver_agrees_with_osqp_along_the_trajectory_and_when_infeasible(arm):
+    muscles = biarticular.load_muscles(arm)
+    from biarticular.dynamics import inverse_dynamics
+
+    t = np.linspace(0.0, 1.0, 201)
+    q = np.stack([np.pi / 4 * (1 - np.cos(2 * np.pi * t))] * 2, axis=-1)
+    v = np.stack([np.pi**2 / 2 * np.sin(2 * np.pi * t)] * 2, axis=-1)
+    a = np.stack([np.pi**3 * np.cos(2 * np.pi * t)] * 2, axis=-1)
+    tau = inverse_dynamics(arm.params, q, v, a)
+    R = muscles.moment_arms(q)
+    newton = QPDistributor(muscles.f_max, solver="newton", names=muscles.names)
+    osqp = QPDistributor(muscles.f_max, solver="osqp", names=muscles.names)
+    for k in range(len(t)):
+        a_sol, b_sol = newton.solve(R[k], tau[k]).check(), osqp.solve(R[k], tau[k])
+        np.testing.assert_allclose(a_sol.forces, b_sol.forces, atol=1e-6)
+        assert a_sol.status == "solved"
+    # a failed muscle is exactly zero, the others redistribute like OSQP's
+    for d in (newton, osqp):
+        d.disable("biarticular_flexor")
+    s_n, s_o = newton.solve(R[50], tau[50]), osqp.solve(R[50], tau[50])
+    assert s_n.forces[4] == 0.0
+    np.testing.assert_allclose(s_n.forces, s_o.forces, atol=1e-6)
+    # unreachable: the same InfeasibleTorque, with the same shortfall
+    big = np.array([400.0, -300.0])  # far beyond the ~30-50 N m the muscles reach
+    with pytest.raises(InfeasibleTorque) as e_n:
+        newton.solve(R[50], big)
+    with pytest.raises(InfeasibleTorque) as e_o:
+        osqp.solve(R[50], big)
+    np.testing.assert_allclose(e_n.value.shortfall, e_o.value.shortfall, atol=1e-6)
+    # and the next reachable torque is solved again (the warm start was reset)
+    np.testing.assert_allclose(newton.solve(R[51], tau[51]).forces,
+                               osqp.solve(R[51], tau[51]).forces, atol=1e-6)
