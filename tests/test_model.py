@@ -272,5 +272,8 @@ def test_installed_package_finds_its_urdf_from_another_directory(tmp_path):
     ).stdout.split()
     assert out[0].endswith("arm.urdf")
     checkout = Path(__file__).resolve().parent.parent
-    assert not Path(out[1]).resolve().is_relative_to(checkout)  # the installed copy
+    imported = Path(out[1]).resolve()
+    # the installed copy (site-packages, maybe in a venv inside the checkout), not the source
+    assert imported != (checkout / "biarticular" / "__init__.py").resolve()
+    assert "site-packages" in imported.parts
     assert out[2:] == ["6", "6"]  # both muscle data files are shipped too
