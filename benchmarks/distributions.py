@@ -30,6 +30,8 @@ interleaved so that load from other jobs hits them alike:
   sum_i l_opt,i F_max,i (F_i / F_max,i)^2, i.e. squared activation weighted by
   muscle volume (volume = PCSA x fibre length, PCSA proportional to F_max), a
   proxy for metabolic cost that makes big muscles dearer to activate.
+* ``QP solver=newton``: ``QPDistributor(f_max, solver="newton")``, the exact
+  semismooth Newton method on the 2-D dual (``biarticular.box_qp``).
 * ``QP solver=<s>``: ``QPDistributor(f_max, solver=s)`` for every other
   backend in ``qpsolvers.available_solvers`` (same problem, same checks).
 * ``one-shot <s>``: ``qpsolvers.solve_qp(..., solver=s)`` on the same problem,
@@ -198,6 +200,8 @@ def methods(muscles) -> list[Method]:
         Method("pinv (eq. 25, k_c = 1)", lambda R, tau: pinv.solve(R, tau).forces, None, False),
         qp_method("QP (osqp, reused)", QPDistributor(f_max), "activation"),
         qp_method("QP volume (osqp, reused)", QPDistributor(f_max, weights=volume_w), "volume"),
+        qp_method("QP solver=newton (dual Newton)", QPDistributor(f_max, solver="newton"),
+                  "activation"),
     ]
     others = sorted(set(qpsolvers.available_solvers) - {"osqp"})
     out += [qp_method(f"QP solver={s}", QPDistributor(f_max, solver=s), "activation")
