@@ -35,26 +35,11 @@ def _max_error(r: Result, start: float, stop: float = np.inf) -> float:
 
 
 def _errors_in_variables_bias(sc: Scenario, r: Result) -> np.ndarray:
-    """Relative bias of batch least squares theta from Y(q, q', a + e) theta = tau
-    with e white, variance sigma_a^2 = 2 sigma_v^2 / dt^2 per joint (the finite
-    difference of two noisy velocities): E[theta^] ~ (G + N)^-1 G theta with
-    G = sum Y^T Y (noise-free) and N = sigma_a^2 sum_j Y_aj^T Y_aj, Y_aj the
-    regressor's acceleration part for a unit acceleration of joint j."""
-    p = sc.load_arm().params
-    theta = dynamics.base_parameters(p)
-    dt = 1.0 / sc.control_rate
-    q, v = 0.5 * (r.q[1:] + r.q[:-1]), 0.5 * (r.v[1:] + r.v[:-1])
-    a = np.diff(r.v, axis=0) / dt
-    Y = dynamics.base_regressor(p, q, v, a)
-    G = np.einsum("nij,nik->jk", Y, Y)
-    zero = np.zeros_like(q)
-    Y0 = dynamics.base_regressor(p, q, zero, zero)
-    N = np.zeros((5, 5))
-    for j in range(2):
-        Yj = dynamics.base_regressor(p, q, zero, np.eye(2)[j] + zero) - Y0
-        N += np.einsum("nij,nik->jk", Yj, Yj)
-    N *= 2.0 * sc.noise["v"] ** 2 / dt**2
-    return np.linalg.solve(G + N, G @ theta) / theta - 1.0
+    """The closed-form least-squares bias under a noisy acceleration, from the
+    benchmark script (one definition; it is not the code under test)."""
+    from benchmarks.experiments import errors_in_variables_bias
+
+    return errors_in_variables_bias(sc, r)
 
 
 @pytest.mark.parametrize("name", ["payload", "muscle_failure", "noise"])
