@@ -121,8 +121,11 @@ class BoxQPResult:
         return kkt_terms(self.R, self.tau, self.weights, self.upper, self.forces, self.lam)
 
     def kkt_residual(self) -> float:
-        """Largest KKT violation (N and N m mixed, both absolute); 0 at an exact optimum."""
-        return max(self.kkt_terms().values())
+        """Largest KKT violation (N and N m mixed, both absolute); 0 at an exact optimum.
+
+        NaN if any term is NaN (never hidden by ``max``'s order dependence).
+        """
+        return float(np.max(np.array(list(self.kkt_terms().values()), dtype=float)))
 
 
 def kkt_terms(R, tau, weights, upper, forces, lam) -> dict[str, float]:
@@ -270,6 +273,10 @@ def _newton(r0, r1, w, u, t0: float, t1: float, l0: float | None, l1: float | No
     if trace == 0.0:
         F = [0.0] * m
         ok = max(abs(t0), abs(t1)) <= tol_abs  # no muscle can make torque
+        if l0 is None:
+            # Any multiplier is optimal when no muscle acts; 0 keeps the warm start
+            # of the next solve finite.
+            l0 = l1 = 0.0
         return F, l0, l1, 0, "solved" if ok else "infeasible"
     shift = _SHIFT * trace
     if l0 is None:

@@ -370,3 +370,31 @@ def test_lists_are_accepted_like_arrays(rng):
     a = solve_box_qp(R, tau, W, F_MAX)
     b = solve_box_qp(R.tolist(), tuple(tau), W.tolist(), F_MAX.tolist(), lam0=[0.0, 0.0])
     np.testing.assert_allclose(a.forces, b.forces, atol=1e-9)
+
+
+def test_a_posture_where_no_muscle_acts_keeps_the_next_warm_start_usable():
+    # the paper preset has R = 0 exactly at q = (0, 0): solve there (tau = 0 is
+    # the only reachable torque), then a reachable torque elsewhere with the
+    # same distributor, whose warm start came from the R = 0 step
+    arm = biarticular.load_arm()
+    paper = biarticular.load_muscles(arm, "paper")
+    R0 = paper.moment_arms([0.0, 0.0])
+    assert np.all(R0 == 0.0)
+    result = solve_box_qp(R0, [0.0, 0.0], np.ones(6), paper.f_max)
+    assert result.status == "solved" and np.all(np.isfinite(result.lam))
+    assert result.kkt_residual() == 0.0
+    d = QPDistributor(paper.f_max, solver="newton")
+    assert np.all(d.solve(R0, [0.0, 0.0]).forces == 0.0)
+    R1, tau1 = paper.moment_arms([0.6, 0.9]), np.array([3.0, 1.0])
+    ref = QPDistributor(paper.f_max).solve(R1, tau1)
+    np.testing.assert_allclose(d.solve(R1, tau1).check().forces, ref.forces, atol=1e-5)
+
+
+def test_kkt_residual_is_nan_when_a_term_is_nan():
+    R = np.array([[0.03, 0.02], [-0.03, -0.02]])
+    result = solve_box_qp(R, [1.0, 0.5], np.ones(2), [500.0, 500.0])
+    import dataclasses
+
+    broken = dataclasses.replace(result, lam=np.array([np.nan, 0.0]))
+    assert np.isnan(broken.kkt_residual())
+    assert result.kkt_residual() < 1e-9
