@@ -391,8 +391,10 @@ def test_a_posture_where_no_muscle_acts_keeps_the_next_warm_start_usable():
 
 
 def test_kkt_residual_is_nan_when_a_term_is_nan():
-    R = np.array([[0.03, 0.02], [-0.03, -0.02]])
-    result = solve_box_qp(R, [1.0, 0.5], np.ones(2), [500.0, 500.0])
+    R = np.array([[0.03, 0.02], [-0.03, 0.02]])
+    result = solve_box_qp(R, [0.3, 0.5], np.ones(2), [500.0, 500.0])  # F = (17.5, 7.5) N
+    assert result.status == "solved"
+    np.testing.assert_allclose(result.forces, [17.5, 7.5], atol=1e-9)
     import dataclasses
 
     broken = dataclasses.replace(result, lam=np.array([np.nan, 0.0]))
