@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._validation import as_array
-from .box_qp import solve_box_qp
+from .box_qp import _zonotope_excess, solve_box_qp
 from .errors import ConstraintViolation, InfeasibleTorque
 from .muscles import MUSCLE_NAMES  # the one definition; re-exported here for convenience
 
@@ -571,13 +571,19 @@ class QPDistributor:
         lower, upper = np.zeros(self.n), self._f_max.copy()
         scale = self.tol * max(1.0, float(np.abs(tau).max()))
         if not ok:
-            # The solver reported infeasible, stalled, or returned an inexact point:
-            # decide reachability independently with the least-violation problem.
-            lv_forces, shortfall = self._least_violation(R, tau)
-            if np.any(np.abs(shortfall) > scale):
+            # The solver reported infeasible, stalled, or returned an inexact point.
+            # Reachability is decided by the closed-form support-function test of
+            # the zonotope {R^T F : 0 <= F <= F_max} (box_qp), not by an iterative
+            # solve: an unconverged least-violation solve once declared reachable
+            # boundary torques infeasible.
+            excess = _zonotope_excess(R[:, 0].tolist(), R[:, 1].tolist(), upper.tolist(),
+                                      float(tau[0]), float(tau[1]))
+            if excess > scale:
+                lv_forces, shortfall = self._least_violation(R, tau)
                 return self._infeasible(R, tau, lv_forces, shortfall, lower, upper, t0)
             # Reachable: solve once more from scratch with tight tolerances and keep
-            # that answer only if it verifies.
+            # that answer only if it verifies; then the exact dual Newton method,
+            # which also handles torques on the boundary, where ADMM can stall.
             x, status2, iters2, ok = self._solve_fresh(R, tau)
             iters = max(iters, 0) + max(iters2, 0)
             if ok:
@@ -585,10 +591,16 @@ class QPDistributor:
                 ok = bool((np.abs(tau - R.T @ forces) <= scale).all())
                 status = f"{status2} (re-solved)"
             if not ok:
-                # tau on the boundary of the reachable set, where ADMM can stall. The
-                # least-violation point then satisfies every constraint, and its tiny
-                # effort regulariser makes it the least-effort point up to O(delta).
-                forces, status = lv_forces, "solved (least violation)"
+                exact = solve_box_qp(R, tau, self._c, upper)
+                if exact.status == "solved":
+                    forces = exact.forces
+                    ok = bool((np.abs(tau - R.T @ forces) <= scale).all())
+                    status = "solved (dual Newton)"
+            if not ok:
+                # Last resort: the least-violation point satisfies every bound and,
+                # with its tiny effort regulariser, R^T F = tau to about the tolerance.
+                forces, _ = self._least_violation(R, tau)
+                status = "solved (least violation)"
         c = self._c
         return Distribution(
             forces=forces, R=R, tau=tau, lower=lower, upper=upper, status=status,

@@ -446,3 +446,22 @@ def test_newton_solver_agrees_with_osqp_along_the_trajectory_and_when_infeasible
     # and the next reachable torque is solved again (the warm start was reset)
     np.testing.assert_allclose(newton.solve(R[51], tau[51]).forces,
                                osqp.solve(R[51], tau[51]).forces, atol=1e-6)
+
+
+def test_torques_on_the_boundary_of_the_reachable_set_are_solved_not_rejected(arm):
+    # Support points of the zonotope {R^T F : 0 <= F <= F_max}: F_i = F_max,i
+    # where r_i . n > 0, else 0, for a direction n. Such a torque is reachable by
+    # construction (those forces produce it) and lies on the boundary, where
+    # ADMM stalls; an unconverged least-violation solve once rejected 2 of
+    # these 2048 for the paper preset.
+    for preset in ("paper", "default"):
+        muscles = biarticular.load_muscles(arm, preset)
+        qp = QPDistributor(muscles.f_max, names=muscles.names)
+        for q1 in np.linspace(0.2, 1.6, 8):
+            for q2 in np.linspace(0.3, 2.8, 8):
+                R = muscles.moment_arms([q1, q2])
+                for angle in np.linspace(0.0, 2.0 * np.pi, 16, endpoint=False):
+                    n = np.array([np.cos(angle), np.sin(angle)])
+                    F = np.where(R @ n > 0.0, muscles.f_max, 0.0)
+                    for fraction in (1.0, 0.999999):
+                        qp.solve(R, fraction * (R.T @ F)).check()
