@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import qpsolvers
+from helpers import moment_arms
 from scipy.optimize import linprog
 
 import biarticular
@@ -24,16 +25,6 @@ F_MAX = np.array([800.0, 800.0, 600.0, 600.0, 400.0, 500.0])
 W = 1.0 / F_MAX**2
 ATOL_F = 1e-6  # N, agreement with OSQP / daqp
 KKT_TOL = 1e-9
-
-
-def moment_arms(rng) -> np.ndarray:
-    """A random (6, 2) R with the paper's flexor/extensor sign pattern (m)."""
-    R = np.zeros((6, 2))
-    R[0, 0], R[1, 0] = rng.uniform(0.02, 0.05), -rng.uniform(0.02, 0.05)
-    R[2, 1], R[3, 1] = rng.uniform(0.02, 0.05), -rng.uniform(0.02, 0.05)
-    R[4] = rng.uniform(0.01, 0.05, 2)
-    R[5] = -rng.uniform(0.01, 0.05, 2)
-    return R
 
 
 def daqp(R, tau, w, u):

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import qpsolvers
+from helpers import moment_arms
 from scipy.optimize import lsq_linear
 
 import biarticular
@@ -25,16 +26,6 @@ from biarticular import (
 from biarticular.distribution import MUSCLE_NAMES, InfeasibleTorqueWarning
 
 F_MAX = np.array([800.0, 800.0, 600.0, 600.0, 400.0, 500.0])
-
-
-def moment_arms(rng) -> np.ndarray:
-    """A random (6, 2) R with the sign pattern of the paper's muscles (m)."""
-    R = np.zeros((6, 2))
-    R[0, 0], R[1, 0] = rng.uniform(0.02, 0.05), -rng.uniform(0.02, 0.05)
-    R[2, 1], R[3, 1] = rng.uniform(0.02, 0.05), -rng.uniform(0.02, 0.05)
-    R[4] = rng.uniform(0.01, 0.05, 2)
-    R[5] = -rng.uniform(0.01, 0.05, 2)
-    return R
 
 
 def feasible_problems(rng, count: int, f_max=F_MAX):
