@@ -31,10 +31,15 @@ def as_array(name: str, value, trailing: tuple[int, ...] = ()) -> np.ndarray:
         want = "(..., " + ", ".join(str(t) for t in trailing) + ")" if k else "any shape"
         raise ValueError(f"{name} must have shape {want}, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
-        bad = np.argwhere(~np.isfinite(arr))[0]
-        idx = tuple(int(i) for i in bad)
+        idx = first_index(~np.isfinite(arr))
         raise ValueError(f"{name} has a non-finite entry {arr[idx]} at index {idx}")
     return arr
+
+
+def first_index(mask: np.ndarray) -> tuple[int, ...]:
+    """Index (as a tuple of ints) of the first True entry of ``mask``, for messages
+    that name the offending entry; the caller has checked that there is one."""
+    return tuple(int(i) for i in np.argwhere(mask)[0])
 
 
 def batch_shape(*arrays: np.ndarray, trailing: int = 1, names: tuple[str, ...] = ()) -> tuple:

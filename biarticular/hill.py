@@ -52,7 +52,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validation import as_array
+from ._validation import as_array, first_index
 
 __all__ = [
     "ACTIVE_FORCE_LENGTH_PARAMS",
@@ -332,7 +332,7 @@ def _fiber_state(length, velocity, p: _Params) -> MuscleState:
     # fibres at 90 deg pennation), outside what a rigid-tendon model describes.
     bad = np.broadcast_to(along <= 0, l_m.shape)
     if np.any(bad):
-        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        idx = first_index(bad)
         i = idx[-1]
         raise ValueError(
             f"length of {p.names[i]} is {np.broadcast_to(l_mt, l_m.shape)[idx]} m, not longer "
@@ -405,7 +405,7 @@ def activation_from_force(force, length, velocity, muscles) -> np.ndarray:
 
     weak = enabled & (f_l * f_v < MIN_ACTIVE_FORCE)
     if np.any(weak):
-        idx = tuple(int(i) for i in np.argwhere(weak)[0])
+        idx = first_index(weak)
         i = idx[-1]
         raise ValueError(
             f"{p.names[i]} cannot produce active force in this state (normalised fibre "
@@ -415,7 +415,7 @@ def activation_from_force(force, length, velocity, muscles) -> np.ndarray:
         )
     pushed = ~enabled & (f != 0)
     if np.any(pushed):
-        idx = tuple(int(i) for i in np.argwhere(pushed)[0])
+        idx = first_index(pushed)
         i = idx[-1]
         raise ValueError(f"{p.names[i]} is disabled (f_max = 0) but asked for force {f[idx]} N")
 
