@@ -285,15 +285,19 @@ def errors_in_variables_bias(sc: Scenario, result: Result) -> np.ndarray:
 
 
 # ------------------------------------------------------------------ figures
-def _plot_payload(runs: list[Run], t_event: float, path: Path) -> None:
-    fig, axes = plt.subplots(3, 1, figsize=(9, 9.5), constrained_layout=True)
-    ax = axes[0]
+def _tracking_panel(ax, runs: list[Run], t_event: float, title: str) -> None:
+    """Tracking error of each run on a log axis, with the event marked."""
     for r in runs:
         ax.semilogy(r.result.t, tracking_norm(r.result), lw=0.8, label=r.label)
     ax.axvline(t_event, color="0.5", ls=":", lw=1)
-    ax.set(ylabel="max$_j$ |q$_j$ - q$_{d,j}$| (rad)", ylim=(1e-6, 1),
-           title="(a) 1 kg picked up at the hand at t = 5 s (controller not told)")
+    ax.set(ylabel="max$_j$ |q$_j$ - q$_{d,j}$| (rad)", ylim=(1e-6, 1), title=title)
     ax.legend(frameon=False, fontsize=8, loc="upper left", ncol=2)
+
+
+def _plot_payload(runs: list[Run], t_event: float, path: Path) -> None:
+    fig, axes = plt.subplots(3, 1, figsize=(9, 9.5), constrained_layout=True)
+    _tracking_panel(axes[0], runs, t_event,
+                    "(a) 1 kg picked up at the hand at t = 5 s (controller not told)")
 
     res = runs[0].result
     theta0 = res.true_values[0]
@@ -317,13 +321,7 @@ def _plot_payload(runs: list[Run], t_event: float, path: Path) -> None:
 
 def _plot_failure(runs: list[Run], name: str, t_fail: float, path: Path) -> None:
     fig, axes = plt.subplots(3, 1, figsize=(9, 9.5), constrained_layout=True)
-    ax = axes[0]
-    for r in runs:
-        ax.semilogy(r.result.t, tracking_norm(r.result), lw=0.8, label=r.label)
-    ax.axvline(t_fail, color="0.5", ls=":", lw=1)
-    ax.set(ylabel="max$_j$ |q$_j$ - q$_{d,j}$| (rad)", ylim=(1e-6, 1),
-           title=f"(b) {name} fails at t = {t_fail:g} s")
-    ax.legend(frameon=False, fontsize=8, ncol=2, loc="upper left")
+    _tracking_panel(axes[0], runs, t_fail, f"(b) {name} fails at t = {t_fail:g} s")
     window = (t_fail - 1.0, t_fail + 2.0)
     for ax, r in zip(axes[1:], runs[:2], strict=True):
         res = r.result
