@@ -555,14 +555,9 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
     use_muscles = scenario.distribution != "none"
     muscles = scenario.load_muscles(arm) if use_muscles else None
     dist = _Distributor(scenario, muscles) if use_muscles else None
+    # muscle_failures names were checked by scenario.validate(): every muscle
+    # set has the six MUSCLE_NAMES (load_muscles enforces it)
     n_m = len(dist.names) if dist else 6
-    if dist:
-        for name in scenario.muscle_failures:
-            if name not in dist.names:
-                raise ValueError(
-                    f"Scenario.muscle_failures names an unknown muscle {name!r}; "
-                    f"muscles: {dist.names}"
-                )
 
     payload_events = list(scenario.payload)
     failure_events = sorted((t, name) for name, t in scenario.muscle_failures.items())
