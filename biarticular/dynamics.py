@@ -315,11 +315,14 @@ def slotine_li_regressor(p: ArmParams, q, v, v_r, a_r) -> np.ndarray:
     inertial values. With v_r = v and a_r = a this is ``base_regressor``.
     """
     _check_params(p)
-    q = _canonical(p, _joint("q", q))
-    v = _canonical(p, _joint("v", v))
-    vr = _canonical(p, _joint("v_r", v_r))
-    ar = _canonical(p, _joint("a_r", a_r))
-    shape = _batch(q=q, v=v, v_r=vr, a_r=ar)
+    q, v = _joint("q", q), _joint("v", v)
+    vr, ar = _joint("v_r", v_r), _joint("a_r", a_r)
+    return _slotine_li(p, q, v, vr, ar, _batch(q=q, v=v, v_r=vr, a_r=ar))
+
+
+def _slotine_li(p: ArmParams, q, v, vr, ar, shape: tuple) -> np.ndarray:
+    """``slotine_li_regressor`` for checked arrays of common batch ``shape``."""
+    q, v, vr, ar = (_canonical(p, x) for x in (q, v, vr, ar))
     q1, q2, v1, v2 = q[..., 0], q[..., 1], v[..., 0], v[..., 1]
     vr1, vr2, ar1, ar2 = vr[..., 0], vr[..., 1], ar[..., 0], ar[..., 1]
     c, s = _cos_sin(q2)
@@ -349,5 +352,4 @@ def base_regressor(p: ArmParams, q, v, a) -> np.ndarray:
     """
     _check_params(p)
     q, v, a = _joint("q", q), _joint("v", v), _joint("a", a)
-    _batch(q=q, v=v, a=a)
-    return slotine_li_regressor(p, q, v, v, a)
+    return _slotine_li(p, q, v, v, a, _batch(q=q, v=v, a=a))
