@@ -73,8 +73,12 @@ def _batch(**arrays: np.ndarray) -> tuple:
     return batch_shape(*arrays.values(), trailing=1, names=tuple(arrays))
 
 
-def _canonical(p: ArmParams, x: np.ndarray) -> np.ndarray:
-    """Map a joint vector to canonical coordinates (x1, s x2); T is its own inverse."""
+def _elbow_transform(p: ArmParams, x: np.ndarray) -> np.ndarray:
+    """T x with T = diag(1, elbow_sign), for (..., 2) joint vectors.
+
+    T is its own inverse: it maps q, v, a to the canonical coordinates
+    (x1, s x2) and canonical torques back to the arm's.
+    """
     if p.elbow_sign == 1.0:
         return x
     return x * np.array([1.0, p.elbow_sign])
@@ -98,7 +102,7 @@ def mass_matrix(p: ArmParams, q) -> np.ndarray:
     with J_i = m_i c_i^2 + I_i (the paper prints m_i d_i^2; EQUATIONS.md §2).
     """
     _check_params(p)
-    q = _canonical(p, _joint("q", q))
+    q = _elbow_transform(p, _joint("q", q))
     k = p.m2 * p.d1 * p.c2 * np.cos(q[..., 1])
     H = np.empty(q.shape[:-1] + (2, 2))
     H[..., 0, 0] = p.J1 + p.J2 + p.m2 * p.d1**2 + 2.0 * k
@@ -110,8 +114,8 @@ def mass_matrix(p: ArmParams, q) -> np.ndarray:
 def mass_matrix_derivative(p: ArmParams, q, v) -> np.ndarray:
     """Time derivative H'(q, q') = sum_j dH/dq_j q'_j, shape (..., 2, 2), kg m^2/s."""
     _check_params(p)
-    q = _canonical(p, _joint("q", q))
-    v = _canonical(p, _joint("v", v))
+    q = _elbow_transform(p, _joint("q", q))
+    v = _elbow_transform(p, _joint("v", v))
     h = p.m2 * p.d1 * p.c2 * np.sin(q[..., 1])
     shape = _batch(q=q, v=v)
     dH = np.zeros(shape + (2, 2))
@@ -136,8 +140,8 @@ def coriolis_matrix(p: ArmParams, q, v, form: str = "paper") -> np.ndarray:
     _check_params(p)
     if form not in CORIOLIS_FORMS:
         raise ValueError(f"form must be one of {CORIOLIS_FORMS}, got {form!r}")
-    q = _canonical(p, _joint("q", q))
-    v = _canonical(p, _joint("v", v))
+    q = _elbow_transform(p, _joint("q", q))
+    v = _elbow_transform(p, _joint("v", v))
     h = p.m2 * p.d1 * p.c2 * np.sin(q[..., 1])
     shape = _batch(q=q, v=v)
     C = np.zeros(shape + (2, 2))
@@ -161,20 +165,14 @@ def gravity_torque(p: ArmParams, q) -> np.ndarray:
     phi = ``p.gravity_angle`` (0 for the project's arm: q = 0 horizontal).
     """
     _check_params(p)
-    q = _canonical(p, _joint("q", q))
+    q = _elbow_transform(p, _joint("q", q))
     a1 = q[..., 0] + p.gravity_angle
     a12 = a1 + q[..., 1]
     G = np.empty(q.shape)
     g2 = p.g * p.m2 * p.c2 * np.cos(a12)
     G[..., 0] = p.g * (p.m1 * p.c1 + p.m2 * p.d1) * np.cos(a1) + g2
     G[..., 1] = g2
-    return _sign_vector(p, G)
-
-
-def _sign_vector(p: ArmParams, x: np.ndarray) -> np.ndarray:
-    if p.elbow_sign == 1.0:
-        return x
-    return x * np.array([1.0, p.elbow_sign])
+    return _elbow_transform(p, G)
 
 
 def inverse_dynamics(p: ArmParams, q, v, a) -> np.ndarray:
@@ -187,7 +185,7 @@ def inverse_dynamics(p: ArmParams, q, v, a) -> np.ndarray:
     q, v, a = _joint("q", q), _joint("v", v), _joint("a", a)
     shape = _batch(q=q, v=v, a=a)
     # at least 2-d, so that the in-place ufuncs below always get arrays
-    q, v, a = (np.atleast_2d(_canonical(p, x)) for x in (q, v, a))
+    q, v, a = (np.atleast_2d(_elbow_transform(p, x)) for x in (q, v, a))
     th = base_parameters(p)
     q1, q2, v1, v2, a1, a2 = q[..., 0], q[..., 1], v[..., 0], v[..., 1], a[..., 0], a[..., 1]
     # in-place arithmetic: a batch of 1e5 states is memory-bound, and every
@@ -219,7 +217,7 @@ def inverse_dynamics(p: ArmParams, q, v, a) -> np.ndarray:
     tau2 += centrifugal
     tau2 += g12
     tau = np.stack(np.broadcast_arrays(tau1, tau2), axis=-1).reshape(shape + (2,))
-    return _sign_vector(p, tau)
+    return _elbow_transform(p, tau)
 
 
 def matrix_entries(p: ArmParams, q, v, form: str = "paper") -> np.ndarray:
@@ -235,7 +233,7 @@ def matrix_entries(p: ArmParams, q, v, form: str = "paper") -> np.ndarray:
         raise ValueError(f"form must be one of {CORIOLIS_FORMS}, got {form!r}")
     q, v = _joint("q", q), _joint("v", v)
     shape = _batch(q=q, v=v)
-    q, v = _canonical(p, q), _canonical(p, v)
+    q, v = _elbow_transform(p, q), _elbow_transform(p, v)
     th = base_parameters(p)
     q1, q2, v1, v2 = q[..., 0], q[..., 1], v[..., 0], v[..., 1]
     c2, s2 = _cos_sin(q2)
@@ -322,7 +320,7 @@ def slotine_li_regressor(p: ArmParams, q, v, v_r, a_r) -> np.ndarray:
 
 def _slotine_li(p: ArmParams, q, v, vr, ar, shape: tuple) -> np.ndarray:
     """``slotine_li_regressor`` for checked arrays of common batch ``shape``."""
-    q, v, vr, ar = (_canonical(p, x) for x in (q, v, vr, ar))
+    q, v, vr, ar = (_elbow_transform(p, x) for x in (q, v, vr, ar))
     q1, q2, v1, v2 = q[..., 0], q[..., 1], v[..., 0], v[..., 1]
     vr1, vr2, ar1, ar2 = vr[..., 0], vr[..., 1], ar[..., 0], ar[..., 1]
     c, s = _cos_sin(q2)
