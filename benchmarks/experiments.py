@@ -285,6 +285,13 @@ def errors_in_variables_bias(sc: Scenario, result: Result) -> np.ndarray:
 
 
 # ------------------------------------------------------------------ figures
+def _save(fig, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    print(f"wrote {path}")
+
+
 def _tracking_panel(ax, runs: list[Run], t_event: float, title: str) -> None:
     """Tracking error of each run on a log axis, with the event marked."""
     for r in runs:
@@ -313,10 +320,7 @@ def _plot_payload(runs: list[Run], t_event: float, path: Path) -> None:
                title=f"base-law estimates {kind} (dashed: true values of the loaded arm)")
     axes[1].legend(frameon=False, fontsize=7, ncol=3, loc="upper left")
     axes[-1].set_xlabel("t (s)")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    print(f"wrote {path}")
+    _save(fig, path)
 
 
 def _plot_failure(runs: list[Run], name: str, t_fail: float, path: Path) -> None:
@@ -335,10 +339,7 @@ def _plot_failure(runs: list[Run], name: str, t_fail: float, path: Path) -> None
         ax.set(ylabel="muscle force F (N)", title=f"forces, {r.label}")
     axes[1].legend(frameon=False, fontsize=7, ncol=3, loc="upper left")
     axes[-1].set_xlabel("t (s)")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    print(f"wrote {path}")
+    _save(fig, path)
 
 
 def _plot_noise(runs: dict[tuple[str, float], Run], path: Path) -> None:
@@ -376,10 +377,7 @@ def _plot_noise(runs: dict[tuple[str, float], Run], path: Path) -> None:
     ax.set(xlabel="t (s)", ylabel=r"$\hat\theta_i / \theta_i$",
            title=rf"estimates, difference acceleration, $\sigma_q$ = {NOISE_LEVELS[-2]:g}")
     ax.legend(frameon=False, fontsize=7)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    print(f"wrote {path}")
+    _save(fig, path)
 
 
 def main(argv: list[str] | None = None) -> None:
