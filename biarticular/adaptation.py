@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import dynamics
+from ._jit import kernel
 from ._validation import as_array
 from .model import ArmParams
 
@@ -80,35 +81,22 @@ class PredictionSample:
 def slotine_li_row(p: ArmParams, q, v, v_r, a_r) -> np.ndarray:
     """Single-state fast path of ``dynamics.slotine_li_regressor`` (2, 5).
 
-    Plain ``math`` on one (2,) state: the control loop evaluates this twice per
+    Compiled (``slotine_li_kernel``): the control loop evaluates this twice per
     period, and the batched version's checks cost ~50 us a call. The tests
     compare both to machine precision.
     """
-    sign = p.elbow_sign
-    q1, q2 = float(q[0]), sign * float(q[1])
-    v1, v2 = float(v[0]), sign * float(v[1])
-    r1, r2 = float(v_r[0]), sign * float(v_r[1])
-    b1, b2 = float(a_r[0]), sign * float(a_r[1])
-    c, s = math.cos(q2), math.sin(q2)
-    g1 = math.cos(q1 + p.gravity_angle)
-    g12 = math.cos(q1 + q2 + p.gravity_angle)
-    return np.array(
-        [
-            [b1, c * (2.0 * b1 + b2) - s * (v2 * r1 + (v1 + v2) * r2), b2, g1, g12],
-            [0.0, sign * (c * b1 + s * v1 * r1), sign * (b1 + b2), 0.0, sign * g12],
-        ]
-    )
+    return slotine_li_kernel(float(p.elbow_sign), float(p.gravity_angle), _f64(q), _f64(v),
+                             _f64(v_r), _f64(a_r))  # fmt: skip
 
 
 def paper_row(v, a) -> np.ndarray:
     """Single-state fast path of ``dynamics.paper_regressor`` (2, 10)."""
-    a1, a2, v1, v2 = float(a[0]), float(a[1]), float(v[0]), float(v[1])
-    return np.array(
-        [
-            [a1, a2, 0.0, 0.0, v1, v2, 0.0, 0.0, 1.0, 0.0],
-            [0.0, 0.0, a1, a2, 0.0, 0.0, v1, v2, 0.0, 1.0],
-        ]
-    )
+    return paper_kernel(_f64(v), _f64(a))
+
+
+def _f64(x) -> np.ndarray:
+    """x as a float64 array (no copy when it already is one): what the kernels take."""
+    return x if type(x) is np.ndarray and x.dtype == np.float64 else np.asarray(x, dtype=float)
 
 
 def _gain(name: str, value, k: int) -> np.ndarray:
@@ -145,23 +133,28 @@ class PaperAdaptation:
 
     def feedforward(self, q, v, v_r, a_r) -> np.ndarray:
         """H^ q_r'' + C^ q_r' + G^ = S(q_r', q_r'') P^ (N m), eq. (11)."""
-        return self._regressor(q, v, v_r, a_r) @ self.estimate
+        return paper_row(v_r, a_r) @ self.estimate
 
     def _regressor(self, q, v, v_r, a_r) -> np.ndarray:
         """Y_r = S(q_r', q_r'') (2, 10): shared by ``feedforward`` and ``update``."""
-        return paper_row(v_r, a_r)
+        return paper_kernel(v_r, a_r)
 
     def update(self, dt: float, q, v, v_r, a_r, s, sample: PredictionSample | None) -> None:
         """P^ += dt (-Gamma^-1 Y_r^T s - 2 Xi S^T (S P^ - tau)), eq. (18)."""
-        self._update(dt, self._regressor(q, v, v_r, a_r), s, sample)
+        self._update(dt, paper_row(v_r, a_r), _f64(s), sample)
 
     def _update(self, dt: float, Y_r: np.ndarray, s, sample: PredictionSample | None) -> None:
         """``update`` given Y_r = ``_regressor(q, v, v_r, a_r)`` (a loop computes it once)."""
-        rate = -self.gamma * (Y_r.T @ s)
-        if sample is not None:
-            S = paper_row(sample.v, sample.a)
-            rate -= 2.0 * self.xi * (S.T @ (S @ self.estimate - sample.tau))
-        self.estimate = self.estimate + dt * rate
+        if sample is None:
+            self._step(dt, Y_r, s, False, _NO_SAMPLE, _NO_SAMPLE, _NO_SAMPLE, _NO_SAMPLE)
+        else:
+            self._step(dt, Y_r, s, True, _f64(sample.q), _f64(sample.v), _f64(sample.a),
+                       _f64(sample.tau))  # fmt: skip
+
+    def _step(self, dt: float, Y_r, s, measured: bool, q, v, a, tau) -> None:
+        """``_update`` with the sample's (2,) float64 fields (``measured`` False: none)."""
+        self.estimate = paper_update(self.estimate, self.gamma, self.xi, Y_r, s, dt, measured,
+                                     v, a, tau)  # fmt: skip
 
     def true_values(self, p: ArmParams, q, v) -> np.ndarray:
         """The quantity P^ estimates at (q, q'): the paper's P (10,) for the true arm."""
@@ -215,53 +208,42 @@ class BaseAdaptation:
             raise ValueError(f"parameter bounds: lower {self.lower} exceeds upper {self.upper}")
         self.gain = np.diag(self.gamma)
         self._trace0 = float(np.sum(self.gamma))
-        self._project()
-
-    def _project(self) -> None:
-        # np.minimum / np.maximum: the values of np.clip without its Python-level overhead.
-        if self.lower is not None:
-            self.estimate = np.maximum(self.estimate, self.lower)
-        if self.upper is not None:
-            self.estimate = np.minimum(self.estimate, self.upper)
+        # The projection box as arrays for the kernel; an open side is +-inf.
+        self._lo = np.full(5, -math.inf) if self.lower is None else self.lower
+        self._hi = np.full(5, math.inf) if self.upper is None else self.upper
+        self._sign = float(self.params.elbow_sign)
+        self._gravity_angle = float(self.params.gravity_angle)
+        self.estimate = _project(self.estimate, self._lo, self._hi)
 
     def feedforward(self, q, v, v_r, a_r) -> np.ndarray:
         """Y_r(q, q', q_r', q_r'') theta^ (N m)."""
-        return self._regressor(q, v, v_r, a_r) @ self.estimate
+        return slotine_li_row(self.params, q, v, v_r, a_r) @ self.estimate
 
     def _regressor(self, q, v, v_r, a_r) -> np.ndarray:
-        """Y_r(q, q', q_r', q_r'') (2, 5): shared by ``feedforward`` and ``update``."""
-        return slotine_li_row(self.params, q, v, v_r, a_r)
+        """Y_r(q, q', q_r', q_r'') (2, 5): shared by ``feedforward`` and ``update``.
+
+        (2,) float64 arrays only (the loop's path; ``feedforward`` accepts any).
+        """
+        return slotine_li_kernel(self._sign, self._gravity_angle, q, v, v_r, a_r)
 
     def update(self, dt: float, q, v, v_r, a_r, s, sample: PredictionSample | None) -> None:
         """One control period of the composite law (module docstring)."""
-        self._update(dt, self._regressor(q, v, v_r, a_r), s, sample)
+        self._update(dt, slotine_li_row(self.params, q, v, v_r, a_r), _f64(s), sample)
 
     def _update(self, dt: float, Y_r: np.ndarray, s, sample: PredictionSample | None) -> None:
         """``update`` given Y_r = ``_regressor(q, v, v_r, a_r)`` (a loop computes it once)."""
-        theta = self.estimate - dt * (self.gain @ (Y_r.T @ s))
-        if sample is not None and self.xi > 0.0:
-            Y = slotine_li_row(self.params, sample.q, sample.v, sample.v, sample.a)
-            err = sample.tau - Y @ self.estimate  # a priori error: explicit Euler
-            if self.rls:
-                # Discrete RLS with measurement weight w = 2 xi dt: the exact
-                # discretisation of P' = -2 xi P Y^T Y P, unconditionally stable
-                # whatever |Y|^2 dt (unlike the explicit gradient step).
-                w = 2.0 * self.xi * dt
-                PYt = self.gain @ Y.T
-                k_gain = PYt @ _inv2(Y @ PYt, 1.0 / w)
-                theta = theta + k_gain @ err
-                P = self.gain - k_gain @ PYt.T
-                P = 0.5 * (P + P.T)
-                # Bounded-gain forgetting (Slotine & Li 1991, §8.7): forget only
-                # while the gain is below its initial size, so that directions the
-                # trajectory does not excite cannot wind P up (EQUATIONS.md §8).
-                if self.forgetting < 1.0 and np.trace(P) < self._trace0:
-                    P = P / self.forgetting
-                self.gain = P
-            else:
-                theta = theta + dt * 2.0 * self.xi * (self.gain @ (Y.T @ err))
-        self.estimate = theta
-        self._project()
+        if sample is None:
+            self._step(dt, Y_r, s, False, _NO_SAMPLE, _NO_SAMPLE, _NO_SAMPLE, _NO_SAMPLE)
+        else:
+            self._step(dt, Y_r, s, True, _f64(sample.q), _f64(sample.v), _f64(sample.a),
+                       _f64(sample.tau))  # fmt: skip
+
+    def _step(self, dt: float, Y_r, s, measured: bool, q, v, a, tau) -> None:
+        """``_update`` with the sample's (2,) float64 fields (``measured`` False: none)."""
+        self.estimate, self.gain = base_update(
+            self.estimate, self.gain, Y_r, s, dt, measured, q, v, a, tau, self.xi, self.rls,
+            self.forgetting, self._trace0, self._lo, self._hi, self._sign, self._gravity_angle,
+        )
 
     def true_values(self, p: ArmParams, q, v) -> np.ndarray:
         """The constant base parameters theta (5,) of the true arm ``p``."""
@@ -279,14 +261,16 @@ class NoAdaptation:
 
     def __post_init__(self) -> None:
         self.estimate = as_array("initial estimate (no adaptation)", self.estimate, (5,)).copy()
+        self._sign = float(self.params.elbow_sign)
+        self._gravity_angle = float(self.params.gravity_angle)
 
     def feedforward(self, q, v, v_r, a_r) -> np.ndarray:
         """Y_r(q, q', q_r', q_r'') theta^ (N m)."""
-        return self._regressor(q, v, v_r, a_r) @ self.estimate
+        return slotine_li_row(self.params, q, v, v_r, a_r) @ self.estimate
 
     def _regressor(self, q, v, v_r, a_r) -> np.ndarray:
-        """Y_r(q, q', q_r', q_r'') (2, 5)."""
-        return slotine_li_row(self.params, q, v, v_r, a_r)
+        """Y_r(q, q', q_r', q_r'') (2, 5), (2,) float64 arrays only (the loop's path)."""
+        return slotine_li_kernel(self._sign, self._gravity_angle, q, v, v_r, a_r)
 
     def update(self, dt: float, q, v, v_r, a_r, s, sample: PredictionSample | None) -> None:
         """Nothing: the estimates stay fixed."""
@@ -294,20 +278,169 @@ class NoAdaptation:
     def _update(self, dt: float, Y_r: np.ndarray, s, sample: PredictionSample | None) -> None:
         """Nothing (see ``update``)."""
 
+    def _step(self, dt: float, Y_r, s, measured: bool, q, v, a, tau) -> None:
+        """Nothing (see ``update``)."""
+
     def true_values(self, p: ArmParams, q, v) -> np.ndarray:
         """The constant base parameters theta (5,) of the true arm ``p``."""
         return dynamics.base_parameters(p)
 
 
-def _inv2(M: np.ndarray, shift: float = 0.0) -> np.ndarray:
-    """Inverse of the 2 x 2 matrix M + shift I (symmetric positive definite here).
+# ------------------------------------------------------------------ kernels
+# The single-state arithmetic of the laws, compiled (biarticular._jit): one
+# implementation, used by the public methods and by the control loop alike.
 
-    The shift is added to the diagonal in floats: the values of
-    ``M + shift * np.eye(2)`` without building the identity.
+#: Placeholder for the (2,) fields of an absent prediction sample.
+_NO_SAMPLE = np.zeros(2)
+
+
+@kernel
+def slotine_li_kernel(sign: float, gravity_angle: float, q, v, v_r, a_r) -> np.ndarray:
+    """Y_r(q, q', q_r', q_r'') (2, 5) of one state, (2,) float64 inputs (compiled).
+
+    ``dynamics.slotine_li_regressor`` for one state, in the arm's own joint
+    convention (``sign`` = elbow sign; gravity angle in rad).
     """
-    (a, b), (c, d) = M.tolist()
-    a, d = shift + a, shift + d
-    return np.array([[d, -b], [-c, a]]) / (a * d - b * c)
+    q1, q2 = q[0], sign * q[1]
+    v1, v2 = v[0], sign * v[1]
+    r1, r2 = v_r[0], sign * v_r[1]
+    b1, b2 = a_r[0], sign * a_r[1]
+    c, s = math.cos(q2), math.sin(q2)
+    g1 = math.cos(q1 + gravity_angle)
+    g12 = math.cos(q1 + q2 + gravity_angle)
+    Y = np.zeros((2, 5))
+    Y[0, 0] = b1
+    Y[0, 1] = c * (2.0 * b1 + b2) - s * (v2 * r1 + (v1 + v2) * r2)
+    Y[0, 2] = b2
+    Y[0, 3] = g1
+    Y[0, 4] = g12
+    Y[1, 1] = sign * (c * b1 + s * v1 * r1)
+    Y[1, 2] = sign * (b1 + b2)
+    Y[1, 4] = sign * g12
+    return Y
+
+
+@kernel
+def paper_kernel(v, a) -> np.ndarray:
+    """S(q', q'') (2, 10) of eq. (6)-(8) for one state, (2,) float64 inputs (compiled)."""
+    S = np.zeros((2, 10))
+    S[0, 0], S[0, 1], S[0, 4], S[0, 5], S[0, 8] = a[0], a[1], v[0], v[1], 1.0
+    S[1, 2], S[1, 3], S[1, 6], S[1, 7], S[1, 9] = a[0], a[1], v[0], v[1], 1.0
+    return S
+
+
+@kernel
+def _row_dot(M, i: int, x) -> float:
+    """M[i] . x for a row of a small matrix."""
+    acc = 0.0
+    for j in range(x.shape[0]):
+        acc += M[i, j] * x[j]
+    return acc
+
+
+@kernel
+def paper_update(est, gamma, xi, Y_r, s, dt: float, measured: bool, v, a, tau) -> np.ndarray:
+    """P^ + dt (-Gamma^-1 Y_r^T s - 2 Xi S^T (S P^ - tau)), eq. (18) (compiled), (10,)."""
+    n = est.shape[0]
+    rate = np.empty(n)
+    for i in range(n):
+        rate[i] = -gamma[i] * (Y_r[0, i] * s[0] + Y_r[1, i] * s[1])
+    if measured:
+        S = paper_kernel(v, a)
+        e0 = _row_dot(S, 0, est) - tau[0]
+        e1 = _row_dot(S, 1, est) - tau[1]
+        for i in range(n):
+            rate[i] -= 2.0 * xi[i] * (S[0, i] * e0 + S[1, i] * e1)
+    out = np.empty(n)
+    for i in range(n):
+        out[i] = est[i] + dt * rate[i]
+    return out
+
+
+@kernel
+def _project(theta, lo, hi) -> np.ndarray:
+    """theta clipped to [lo, hi] elementwise (a NaN stays NaN: comparisons only)."""
+    out = theta.copy()
+    for i in range(out.shape[0]):
+        if out[i] < lo[i]:
+            out[i] = lo[i]
+        if out[i] > hi[i]:
+            out[i] = hi[i]
+    return out
+
+
+@kernel
+def base_update(est, gain, Y_r, s, dt: float, measured: bool, q, v, a, tau, xi: float,
+                rls: bool, forgetting: float, trace0: float, lo, hi, sign: float,
+                gravity_angle: float):  # fmt: skip
+    """One period of the composite base-parameter law (module docstring), compiled.
+
+    Returns (theta^ (5,), gain (5, 5)): the tracking step -dt Gamma Y_r^T s, the
+    prediction-error step on the sample (q, q', q'', tau) when ``measured``
+    (gradient, or the discrete RLS with weight 2 xi dt and bounded forgetting),
+    then the projection onto [lo, hi].
+    """
+    n = est.shape[0]
+    ys = np.empty(n)
+    for j in range(n):
+        ys[j] = Y_r[0, j] * s[0] + Y_r[1, j] * s[1]
+    theta = np.empty(n)
+    for i in range(n):
+        theta[i] = est[i] - dt * _row_dot(gain, i, ys)
+    P = gain
+    if measured and xi > 0.0:
+        Y = slotine_li_kernel(sign, gravity_angle, q, v, v, a)
+        e0 = tau[0] - _row_dot(Y, 0, est)  # a priori error: explicit Euler
+        e1 = tau[1] - _row_dot(Y, 1, est)
+        if rls:
+            # Discrete RLS with measurement weight w = 2 xi dt: the exact
+            # discretisation of P' = -2 xi P Y^T Y P, unconditionally stable
+            # whatever |Y|^2 dt (unlike the explicit gradient step).
+            shift = 1.0 / (2.0 * xi * dt)
+            PYt = np.empty((n, 2))
+            for i in range(n):
+                PYt[i, 0] = _row_dot(gain, i, Y[0])
+                PYt[i, 1] = _row_dot(gain, i, Y[1])
+            m00 = m01 = m10 = m11 = 0.0
+            for j in range(n):
+                m00 += Y[0, j] * PYt[j, 0]
+                m01 += Y[0, j] * PYt[j, 1]
+                m10 += Y[1, j] * PYt[j, 0]
+                m11 += Y[1, j] * PYt[j, 1]
+            m00 += shift
+            m11 += shift
+            det = m00 * m11 - m01 * m10
+            i00, i01, i10, i11 = m11 / det, -m01 / det, -m10 / det, m00 / det
+            K = np.empty((n, 2))
+            for i in range(n):
+                K[i, 0] = PYt[i, 0] * i00 + PYt[i, 1] * i10
+                K[i, 1] = PYt[i, 0] * i01 + PYt[i, 1] * i11
+                theta[i] += K[i, 0] * e0 + K[i, 1] * e1
+            P = np.empty((n, n))
+            for i in range(n):
+                for j in range(n):
+                    P[i, j] = gain[i, j] - (K[i, 0] * PYt[j, 0] + K[i, 1] * PYt[j, 1])
+            trace = 0.0
+            for i in range(n):
+                trace += P[i, i]
+                for j in range(i):
+                    sym = 0.5 * (P[i, j] + P[j, i])
+                    P[i, j] = sym
+                    P[j, i] = sym
+            # Bounded-gain forgetting (Slotine & Li 1991, §8.7): forget only
+            # while the gain is below its initial size, so that directions the
+            # trajectory does not excite cannot wind P up (EQUATIONS.md §8).
+            if forgetting < 1.0 and trace < trace0:
+                for i in range(n):
+                    for j in range(n):
+                        P[i, j] /= forgetting
+        else:
+            ye = np.empty(n)
+            for j in range(n):
+                ye[j] = Y[0, j] * e0 + Y[1, j] * e1
+            for i in range(n):
+                theta[i] += dt * 2.0 * xi * _row_dot(gain, i, ye)
+    return _project(theta, lo, hi), P
 
 
 AdaptationLaw = PaperAdaptation | BaseAdaptation | NoAdaptation

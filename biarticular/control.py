@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import dynamics
+from ._jit import kernel
 from ._validation import as_array
 from .model import ArmParams
 
@@ -165,36 +166,28 @@ class SlidingModeController:
         )
 
     def _sliding_one(self, q, v, q_d, v_d, a_d) -> SlidingVariables:
-        """``sliding`` for one state, element by element in plain floats.
+        """``sliding`` for one state through the compiled ``sliding_rows`` kernel.
 
-        The control loop's path: on (2,) arrays numpy's per-call overhead costs
-        more than the arithmetic. Inputs are any pairs of floats (lists,
-        tuples, (2,) arrays); the operations and their order are those of
-        ``sliding``, so the result is bit-identical (tests compare them).
+        Inputs are finite (2,) float64 arrays; the operations and their order
+        are those of ``sliding``, so the result is bit-identical (tests compare
+        them). A loop calls ``sliding_rows`` itself and skips this wrapper.
         """
-        l1, l2 = self.Lambda.tolist()
-        e1, e2 = q[0] - q_d[0], q[1] - q_d[1]
-        de1, de2 = v[0] - v_d[0], v[1] - v_d[1]
-        return SlidingVariables(
-            q_err=np.array((e1, e2)),
-            v_err=np.array((de1, de2)),
-            s=np.array((de1 + l1 * e1, de2 + l2 * e2)),
-            v_r=np.array((v_d[0] - l1 * e1, v_d[1] - l2 * e2)),
-            a_r=np.array((a_d[0] - l1 * de1, a_d[1] - l2 * de2)),
-        )
+        rows = sliding_rows(q, v, q_d, v_d, a_d, self.Lambda)
+        return SlidingVariables(q_err=rows[0], v_err=rows[1], s=rows[2], v_r=rows[3], a_r=rows[4])
+
+    @property
+    def _switching_code(self) -> int:
+        """``switching`` as the integer the ``torque_one`` kernel takes."""
+        return SWITCHING.index(self.switching)
+
+    @property
+    def _phi_or_nan(self) -> np.ndarray:
+        """(2,) phi, NaN for sgn without a phi (the kernel ignores it then)."""
+        return self.phi if self.phi is not None else np.full(2, math.nan)
 
     def _torque_one(self, feedforward, s) -> np.ndarray:
-        """``torque`` for one (2,) state in plain floats (see ``_sliding_one``)."""
-        s1, s2 = float(s[0]), float(s[1])
-        k1, k2 = self.K.tolist()
-        if self.switching == "sgn":
-            w1, w2 = _sign(s1), _sign(s2)
-        else:
-            p1, p2 = self.phi.tolist()
-            w1, w2 = s1 / p1, s2 / p2
-            if self.switching == "sat":
-                w1, w2 = min(max(w1, -1.0), 1.0), min(max(w2, -1.0), 1.0)
-        return np.array((feedforward[0] - k1 * w1, feedforward[1] - k2 * w2))
+        """``torque`` for one (2,) state through the compiled ``torque_one`` kernel."""
+        return torque_one(feedforward, s, self.K, self._phi_or_nan, self._switching_code)
 
     def switching_term(self, s) -> np.ndarray:
         """K w(s) (N m), shape of s; the torque is feed-forward minus this."""
@@ -209,6 +202,7 @@ class SlidingModeController:
         return feedforward - self.switching_term(s)
 
 
+@kernel
 def _sign(x: float) -> float:
     """``np.sign`` of one float: -1, 0 or 1, NaN for NaN."""
     if x > 0.0:
@@ -216,3 +210,45 @@ def _sign(x: float) -> float:
     if x < 0.0:
         return -1.0
     return 0.0 if x == 0.0 else x  # NaN stays NaN
+
+
+@kernel
+def sliding_rows(q, v, q_d, v_d, a_d, lam) -> np.ndarray:
+    """(5, 2) rows q~, q~', s, q_r', q_r'' of eq. (9)-(10) for one state (compiled).
+
+    All arguments are (2,) float64 arrays (rad, rad/s, rad/s^2; lam in 1/s).
+    Element by element, in the order of ``SlidingModeController.sliding``.
+    """
+    out = np.empty((5, 2))
+    for j in range(2):
+        e = q[j] - q_d[j]
+        de = v[j] - v_d[j]
+        out[0, j] = e
+        out[1, j] = de
+        out[2, j] = de + lam[j] * e
+        out[3, j] = v_d[j] - lam[j] * e
+        out[4, j] = a_d[j] - lam[j] * de
+    return out
+
+
+@kernel
+def torque_one(feedforward, s, K, phi, mode: int) -> np.ndarray:
+    """tau = feed-forward - K w(s), eq. (11), for one state (compiled), (2,) N m.
+
+    ``mode`` indexes ``SWITCHING`` (0 sgn, 1 sat, 2 linear); ``phi`` (2,) rad/s
+    is unused by sgn. Same values as ``SlidingModeController.torque``.
+    """
+    out = np.empty(2)
+    for j in range(2):
+        sj = s[j]
+        if mode == 0:
+            w = _sign(sj)
+        else:
+            w = sj / phi[j]
+            if mode == 1:  # comparisons, not min/max: a NaN must stay NaN
+                if w < -1.0:
+                    w = -1.0
+                elif w > 1.0:
+                    w = 1.0
+        out[j] = feedforward[j] - K[j] * w
+    return out

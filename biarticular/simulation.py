@@ -39,12 +39,12 @@ import pinocchio as pin
 
 from . import dynamics
 from .adaptation import (
+    _NO_SAMPLE,
     BaseAdaptation,
     NoAdaptation,
     PaperAdaptation,
-    PredictionSample,
 )
-from .control import SlidingModeController, default_phi
+from .control import SlidingModeController, default_phi, sliding_rows, torque_one
 from .distribution import _RankDeficient
 from .errors import InfeasibleTorque, ModelError, SimulationDiverged
 from .scenario import Scenario
@@ -154,20 +154,6 @@ def _rk4_held(model: pin.Model, data: pin.Data, q, v, h: float, tau, steps: int 
             v2 + h6 * (a12 + 2.0 * a22 + 2.0 * a32 + a42),
         )
     return np.array((q1, q2)), np.array((v1, v2))
-
-
-def _desired_one(traj: BendStretch, t: float) -> tuple[list[float], list[float], list[float]]:
-    """``traj.sample(t)`` as float lists: the same arithmetic per joint, bit-identical."""
-    wt = traj.w * float(t)
-    c, s = math.cos(wt), math.sin(wt)
-    w = traj.w
-    q_d, v_d, a_d = [], [], []
-    for off, amp in zip(traj.offset.tolist(), traj.amplitude.tolist(), strict=True):
-        half = 0.5 * amp
-        q_d.append(off + half * (1.0 - c))
-        v_d.append(half * (w * s))
-        a_d.append(half * (w**2 * c))
-    return q_d, v_d, a_d
 
 
 # -------------------------------------------------------------------- result
@@ -587,6 +573,9 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
     q_meas_prev = v_meas_prev = None
     tau_prev_start = None
     exact_acceleration = scenario.measured_acceleration == "exact"
+    # The controller's constants as the compiled kernels take them.
+    lam, K = ctrl.Lambda, ctrl.K
+    phi_or_nan, switching = ctrl._phi_or_nan, ctrl._switching_code
 
     bar = _progress_bar(n, progress)
     step_report = max(1, n // 200)
@@ -606,29 +595,27 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
             # 2. measurement and the prediction sample of the last period
             q_m = q + rng.normal(0.0, sd_q, 2) if sd_q > 0 else q.copy()
             v_m = v + rng.normal(0.0, sd_v, 2) if sd_v > 0 else v.copy()
-            sample = None
             R_true = muscles._moment_arms_one(q) if use_muscles else None
-            if tau_prev is not None:
+            measured = tau_prev is not None
+            if measured:
                 tau_now = R_true.T @ F if use_muscles else tau_prev
                 if exact_acceleration:
-                    a_m = pin.aba(model, data, q, v, tau_now)
-                    sample = PredictionSample(q_m, v_m, np.array(a_m), tau_now)
+                    s_q, s_v, s_tau = q_m, v_m, tau_now
+                    s_a = pin.aba(model, data, q, v, tau_now)
                 else:
-                    a_m = (v_m - v_meas_prev) / dt
-                    sample = PredictionSample(
-                        0.5 * (q_m + q_meas_prev),
-                        0.5 * (v_m + v_meas_prev),
-                        a_m,
-                        0.5 * (tau_now + tau_prev_start),
-                    )
+                    s_q, s_v = 0.5 * (q_m + q_meas_prev), 0.5 * (v_m + v_meas_prev)
+                    s_a, s_tau = (v_m - v_meas_prev) / dt, 0.5 * (tau_now + tau_prev_start)
+            else:
+                s_q = s_v = s_a = s_tau = _NO_SAMPLE
 
             # 3. control law with the current estimates, then adaptation
-            q_d, v_d, a_d = _desired_one(traj, t)
-            sv = ctrl._sliding_one(q_m.tolist(), v_m.tolist(), q_d, v_d, a_d)
-            Y_r = law._regressor(q_m, v_m, sv.v_r, sv.a_r)  # once for law.feedforward and .update
-            tau_cmd = ctrl._torque_one(Y_r @ law.estimate, sv.s)
+            des = traj._rows(t)
+            sv = sliding_rows(q_m, v_m, des[0], des[1], des[2], lam)
+            s = sv[2]
+            Y_r = law._regressor(q_m, v_m, sv[3], sv[4])  # once for the law and its update
+            tau_cmd = torque_one(Y_r @ law.estimate, s, K, phi_or_nan, switching)
             out["estimates"][k] = law.estimate
-            law._update(dt, Y_r, sv.s, sample)
+            law._step(dt, Y_r, s, measured, s_q, s_v, s_a, s_tau)
 
             # 4. distribution
             if use_muscles:
@@ -643,8 +630,8 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
 
             q1, q2 = q.tolist()
             joint_rows.extend((
-                q1, q2, *v.tolist(), *q_d, *v_d, *sv.s.tolist(), *tau_cmd.tolist(),
-                *tau_applied.tolist(),
+                q1, q2, *v.tolist(), *des[0].tolist(), *des[1].tolist(), *s.tolist(),
+                *tau_cmd.tolist(), *tau_applied.tolist(),
             ))  # fmt: skip
             if use_muscles:
                 out["forces"][k] = F

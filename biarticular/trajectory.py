@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._jit import kernel
 from ._validation import as_array
 
 
@@ -95,3 +96,22 @@ class BendStretch:
         c, s = math.cos(wt), math.sin(wt)
         half = 0.5 * self.amplitude
         return self.offset + half * (1.0 - c), half * (self.w * s), half * (self.w**2 * c)
+
+    def _rows(self, t: float) -> np.ndarray:
+        """(3, 2) rows q_d, q_d', q_d'' at one time (s): ``sample`` compiled, the
+        control loop's path (the same arithmetic per joint, bit-identical)."""
+        return bend_stretch_rows(float(t), self.w, self.offset, self.amplitude)
+
+
+@kernel
+def bend_stretch_rows(t: float, w: float, offset, amplitude) -> np.ndarray:
+    """(3, 2) rows q_d, q_d', q_d'' of the bend-stretch motion at time t (compiled)."""
+    wt = w * t
+    c, s = math.cos(wt), math.sin(wt)
+    out = np.empty((3, 2))
+    for j in range(2):
+        half = 0.5 * amplitude[j]
+        out[0, j] = offset[j] + half * (1.0 - c)
+        out[1, j] = half * (w * s)
+        out[2, j] = half * (w**2 * c)
+    return out

@@ -140,7 +140,7 @@ def test_float_controller_is_bit_identical_to_the_public_one(switching, rng):
                                  phi=[0.01, 0.03])
     for q, v, q_d, v_d, a_d in _states(rng, 200):
         ref = ctrl.sliding(q, v, q_d, v_d, a_d)
-        fast = ctrl._sliding_one(q.tolist(), v.tolist(), q_d.tolist(), v_d.tolist(), a_d.tolist())
+        fast = ctrl._sliding_one(q, v, q_d, v_d, a_d)
         for name in ("q_err", "v_err", "s", "v_r", "a_r"):
             np.testing.assert_array_equal(getattr(fast, name), getattr(ref, name), err_msg=name)
         ff = rng.normal(size=2)
@@ -152,13 +152,12 @@ def test_float_controller_is_bit_identical_to_the_public_one(switching, rng):
 
 
 def test_desired_sample_is_bit_identical_to_the_trajectory(rng):
-    from biarticular.simulation import _desired_one
     from biarticular.trajectory import BendStretch
 
     traj = BendStretch(amplitude=[1.2, -0.7], w=5.0, offset=[0.1, 0.3])
     for t in rng.uniform(0.0, 20.0, 100):
-        for fast, ref in zip(_desired_one(traj, t), traj.sample(t), strict=True):
-            np.testing.assert_array_equal(np.array(fast), ref)
+        for fast, ref in zip(traj._rows(t), traj.sample(t), strict=True):
+            np.testing.assert_array_equal(fast, ref)
 
 
 def test_held_torque_rk4_is_bit_identical_to_rk4_step(arm, rng):
