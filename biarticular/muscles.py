@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._jit import kernel
 from ._validation import as_array, batch_shape
 from .errors import ModelError
 from .model import Arm, data_file
@@ -110,6 +111,115 @@ class _Muscle:
     local: np.ndarray  # (k, 2) in-plane coordinates at q = 0, minus the parent joint
     segs: list[_Seg]
     crosses: np.ndarray  # (2,) bool
+
+
+@kernel
+def _one_posture(
+    q1: float,
+    q2: float,
+    elbow_sign: float,
+    elbow0: np.ndarray,
+    point_body: np.ndarray,
+    point_local: np.ndarray,
+    seg_index: np.ndarray,
+    seg_wrap: np.ndarray,
+    seg_fixed: np.ndarray,
+    seg_fixed_start: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Lengths (6,) m and dL/dq (6, 2) m/rad of the six muscles at one posture.
+
+    The single-posture form of ``MuscleSet._evaluate`` (compiled; a control
+    loop calls it every step, where numpy's per-call overhead would dominate):
+    the point kinematics of ``_points``, then per segment the wrap of
+    ``wrapping.wrap_geometry`` and the envelope-theorem gradient of
+    ``wrapping.segment``, dL = u_Q . dQ - u_P . dP + (u_P - u_Q) . dC, summed
+    per muscle in segment order. Work whose result is known is skipped: torso
+    points (fixed, zero derivatives), a fixed start point's constants about the
+    shoulder, the straight-line direction of a segment that wraps.
+
+    Args:
+        q1, q2: shoulder and elbow angles, rad (finite; not checked here).
+        elbow_sign: +1 / -1, the elbow axis relative to the shoulder's.
+        elbow0: (2,) in-plane elbow position at q = 0, m.
+        point_body: (K,) int64 body of each point (0 torso, 1 upper arm, 2 forearm).
+        point_local: (K, 2) in-plane coordinates at q = 0 (forearm points minus
+            ``elbow0``), m.
+        seg_index: (S, 4) int64 per segment: start point, end point, wrap joint
+            (-1 straight, 0 shoulder, 1 elbow), owning muscle 0..5.
+        seg_wrap: (S, 2) per segment: wrap radius (m), sense (+1 / -1).
+        seg_fixed: (S,) bool: the start point's constants are ``seg_fixed_start``.
+        seg_fixed_start: (S, 3) distance (m), angle and tangent angle (rad) of
+            that start point about the shoulder.
+    """
+    es = elbow_sign
+    c1, s1 = math.cos(q1), math.sin(q1)
+    th2 = q1 + es * q2
+    c2, s2 = math.cos(th2), math.sin(th2)
+    ex0, ey0 = elbow0[0], elbow0[1]
+    ex, ey = c1 * ex0 - s1 * ey0, s1 * ex0 + c1 * ey0
+    # Per point: position (x, y), derivative by q1 (x, y), by q2 (x, y).
+    pts = np.zeros((point_body.shape[0], 6))
+    for i in range(point_body.shape[0]):
+        x, y = point_local[i, 0], point_local[i, 1]
+        body = point_body[i]
+        if body == 0:
+            pts[i, 0], pts[i, 1] = x, y
+        elif body == 1:
+            px, py = c1 * x - s1 * y, s1 * x + c1 * y
+            pts[i, 0], pts[i, 1], pts[i, 2], pts[i, 3] = px, py, -py, px
+        else:
+            rx, ry = c2 * x - s2 * y, s2 * x + c2 * y
+            px, py = ex + rx, ey + ry
+            pts[i, 0], pts[i, 1], pts[i, 2], pts[i, 3] = px, py, -py, px
+            pts[i, 4], pts[i, 5] = -es * ry, es * rx
+    lengths = np.zeros(6)
+    grads = np.zeros((6, 2))
+    for k in range(seg_index.shape[0]):
+        ia, ib, joint, owner = seg_index[k, 0], seg_index[k, 1], seg_index[k, 2], seg_index[k, 3]
+        r, sense = seg_wrap[k, 0], seg_wrap[k, 1]
+        A, B = pts[ia], pts[ib]
+        ax, ay, a1x, a1y, a2x, a2y = A[0], A[1], A[2], A[3], A[4], A[5]
+        bx, by, b1x, b1y, b2x, b2y = B[0], B[1], B[2], B[3], B[4], B[5]
+        wrapped = False
+        c1x = c1y = 0.0
+        L = upx = upy = uqx = uqy = 0.0
+        if joint >= 0:
+            cx = cy = 0.0
+            if joint == 1:
+                cx, cy, c1x, c1y = ex, ey, -ey, ex
+            if seg_fixed[k]:
+                rp, al_p, gp = seg_fixed_start[k, 0], seg_fixed_start[k, 1], seg_fixed_start[k, 2]
+            else:
+                px, py = ax - cx, ay - cy
+                rp = math.hypot(px, py)
+                al_p, gp = math.atan2(py, px), math.acos(min(1.0, r / rp))
+            qx, qy = bx - cx, by - cy
+            rq = math.hypot(qx, qy)
+            al_q = math.atan2(qy, qx)
+            sweep = (sense * (al_q - al_p)) % TWO_PI
+            gq = math.acos(min(1.0, r / rq))
+            arc = sweep - gp - gq
+            if arc > 0.0:
+                wrapped = True
+                bp, bq = al_p + sense * gp, al_q - sense * gq
+                tp, tq = math.sqrt(rp * rp - r * r), math.sqrt(rq * rq - r * r)
+                L = tp + tq + r * arc
+                upx, upy = (cx + r * math.cos(bp) - ax) / tp, (cy + r * math.sin(bp) - ay) / tp
+                uqx, uqy = (bx - cx - r * math.cos(bq)) / tq, (by - cy - r * math.sin(bq)) / tq
+        if not wrapped:
+            dx, dy = bx - ax, by - ay
+            L = math.hypot(dx, dy)
+            if L > DEGENERATE_LENGTH:
+                upx, upy = uqx, uqy = dx / L, dy / L
+            else:
+                upx = upy = uqx = uqy = 0.0
+        lengths[owner] += L
+        grads[owner, 0] += (
+            uqx * b1x + uqy * b1y - upx * a1x - upy * a1y
+            + (upx - uqx) * c1x + (upy - uqy) * c1y
+        )
+        grads[owner, 1] += uqx * b2x + uqy * b2y - upx * a2x - upy * a2y
+    return lengths, grads
 
 
 class MuscleSet:
@@ -214,108 +324,37 @@ class MuscleSet:
         # Segments are stored muscle by muscle: the first segment of each muscle,
         # for summing a muscle's segments with np.add.reduceat.
         self._s_first = np.searchsorted(np.array(owner), np.arange(len(self._muscles)))
-        # Plain-float copies for the single-posture path (a control loop calls that one).
-        self._py_points = [
-            (int(b), float(x), float(y)) for b, (x, y) in zip(bodies, local, strict=True)
-        ]
-        self._py_segs = list(
-            zip(ia, ib, joint, map(float, radius), map(float, sense), owner, strict=True)
-        )
-        self._py_elbow0 = (float(self._elbow0[0]), float(self._elbow0[1]))
-        # Torso points never move: their (position, zero derivatives) tuples, and
-        # the moving points by body, so that a posture only recomputes the latter.
-        self._py_static = [
-            (x, y, 0.0, 0.0, 0.0, 0.0) if b == 0 else None for b, x, y in self._py_points
-        ]
-        self._py_moving = [
-            [(i, x, y) for i, (b, x, y) in enumerate(self._py_points) if b == body]
-            for body in (1, 2)
-        ]
-        # A shoulder wrap whose first point is on the torso: the distance, angle and
-        # tangent angle of that point about the (fixed) shoulder are constants;
-        # computed once here with the very operations _evaluate_one would use.
-        self._py_fixed_start = []
-        for a, _b, j, r, _sense, _owner in self._py_segs:
-            fixed = None
-            if j == 0 and self._py_points[a][0] == 0:
-                px, py = self._py_points[a][1] - 0.0, self._py_points[a][2] - 0.0
+        # Tables of the compiled single-posture kernel (``_one_posture``): the
+        # point and segment arrays above in the dtypes it is compiled for, and
+        # for a shoulder wrap whose first point is on the torso, the distance,
+        # angle and tangent angle of that point about the (fixed) shoulder,
+        # constants computed once here with the operations the kernel would use.
+        fixed = np.zeros(len(ia), dtype=np.bool_)
+        fixed_start = np.zeros((len(ia), 3))
+        for k, (a, j, r) in enumerate(zip(ia, joint, radius, strict=True)):
+            if j == 0 and bodies[a] == 0:
+                px, py = float(local[a][0]) - 0.0, float(local[a][1]) - 0.0
                 rp = math.hypot(px, py)
-                fixed = (rp, math.atan2(py, px), math.acos(min(1.0, r / rp)))
-            self._py_fixed_start.append(fixed)
+                fixed[k] = True
+                fixed_start[k] = (rp, math.atan2(py, px), math.acos(min(1.0, float(r) / rp)))
+        self._kernel_args = (
+            float(self._elbow_sign),
+            np.ascontiguousarray(self._elbow0, dtype=np.float64),
+            np.ascontiguousarray(self._k_body, dtype=np.int64),
+            np.ascontiguousarray(self._k_local, dtype=np.float64),
+            np.ascontiguousarray(np.stack([ia, ib, joint, owner], axis=-1), dtype=np.int64),
+            np.ascontiguousarray(np.stack([radius, sense], axis=-1), dtype=np.float64),
+            fixed,
+            fixed_start,
+        )
 
     def _evaluate_one(self, q1: float, q2: float) -> tuple[np.ndarray, np.ndarray]:
-        """``_evaluate`` for one posture in plain floats: same formulas, ~8x faster.
+        """``_evaluate`` for one posture: lengths (6,) m and dL/dq (6, 2) m/rad.
 
-        numpy's per-call overhead dominates at one posture; the batched path is
-        the reference (the tests compare the two). Work skipped because its
-        result is known: torso points and their constants about the shoulder
-        (``_flatten``), and the straight-line direction of a segment that wraps.
+        The compiled kernel ``_one_posture`` (same formulas as the batched
+        path, which is the reference the tests compare it with).
         """
-        cos, sin, hypot, atan2, acos, sqrt = (
-            math.cos, math.sin, math.hypot, math.atan2, math.acos, math.sqrt
-        )
-        es = self._elbow_sign
-        c1, s1 = cos(q1), sin(q1)
-        th2 = q1 + es * q2
-        c2, s2 = cos(th2), sin(th2)
-        ex0, ey0 = self._py_elbow0
-        ex, ey = c1 * ex0 - s1 * ey0, s1 * ex0 + c1 * ey0
-        pts = self._py_static[:]
-        upper, forearm = self._py_moving
-        for i, x, y in upper:
-            px, py = c1 * x - s1 * y, s1 * x + c1 * y
-            pts[i] = (px, py, -py, px, 0.0, 0.0)
-        for i, x, y in forearm:
-            rx, ry = c2 * x - s2 * y, s2 * x + c2 * y
-            px, py = ex + rx, ey + ry
-            pts[i] = (px, py, -py, px, -es * ry, es * rx)
-        lengths = [0.0] * 6
-        grads = [[0.0, 0.0] for _ in range(6)]
-        for (ia, ib, joint, r, sense, owner), fixed in zip(
-            self._py_segs, self._py_fixed_start, strict=True
-        ):
-            ax, ay, a1x, a1y, a2x, a2y = pts[ia]
-            bx, by, b1x, b1y, b2x, b2y = pts[ib]
-            wrapped = False
-            c1x = c1y = 0.0
-            if joint >= 0:
-                cx = cy = 0.0
-                if joint == 1:
-                    cx, cy, c1x, c1y = ex, ey, -ey, ex
-                if fixed is None:
-                    px, py = ax - cx, ay - cy
-                    rp = hypot(px, py)
-                    al_p, gp = atan2(py, px), acos(min(1.0, r / rp))
-                else:
-                    rp, al_p, gp = fixed
-                qx, qy = bx - cx, by - cy
-                rq = hypot(qx, qy)
-                al_q = atan2(qy, qx)
-                sweep = (sense * (al_q - al_p)) % TWO_PI
-                gq = acos(min(1.0, r / rq))
-                arc = sweep - gp - gq
-                if arc > 0.0:
-                    wrapped = True
-                    bp, bq = al_p + sense * gp, al_q - sense * gq
-                    tp, tq = sqrt(rp * rp - r * r), sqrt(rq * rq - r * r)
-                    L = tp + tq + r * arc
-                    upx, upy = (cx + r * cos(bp) - ax) / tp, (cy + r * sin(bp) - ay) / tp
-                    uqx, uqy = (bx - cx - r * cos(bq)) / tq, (by - cy - r * sin(bq)) / tq
-            if not wrapped:
-                dx, dy = bx - ax, by - ay
-                L = hypot(dx, dy)
-                if L > DEGENERATE_LENGTH:
-                    upx, upy = uqx, uqy = dx / L, dy / L
-                else:
-                    upx = upy = uqx = uqy = 0.0
-            lengths[owner] += L
-            g = grads[owner]
-            g[0] += (
-                uqx * b1x + uqy * b1y - upx * a1x - upy * a1y
-                + (upx - uqx) * c1x + (upy - uqy) * c1y
-            )
-            g[1] += uqx * b2x + uqy * b2y - upx * a2x - upy * a2y
-        return np.array(lengths), np.array(grads)
+        return _one_posture(q1, q2, *self._kernel_args)
 
     def _evaluate(self, q: np.ndarray, *, sweeps: bool = False):
         """Lengths (..., 6), dL/dq (..., 6, 2) and, optionally, wrap sweeps (..., S)."""
