@@ -59,9 +59,16 @@ only when all g_i are parallel and Z is a segment). tau outside Z by more than
 the tolerance gives status "infeasible"; a "solved" status always carries the
 residual it was accepted with, so it is never wrong.
 
-The core loop runs on plain Python floats: with m = 6 the per-call overhead of
-numpy (about a microsecond per operation) would cost more than the arithmetic.
-It works for any number of muscles m (it is O(m) per iteration).
+The core loop (``_newton`` and the functions it calls) is compiled with numba
+(``biarticular._jit.kernel``) and works on float64 arrays, element by element:
+with m = 6, numpy's per-call overhead (about a microsecond per operation)
+would cost far more than the arithmetic, and interpreted Python floats cost
+~25 us a solve; compiled, a warm-started solve takes about a microsecond
+plus the call. ``solve_box_qp`` checks the input and wraps the kernel's
+answer in a ``BoxQPResult``; a control loop that already holds checked arrays
+(``QPDistributor(solver="newton")``) calls ``_newton`` directly. With
+``NUMBA_DISABLE_JIT=1`` the same functions run as plain Python. It works for
+any number of muscles m (it is O(m) per iteration).
 """
 
 from __future__ import annotations
@@ -71,12 +78,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._jit import kernel
 from ._validation import as_array
 
 __all__ = ["BoxQPResult", "in_zonotope", "kkt_terms", "solve_box_qp"]
 
-#: Statuses of ``BoxQPResult.status``.
+#: Statuses of ``BoxQPResult.status``, indexed by the kernel's integer status code.
 STATUSES = ("solved", "infeasible", "max_iter")
+_SOLVED, _INFEASIBLE, _MAX_ITER = 0, 1, 2
+
+#: Defaults of ``solve_box_qp``: relative stopping tolerance and iteration limit.
+DEFAULT_TOL = 1e-10
+DEFAULT_MAX_ITER = 50
 
 # Iterations after which a problem that has not converged is tested for feasibility.
 _CHECK_AFTER = 8
@@ -172,34 +185,43 @@ def kkt_terms(R, tau, weights, upper, forces, lam) -> dict[str, float]:
 # --------------------------------------------------------------------------- feasibility
 
 
-def _zonotope_excess(r0, r1, u, t0: float, t1: float) -> float:
+@kernel
+def _edge_excess(R, u, n0: float, n1: float, t0: float, t1: float) -> float:
+    """max(n . tau - h(n), -n . tau - h(-n)) for one unit normal n (N m)."""
+    hp = 0.0  # h(n)
+    hm = 0.0  # h(-n)
+    for j in range(u.shape[0]):
+        d = n0 * (R[j, 0] * u[j]) + n1 * (R[j, 1] * u[j])
+        if d > 0.0:
+            hp += d
+        else:
+            hm -= d
+    nt = n0 * t0 + n1 * t1
+    return max(nt - hp, -nt - hm)
+
+
+@kernel
+def _zonotope_excess(R, u, t0: float, t1: float) -> float:
     """max over edge normals n of n . tau - h(n) (N m; <= 0 iff tau in Z).
 
     Z = {R^T F : 0 <= F <= u} = sum_i [0, g_i] with g_i = u_i r_i. Its support
     function is h(n) = sum_i max(0, n . g_i); in 2-D the edge normals are
     +-perp(g_i), and +-g_i / |g_i| close the list when Z is a segment. An
     empty list (every g_i = 0, Z = {0}) leaves |tau|.
+
+    Args: R (m, 2) float64 m, u (m,) float64 N, tau = (t0, t1) N m.
     """
-    m = len(u)
-    g0 = [r0[i] * u[i] for i in range(m)]
-    g1 = [r1[i] * u[i] for i in range(m)]
     excess = -math.inf
     any_gen = False
-    for i in range(m):
-        norm = math.hypot(g0[i], g1[i])
+    for i in range(u.shape[0]):
+        g0 = R[i, 0] * u[i]
+        g1 = R[i, 1] * u[i]
+        norm = math.hypot(g0, g1)
         if norm == 0.0:
             continue
         any_gen = True
-        for n0, n1 in ((-g1[i] / norm, g0[i] / norm), (g0[i] / norm, g1[i] / norm)):
-            hp = hm = 0.0  # h(n), h(-n)
-            for j in range(m):
-                d = n0 * g0[j] + n1 * g1[j]
-                if d > 0.0:
-                    hp += d
-                else:
-                    hm -= d
-            nt = n0 * t0 + n1 * t1
-            excess = max(excess, nt - hp, -nt - hm)
+        excess = max(excess, _edge_excess(R, u, -g1 / norm, g0 / norm, t0, t1))
+        excess = max(excess, _edge_excess(R, u, g0 / norm, g1 / norm, t0, t1))
     return excess if any_gen else math.hypot(t0, t1)
 
 
@@ -213,30 +235,34 @@ def in_zonotope(R, tau, upper, tol: float = 0.0) -> bool:
         raise ValueError(f"R must have shape (m, 2), got shape {R.shape}")
     tau = _vector("tau", tau, 2)
     u = _vector("upper", upper, R.shape[0])
-    excess = _zonotope_excess(R[:, 0].tolist(), R[:, 1].tolist(), u.tolist(),
-                              float(tau[0]), float(tau[1]))
-    return excess <= tol
+    return bool(_zonotope_excess(R, u, float(tau[0]), float(tau[1])) <= tol)
 
 
 # --------------------------------------------------------------------------- Newton
 
 
-def _evaluate(r0, r1, c, w, u, l0: float, l1: float, t0: float, t1: float):
-    """F(lambda), grad g, H (free set), g and a magnitude scale of g, at lambda.
+@kernel
+def _evaluate(R, c, w, u, l0: float, l1: float, t0: float, t1: float, F):
+    """F(lambda) into ``F`` (m,), and grad g, H (free set), g and a magnitude scale of g.
 
-    c_i = 1 / (2 w_i). Returns (F, gr0, gr1, h00, h01, h11, n_free, g, g_scale).
+    c_i = 1 / (2 w_i). Returns (gr0, gr1, h00, h01, h11, n_free, g, g_scale).
     """
-    F = [0.0] * len(u)
-    s0 = s1 = h00 = h01 = h11 = 0.0
+    s0 = 0.0
+    s1 = 0.0
+    h00 = 0.0
+    h01 = 0.0
+    h11 = 0.0
     g = l0 * t0 + l1 * t1
     g_scale = abs(g)
     n_free = 0
-    for i in range(len(u)):
-        a, b = r0[i], r1[i]
+    for i in range(u.shape[0]):
+        a = R[i, 0]
+        b = R[i, 1]
         z = a * l0 + b * l1
         f = z * c[i]
         if f <= 0.0:
-            continue  # slack: F = 0, phi = 0
+            F[i] = 0.0  # slack: F = 0, phi = 0
+            continue
         ui = u[i]
         if f >= ui:
             f = ui  # saturated (or disabled, u = 0: F is then exactly 0.0)
@@ -253,46 +279,69 @@ def _evaluate(r0, r1, c, w, u, l0: float, l1: float, t0: float, t1: float):
         s1 += b * f
         g += phi
         g_scale += abs(phi)
-    return F, t0 - s0, t1 - s1, h00, h01, h11, n_free, g, g_scale
+    return t0 - s0, t1 - s1, h00, h01, h11, n_free, g, g_scale
 
 
-def _newton(r0, r1, w, u, t0: float, t1: float, l0: float | None, l1: float | None, tol_abs: float,
+@kernel
+def _newton(R, w, u, t0: float, t1: float, l0: float, l1: float, warm: bool, tol_abs: float,
             max_iter: int):
-    """The semismooth Newton iteration on lists; returns (F, l0, l1, iterations, status)."""
-    m = len(u)
-    c = [0.5 / wi for wi in w]
+    """The semismooth Newton iteration (module docstring), compiled.
+
+    Args:
+        R: (m, 2) float64 moment arms (m); w: (m,) float64 weights > 0 (1/N^2);
+            u: (m,) float64 upper bounds >= 0 (N); tau = (t0, t1) (N m).
+        l0, l1: start multiplier (1/(N m)), used only if ``warm``; otherwise the
+            multiplier of the problem without bounds.
+        tol_abs: stopping test |tau - R^T F|_inf <= tol_abs (N m).
+        max_iter: maximum number of Newton iterations (>= 1).
+
+    Returns:
+        (F (m,) N, l0, l1, iterations, status code (an index into ``STATUSES``),
+        e0, e1) with (e0, e1) = tau - R^T F (N m).
+    """
+    m = u.shape[0]
+    c = np.empty(m)
+    for i in range(m):
+        c[i] = 0.5 / w[i]
+    F = np.zeros(m)
+    trial = np.empty(m)
     # Hessian with every muscle that can pull counted free: the Levenberg model
     # where the free set is rank-deficient, and the default start point.
-    a00 = a01 = a11 = 0.0
+    a00 = 0.0
+    a01 = 0.0
+    a11 = 0.0
     for i in range(m):
         if u[i] > 0.0:
-            a00 += r0[i] * r0[i] * c[i]
-            a01 += r0[i] * r1[i] * c[i]
-            a11 += r1[i] * r1[i] * c[i]
+            a00 += R[i, 0] * R[i, 0] * c[i]
+            a01 += R[i, 0] * R[i, 1] * c[i]
+            a11 += R[i, 1] * R[i, 1] * c[i]
     trace = a00 + a11
     if trace == 0.0:
-        F = [0.0] * m
-        ok = max(abs(t0), abs(t1)) <= tol_abs  # no muscle can make torque
-        if l0 is None:
-            # Any multiplier is optimal when no muscle acts; 0 keeps the warm start
-            # of the next solve finite.
-            l0 = l1 = 0.0
-        return F, l0, l1, 0, "solved" if ok else "infeasible"
+        # No muscle can make torque: F = 0. Any multiplier is then optimal; 0 keeps
+        # the warm start of the next solve finite.
+        if not warm:
+            l0 = 0.0
+            l1 = 0.0
+        code = _SOLVED if max(abs(t0), abs(t1)) <= tol_abs else _INFEASIBLE
+        return F, l0, l1, 0, code, t0, t1
     shift = _SHIFT * trace
-    if l0 is None:
+    if not warm:
         # Cold start: the multiplier of the problem without bounds (weighted least
         # norm, F = C R lam with R^T C R lam = tau); exact if no bound is active.
         det = a00 * a11 - a01 * a01
         if det > _SINGULAR * trace * trace:
             l0, l1 = (a11 * t0 - a01 * t1) / det, (a00 * t1 - a01 * t0) / det
         else:
-            l0 = l1 = 0.0
-    F, gr0, gr1, h00, h01, h11, _, g, g_scale = _evaluate(r0, r1, c, w, u, l0, l1, t0, t1)
+            l0 = 0.0
+            l1 = 0.0
+    gr0, gr1, h00, h01, h11, _, g, g_scale = _evaluate(R, c, w, u, l0, l1, t0, t1, F)
     if max(abs(gr0), abs(gr1)) <= tol_abs:
-        return F, l0, l1, 0, "solved"
+        return F, l0, l1, 0, _SOLVED, gr0, gr1
     checked = False
     singular_run = 0
-    for k in range(1, max_iter + 1):
+    k = 0
+    while k < max_iter:
+        k += 1
         tr = h00 + h11
         det = h00 * h11 - h01 * h01
         if det <= _SINGULAR * tr * tr or tr <= _SINGULAR * trace:
@@ -309,45 +358,77 @@ def _newton(r0, r1, w, u, t0: float, t1: float, l0: float | None, l1: float | No
         d0 = (h11 * gr0 - h01 * gr1) / det
         d1 = (h00 * gr1 - h01 * gr0) / det
         slope = gr0 * d0 + gr1 * d1  # > 0: H + shift is positive definite
-        trial = None
+        accepted = False
+        n0 = l0 + d0
+        n1 = l1 + d1
         if singular_run == 0:
-            n0, n1 = l0 + d0, l1 + d1
-            trial = _evaluate(r0, r1, c, w, u, n0, n1, t0, t1)
+            ev = _evaluate(R, c, w, u, n0, n1, t0, t1, trial)
             # Armijo on g for the full Newton step, with a round-off allowance:
             # near the optimum the gain (~ slope / 2) is below the last bits of g.
-            if trial[7] < g + 1e-4 * slope - 1e-13 * (g_scale + trial[8]):
-                trial = None
-        if trial is None:
+            accepted = not ev[6] < g + 1e-4 * slope - 1e-13 * (g_scale + ev[7])
+        if not accepted:
             # Rank-deficient free set or a rejected full step: maximise g along d
             # exactly (g is piecewise quadratic along a line, so this is a root of
             # a monotone piecewise-affine derivative). Along a direction where H
             # sees nothing, g is linear up to the next kink, which no fixed step
             # length finds quickly.
-            t = _exact_step(r0, r1, c, u, l0, l1, d0, d1, t0, t1)
+            t = _exact_step(R, c, u, l0, l1, d0, d1, t0, t1)
             if t == math.inf:
-                if _zonotope_excess(r0, r1, u, t0, t1) > tol_abs:
-                    return F, l0, l1, k, "infeasible"
+                if _zonotope_excess(R, u, t0, t1) > tol_abs:
+                    return F, l0, l1, k, _INFEASIBLE, gr0, gr1
                 break  # unbounded in floating point only: a stall
             if not t > 0.0:
                 break
-            n0, n1 = l0 + t * d0, l1 + t * d1
-            trial = _evaluate(r0, r1, c, w, u, n0, n1, t0, t1)
-        l0, l1 = n0, n1
-        F, gr0, gr1, h00, h01, h11, _, g, g_scale = trial
+            n0 = l0 + t * d0
+            n1 = l1 + t * d1
+            ev = _evaluate(R, c, w, u, n0, n1, t0, t1, trial)
+        l0 = n0
+        l1 = n1
+        F[:] = trial
+        gr0, gr1, h00, h01, h11, _, g, g_scale = ev
         if max(abs(gr0), abs(gr1)) <= tol_abs:
-            return F, l0, l1, k, "solved"
+            return F, l0, l1, k, _SOLVED, gr0, gr1
         if not checked and (k >= _CHECK_AFTER or singular_run >= 3):
             checked = True
-            if _zonotope_excess(r0, r1, u, t0, t1) > tol_abs:
-                return F, l0, l1, k, "infeasible"
-    else:
-        k = max_iter
+            if _zonotope_excess(R, u, t0, t1) > tol_abs:
+                return F, l0, l1, k, _INFEASIBLE, gr0, gr1
     # Stalled (no ascent left) or out of iterations: never report "solved".
-    status = "infeasible" if _zonotope_excess(r0, r1, u, t0, t1) > tol_abs else "max_iter"
-    return F, l0, l1, k, status
+    code = _INFEASIBLE if _zonotope_excess(R, u, t0, t1) > tol_abs else _MAX_ITER
+    return F, l0, l1, k, code, gr0, gr1
 
 
-def _exact_step(r0, r1, c, u, l0: float, l1: float, d0: float, d1: float, t0: float,
+@kernel
+def _slope(z, dz, c, u, p: float, t: float):
+    """(g'(t), -g''(t) on the piece to the right of t, round-off scale of g') along d.
+
+    z_i = r_i . lambda, dz_i = r_i . d, p = d . tau; see ``_exact_step``.
+    """
+    s = p
+    scale = abs(p)
+    curv = 0.0
+    for i in range(u.shape[0]):
+        dzi = dz[i]
+        if dzi == 0.0:
+            continue
+        f = (z[i] + t * dzi) * c[i]
+        # A muscle exactly at a kink counts as free on the right if it moves inwards.
+        if f <= 0.0:
+            if dzi > 0.0 and f == 0.0 and u[i] > 0.0:
+                curv += dzi * dzi * c[i]
+            continue
+        if f >= u[i]:
+            if dzi < 0.0 and f == u[i]:
+                curv += dzi * dzi * c[i]
+            f = u[i]
+        else:
+            curv += dzi * dzi * c[i]
+        s -= dzi * f
+        scale += abs(dzi * f)
+    return s, curv, 1e-13 * scale
+
+
+@kernel
+def _exact_step(R, c, u, l0: float, l1: float, d0: float, d1: float, t0: float,
                 t1: float) -> float:
     """argmax_{t >= 0} g(lambda + t d), or inf if g grows without bound along d.
 
@@ -355,52 +436,34 @@ def _exact_step(r0, r1, c, u, l0: float, l1: float, d0: float, d1: float, t0: fl
     between the kinks t where a muscle reaches 0 or u_i; walk the kinks in order
     to the first where g' <= 0 and interpolate on that affine piece.
     """
-    m = len(u)
-    z = [r0[i] * l0 + r1[i] * l1 for i in range(m)]
-    dz = [r0[i] * d0 + r1[i] * d1 for i in range(m)]
+    m = u.shape[0]
+    z = np.empty(m)
+    dz = np.empty(m)
+    for i in range(m):
+        z[i] = R[i, 0] * l0 + R[i, 1] * l1
+        dz[i] = R[i, 0] * d0 + R[i, 1] * d1
     p = d0 * t0 + d1 * t1
-
-    def slope(t: float) -> tuple[float, float, float]:
-        """(g'(t), -g''(t) on the piece to the right of t, round-off scale of g')."""
-        s = p
-        scale = abs(p)
-        curv = 0.0
-        for i in range(m):
-            dzi = dz[i]
-            if dzi == 0.0:
-                continue
-            f = (z[i] + t * dzi) * c[i]
-            # A muscle exactly at a kink counts as free on the right if it moves inwards.
-            if f <= 0.0:
-                if dzi > 0.0 and f == 0.0 and u[i] > 0.0:
-                    curv += dzi * dzi * c[i]
-                continue
-            if f >= u[i]:
-                if dzi < 0.0 and f == u[i]:
-                    curv += dzi * dzi * c[i]
-                f = u[i]
-            else:
-                curv += dzi * dzi * c[i]
-            s -= dzi * f
-            scale += abs(dzi * f)
-        return s, curv, 1e-13 * scale
-
-    kinks = []
+    kinks = np.empty(2 * m)
+    n_kinks = 0
     for i in range(m):
         if dz[i] != 0.0:
-            for bound in (0.0, u[i] / c[i]):
-                t = (bound - z[i]) / dz[i]
-                if t > 0.0:
-                    kinks.append(t)
-    kinks.sort()
+            t = (0.0 - z[i]) / dz[i]
+            if t > 0.0:
+                kinks[n_kinks] = t
+                n_kinks += 1
+            t = (u[i] / c[i] - z[i]) / dz[i]
+            if t > 0.0:
+                kinks[n_kinks] = t
+                n_kinks += 1
+    kinks = np.sort(kinks[:n_kinks])
     t_a = 0.0
-    s_a, curv, eps = slope(0.0)
+    s_a, curv, eps = _slope(z, dz, c, u, p, 0.0)
     if s_a <= eps:
         return 0.0
     for t_b in kinks:
         if t_b <= t_a:
             continue
-        s_b, curv_b, eps = slope(t_b)
+        s_b, curv_b, eps = _slope(z, dz, c, u, p, t_b)
         if s_b <= eps:
             # g' is affine on [t_a, t_b]: its root, exactly (t_b itself when g' stops
             # at 0 there: a face of the reachable set, g flat beyond).
@@ -421,8 +484,8 @@ def _vector(name: str, value, n: int) -> np.ndarray:
     return arr
 
 
-def solve_box_qp(R, tau, weights, upper, *, lam0=None, tol: float = 1e-10,
-                 max_iter: int = 50) -> BoxQPResult:
+def solve_box_qp(R, tau, weights, upper, *, lam0=None, tol: float = DEFAULT_TOL,
+                 max_iter: int = DEFAULT_MAX_ITER) -> BoxQPResult:
     """Solve ``min sum_i w_i F_i^2  s.t.  R^T F = tau, 0 <= F <= u`` exactly.
 
     Semismooth Newton on the 2-D dual (module docstring): F_i(lambda) =
@@ -452,59 +515,57 @@ def solve_box_qp(R, tau, weights, upper, *, lam0=None, tol: float = 1e-10,
         ValueError: naming the argument: wrong shape, NaN/inf, weights <= 0,
             upper < 0, tol <= 0, max_iter < 1.
     """
-    lists = _fast_lists(R, tau, weights, upper)
-    if lists is None:
+    if not _valid_arrays(R, tau, weights, upper):
         R, tau, weights, upper = _checked(R, tau, weights, upper)
-        lists = _fast_lists(R, tau, weights, upper)
-        if lists is None:  # cannot happen after _checked; never solve unchecked input
-            raise ValueError("solve_box_qp: input failed its checks")
-    r0, r1, w, u, t0, t1 = lists
     if lam0 is None:
-        l0 = l1 = None
+        warm, l0, l1 = False, 0.0, 0.0
     elif (type(lam0) is np.ndarray and lam0.shape == (2,) and lam0.dtype == np.float64
           and math.isfinite(lam0[0] + lam0[1])):
-        l0, l1 = lam0.tolist()
+        warm, (l0, l1) = True, lam0.tolist()
     else:
         lam = _vector("lam0", lam0, 2)
-        l0, l1 = float(lam[0]), float(lam[1])
+        warm, l0, l1 = True, float(lam[0]), float(lam[1])
     if not (isinstance(tol, (int, float)) and tol > 0.0 and math.isfinite(tol)):
         raise ValueError(f"tol must be a positive number, got {tol!r}")
     if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
         raise ValueError(f"max_iter must be an integer >= 1, got {max_iter!r}")
+    t0, t1 = tau.tolist()
     tol_abs = float(tol) * max(1.0, abs(t0), abs(t1))
-    F, l0, l1, k, status = _newton(r0, r1, w, u, t0, t1, l0, l1, tol_abs, int(max_iter))
-    s0 = s1 = 0.0
-    for i in range(len(F)):
-        s0 += r0[i] * F[i]
-        s1 += r1[i] * F[i]
+    F, l0, l1, k, code, e0, e1 = _newton(R, weights, upper, t0, t1, l0, l1, warm, tol_abs,
+                                         int(max_iter))
     return BoxQPResult(
-        forces=np.array(F), lam=np.array([l0, l1]), iterations=k, status=status,
-        residual=np.array([t0 - s0, t1 - s1]), R=R, tau=tau, weights=weights, upper=upper,
+        forces=F, lam=np.array([l0, l1]), iterations=int(k), status=STATUSES[code],
+        residual=np.array([e0, e1]), R=R, tau=tau, weights=weights, upper=upper,
     )
 
 
-def _fast_lists(R, tau, weights, upper):
-    """(r0, r1, w, u, t0, t1) as Python floats if the input is already valid, else None.
+def _valid_arrays(R, tau, weights, upper) -> bool:
+    """Whether the input is already what the kernel takes: float64 arrays, right shapes,
+    finite, weights > 0, upper >= 0 (then no copy is made).
 
-    The control loop's path: float64 arrays of the right shapes, checked through
-    the lists the solver uses anyway (a sum is finite iff every term is, barring
-    overflow, which only sends the input to the full checks).
+    The control loop's path; anything else goes through ``_checked``, which
+    converts or raises.
     """
     if not (type(R) is np.ndarray and type(tau) is np.ndarray and type(weights) is np.ndarray
-            and type(upper) is np.ndarray and R.dtype == np.float64 and R.ndim == 2):
-        return None
+            and type(upper) is np.ndarray and R.ndim == 2):
+        return False
     m = R.shape[0]
-    if m == 0 or R.shape[1] != 2 or tau.shape != (2,) or weights.shape != (m,) \
-            or upper.shape != (m,) or tau.dtype != np.float64:
-        return None
-    r = R.T.tolist()
-    t0, t1 = tau.tolist()
-    w = weights.tolist()
-    u = upper.tolist()
-    if not (math.isfinite(sum(r[0]) + sum(r[1]) + t0 + t1 + sum(w) + sum(u))
-            and min(w) > 0.0 and min(u) >= 0.0):
-        return None
-    return r[0], r[1], w, u, float(t0), float(t1)
+    if (m == 0 or R.shape[1] != 2 or tau.shape != (2,) or weights.shape != (m,)
+            or upper.shape != (m,) or R.dtype != np.float64 or tau.dtype != np.float64
+            or weights.dtype != np.float64 or upper.dtype != np.float64):
+        return False
+    return _valid_values(R, tau, weights, upper)
+
+
+@kernel
+def _valid_values(R, tau, w, u) -> bool:
+    """All entries finite, w > 0 and u >= 0 (float64 arrays of checked shapes)."""
+    for i in range(u.shape[0]):
+        # NaN fails every comparison, so each test also rejects NaN.
+        if not (abs(R[i, 0]) < math.inf and abs(R[i, 1]) < math.inf
+                and 0.0 < w[i] < math.inf and 0.0 <= u[i] < math.inf):
+            return False
+    return abs(tau[0]) < math.inf and abs(tau[1]) < math.inf
 
 
 def _checked(R, tau, weights, upper):

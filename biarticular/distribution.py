@@ -36,7 +36,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._validation import as_array
-from .box_qp import _zonotope_excess, solve_box_qp
+from .box_qp import DEFAULT_MAX_ITER as NEWTON_MAX_ITER
+from .box_qp import DEFAULT_TOL as NEWTON_TOL
+from .box_qp import STATUSES, _newton, _zonotope_excess, solve_box_qp
 from .errors import ConstraintViolation, InfeasibleTorque
 from .muscles import MUSCLE_NAMES  # the one definition; re-exported here for convenience
 
@@ -443,7 +445,10 @@ class QPDistributor:
         self._osqp = None  # main problem, built on first use of solver="osqp"
         self._lv = None  # least-violation problem, built on first infeasible torque
         self._last = None  # (x, y) of the last successful OSQP solve, to warm-start after failures
-        self._lam = None  # dual multiplier of the last solve="newton" step, its warm start
+        # Dual multiplier of the last solver="newton" step, its warm start (floats:
+        # the compiled kernel takes them as they are); _warm is False for a cold start.
+        self._lam0 = self._lam1 = 0.0
+        self._warm = False
 
     # ---------------------------------------------------------------- properties
 
@@ -541,17 +546,21 @@ class QPDistributor:
         else continues through ``solve``'s own fallbacks, so the values and the
         ``InfeasibleTorque`` raised are the same.
         """
-        forces, status, iters, ok = self._first_solve(R, tau)
+        if self.solver == "newton":
+            # The compiled solve already verified R^T F = tau and 0 <= F <= F_max.
+            forces, status, iters, ok = self._solve_newton(R, tau)
+        else:
+            forces, status, iters, ok = self._first_solve(R, tau)
         if ok:
             return forces
         return self._finish(R, tau, forces, status, iters, ok, time.perf_counter()).forces
 
     def _first_solve(self, R, tau) -> tuple[np.ndarray | None, str, int, bool]:
         """The reused solver's answer, clipped and verified: (forces, status, iterations, ok)."""
+        if self.solver == "newton":
+            return self._solve_newton(R, tau)
         if self.solver == "osqp":
             x, status, iters, ok = self._solve_osqp(R, tau)
-        elif self.solver == "newton":
-            x, status, iters, ok = self._solve_newton(R, tau)
         else:
             x, status, iters, ok = self._solve_qpsolvers(R, tau)
         forces = None
@@ -576,8 +585,7 @@ class QPDistributor:
             # the zonotope {R^T F : 0 <= F <= F_max} (box_qp), not by an iterative
             # solve: an unconverged least-violation solve once declared reachable
             # boundary torques infeasible.
-            excess = _zonotope_excess(R[:, 0].tolist(), R[:, 1].tolist(), upper.tolist(),
-                                      float(tau[0]), float(tau[1]))
+            excess = _zonotope_excess(R, upper, float(tau[0]), float(tau[1]))
             if excess > scale:
                 lv_forces, shortfall = self._least_violation(R, tau)
                 return self._infeasible(R, tau, lv_forces, shortfall, lower, upper, t0)
@@ -689,14 +697,31 @@ class QPDistributor:
             self._osqp.warm_start(np.zeros(self.n), np.zeros(self.n + 2))
         return x, status, iters, ok
 
-    def _solve_newton(self, R, tau):
-        """The exact dual Newton solve (``box_qp.solve_box_qp``), warm-started."""
-        result = solve_box_qp(R, tau, self._c, self._f_max, lam0=self._lam)
-        ok = result.status == "solved"
+    def _solve_newton(self, R, tau) -> tuple[np.ndarray, str, int, bool]:
+        """The exact dual Newton solve, warm-started: (forces, status, iterations, ok).
+
+        Calls the compiled kernel of ``box_qp.solve_box_qp`` directly on the
+        checked float64 R (n, 2) and tau (2,), with the stored cost diagonal,
+        bounds (0 for a disabled muscle) and multiplier; same defaults (tol
+        1e-10 relative, 50 iterations). Its forces lie in 0 <= F <= F_max
+        exactly (box minimiser of the Lagrangian), and ``ok`` also requires
+        |tau - R^T F| <= tol max(1, |tau|_inf) per joint, the check
+        ``_first_solve`` makes for the other solvers.
+        """
+        t0, t1 = tau.tolist()
+        scale = max(1.0, abs(t0), abs(t1))
+        forces, l0, l1, iters, code, e0, e1 = _newton(
+            R, self._c, self._f_max, t0, t1, self._lam0, self._lam1, self._warm,
+            NEWTON_TOL * scale, NEWTON_MAX_ITER)
+        ok = STATUSES[code] == "solved"
         # A failed solve's multiplier can be huge (tau outside the reachable set):
         # the next step starts cold instead.
-        self._lam = result.lam if ok else None
-        return result.forces, result.status, result.iterations, ok
+        self._warm = ok
+        if ok:
+            self._lam0, self._lam1 = l0, l1
+            tol = self.tol * scale
+            ok = abs(e0) <= tol and abs(e1) <= tol
+        return forces, STATUSES[code], int(iters), ok
 
     def _solve_fresh(self, R, tau):
         """One cold OSQP solve with tight tolerances (fallback path only)."""
