@@ -66,7 +66,6 @@ import pinocchio as pin
 
 import biarticular
 from biarticular import simulation as sim
-from biarticular.adaptation import PredictionSample
 
 ROOT = Path(__file__).resolve().parents[1]
 BASELINE_REV = "e5dfa22"
@@ -181,20 +180,25 @@ class StepReplay:
         dist = sim._Distributor(self.scenario, muscles) if muscles is not None else None
         qs, vs, ts = self.result.q, self.result.v, self.result.t
         out = np.empty((len(ts), 2))
+        lam, K = ctrl.Lambda, ctrl.K
+        phi, switching = ctrl._phi_or_nan, ctrl._switching_code
+        no_sample = sim._NO_SAMPLE
         F = tau_prev = None
         for k in range(len(ts)):
             q, v = qs[k], vs[k]
             R = muscles._moment_arms_one(q) if dist is not None else None
-            sample = None
-            if k > 0:
+            measured = k > 0
+            if measured:
                 tau_now = R.T @ F if dist is not None else tau_prev
-                sample = PredictionSample(q, v, np.array(pin.aba(model, data, q, v, tau_now)),
-                                          tau_now)  # fmt: skip
-            q_d, v_d, a_d = sim._desired_one(traj, ts[k])
-            sv = ctrl._sliding_one(q.tolist(), v.tolist(), q_d, v_d, a_d)
-            Y_r = law._regressor(q, v, sv.v_r, sv.a_r)
-            tau_cmd = ctrl._torque_one(Y_r @ law.estimate, sv.s)
-            law._update(dt, Y_r, sv.s, sample)
+                a = pin.aba(model, data, q, v, tau_now)
+            else:
+                a = tau_now = no_sample
+            des = traj._rows(ts[k])
+            sv = sim.sliding_rows(q, v, des[0], des[1], des[2], lam)
+            s = sv[2]
+            Y_r = law._regressor(q, v, sv[3], sv[4])
+            tau_cmd = sim.torque_one(Y_r @ law.estimate, s, K, phi, switching)
+            law._step(dt, Y_r, s, measured, q, v, a, tau_now)
             if dist is not None:
                 F, _ = dist.forces(R, tau_cmd)
                 tau_prev = R.T @ F
@@ -343,13 +347,16 @@ def control_fast(rec: Recording):
     def run():
         law = copy.deepcopy(rec.law)
         ctrl, traj = rec.ctrl, rec.traj
+        lam, K = ctrl.Lambda, ctrl.K
+        phi, switching = ctrl._phi_or_nan, ctrl._switching_code
         for k in range(len(rec.t)):
-            q, v = rec.q[k], rec.v[k]
-            q_d, v_d, a_d = sim._desired_one(traj, rec.t[k])
-            sv = ctrl._sliding_one(q.tolist(), v.tolist(), q_d, v_d, a_d)
-            Y_r = law._regressor(q, v, sv.v_r, sv.a_r)
-            ctrl._torque_one(Y_r @ law.estimate, sv.s)
-            law._update(rec.dt, Y_r, sv.s, rec.samples[k])
+            q, v, smp = rec.q[k], rec.v[k], rec.samples[k]
+            des = traj._rows(rec.t[k])
+            sv = sim.sliding_rows(q, v, des[0], des[1], des[2], lam)
+            s = sv[2]
+            Y_r = law._regressor(q, v, sv[3], sv[4])
+            sim.torque_one(Y_r @ law.estimate, s, K, phi, switching)
+            law._step(rec.dt, Y_r, s, True, smp.q, smp.v, smp.a, smp.tau)
 
     return run
 

@@ -81,9 +81,12 @@ class Scenario:
             ``"difference"`` (finite difference of measured velocity).
         distribution: ``"pinv"`` (eq. 25-26) | ``"qp"`` | ``"none"`` (ideal
             joint-torque actuators, no muscles).
-        qp_solver: solver of the QP distributor: ``"osqp"`` (the reused OSQP
-            problem, default), ``"newton"`` (exact dual Newton, ~3x faster) or
-            a qpsolvers backend name.
+        qp_solver: solver of the QP distributor: ``"newton"`` (default: the
+            exact, compiled dual Newton solver of ``biarticular.box_qp``, a few
+            us a step), ``"osqp"`` (the reused OSQP problem, ~40 us a step,
+            ``QPDistributor``'s own default) or a qpsolvers backend name. The
+            problem is the same; docs/control.md says why the loop defaults
+            to the exact solver.
         payload: list of (time s, mass kg), time >= 0, mass >= 0, one per
             time (kept sorted): from that time on a point mass at the hand (0
             drops it). The controller is not told.
@@ -120,7 +123,7 @@ class Scenario:
     initial_estimates: float | list[float] = 0.8
     measured_acceleration: str = "exact"
     distribution: str = "qp"
-    qp_solver: str = "osqp"
+    qp_solver: str = "newton"
     payload: list[tuple[float, float]] = field(default_factory=list)
     muscle_failures: dict[str, float] = field(default_factory=dict)
     noise: dict[str, float] = field(default_factory=lambda: {"q": 0.0, "v": 0.0})

@@ -50,10 +50,15 @@ RTOL = 1e-8
 
 
 def reference_scenarios() -> dict[str, Scenario]:
-    """The fixed scenarios of the reference runs (0.4 s each, events inside)."""
+    """The fixed scenarios of the reference runs (0.4 s each, events inside).
+
+    The QP runs name ``qp_solver="osqp"``: the references were written when OSQP
+    was the loop's default (the exact solver's runs are compared with these in
+    ``test_exact_qp_solver_closes_the_loop_like_osqp``).
+    """
     return {
         "qp_base_events": Scenario(
-            distribution="qp", duration=0.4, noise=NOISE, seed=3,
+            distribution="qp", qp_solver="osqp", duration=0.4, noise=NOISE, seed=3,
             muscle_failures={"biarticular_flexor": 0.2}, payload=[(0.1, 1.0)],
         ),
         "pinv_paper_sat_events": Scenario.paper(
@@ -61,7 +66,8 @@ def reference_scenarios() -> dict[str, Scenario]:
             payload=[(0.1, 0.5)], muscle_failures={"elbow_flexor": 0.3},
         ),
         "qp_paper_sat_difference": Scenario.paper(
-            switching="sat", distribution="qp", measured_acceleration="difference", duration=0.4,
+            switching="sat", distribution="qp", qp_solver="osqp", measured_acceleration="difference",
+            duration=0.4,
         ),
         "none_base_gradient_linear_payload": Scenario(
             distribution="none", rls=False, duration=0.4, payload=[(0.15, 1.0)],
@@ -72,9 +78,10 @@ def reference_scenarios() -> dict[str, Scenario]:
             payload=[(0.1, 1.0), (0.3, 0.0)],
         ),
         "qp_none_sgn_noise": Scenario(
-            distribution="qp", adaptation="none", switching="sgn", duration=0.2, noise=NOISE,
+            distribution="qp", qp_solver="osqp", adaptation="none", switching="sgn", duration=0.2,
+            noise=NOISE,
         ),
-        "qp_recommended_10khz": Scenario.recommended(duration=0.05),
+        "qp_recommended_10khz": Scenario.recommended(duration=0.05, qp_solver="osqp"),
         "paper_sgn_diverges": Scenario.paper(distribution="none", duration=0.05),
     }  # fmt: skip
 
@@ -312,6 +319,24 @@ def test_paper_law_split_update_is_the_public_update(arm, rng):
         a.update(1e-3, q, v, v_r, a_r, s, sample)
         b._update(1e-3, b._regressor(q, v, v_r, a_r), s, sample)
         np.testing.assert_array_equal(a.estimate, b.estimate)
+
+
+def test_exact_qp_solver_closes_the_loop_like_osqp():
+    """The loop's default QP solver (the compiled dual Newton) against OSQP, an
+    independent solver of the same QP, over a run with noise, a payload and a
+    failing biarticular flexor (infeasible steps included): the forces agree to
+    OSQP's accuracy (1e-6 N; measured 2e-10) and the trajectories to 1e-10 rad
+    (measured 6e-15)."""
+    sc = Scenario(duration=1.2, noise=NOISE, seed=5, payload=[(0.5, 1.0)],
+                  muscle_failures={"biarticular_flexor": 1.0})  # fmt: skip
+    assert sc.qp_solver == "newton"
+    exact = simulate(sc, progress=False)
+    osqp = simulate(sc.replace(qp_solver="osqp"), progress=False)
+    np.testing.assert_allclose(exact.forces, osqp.forces, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(exact.q, osqp.q, rtol=0, atol=1e-10)
+    np.testing.assert_array_equal(exact.infeasible, osqp.infeasible)
+    assert exact.infeasible.any() and not exact.infeasible.all()
+    assert np.all(exact.forces >= 0.0) and np.all(exact.forces[exact.t >= 1.0, 4] == 0.0)
 
 
 def _torque_sequence(muscles, rng, n=300):
