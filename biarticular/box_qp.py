@@ -91,6 +91,8 @@ _SOLVED, _INFEASIBLE, _MAX_ITER = 0, 1, 2
 DEFAULT_TOL = 1e-10
 DEFAULT_MAX_ITER = 50
 
+_F64 = np.dtype(np.float64)
+
 # Iterations after which a problem that has not converged is tested for feasibility.
 _CHECK_AFTER = 8
 # Multiple of I in the shift, relative to the trace of the all-free Hessian.
@@ -284,7 +286,7 @@ def _evaluate(R, c, w, u, l0: float, l1: float, t0: float, t1: float, F):
 
 @kernel
 def _newton(R, w, u, t0: float, t1: float, l0: float, l1: float, warm: bool, tol_abs: float,
-            max_iter: int):
+            max_iter: int, F):
     """The semismooth Newton iteration (module docstring), compiled.
 
     Args:
@@ -294,16 +296,18 @@ def _newton(R, w, u, t0: float, t1: float, l0: float, l1: float, warm: bool, tol
             multiplier of the problem without bounds.
         tol_abs: stopping test |tau - R^T F|_inf <= tol_abs (N m).
         max_iter: maximum number of Newton iterations (>= 1).
+        F: (m,) float64 output, overwritten with the forces (N).
 
     Returns:
-        (F (m,) N, l0, l1, iterations, status code (an index into ``STATUSES``),
-        e0, e1) with (e0, e1) = tau - R^T F (N m).
+        (l0, l1, iterations, status code (an index into ``STATUSES``), e0, e1)
+        with (e0, e1) = tau - R^T F (N m). The caller allocates F: a numba-made
+        array costs more to hand back to Python than the whole warm solve.
     """
     m = u.shape[0]
     c = np.empty(m)
     for i in range(m):
         c[i] = 0.5 / w[i]
-    F = np.zeros(m)
+    F[:] = 0.0
     trial = np.empty(m)
     # Hessian with every muscle that can pull counted free: the Levenberg model
     # where the free set is rank-deficient, and the default start point.
@@ -323,7 +327,7 @@ def _newton(R, w, u, t0: float, t1: float, l0: float, l1: float, warm: bool, tol
             l0 = 0.0
             l1 = 0.0
         code = _SOLVED if max(abs(t0), abs(t1)) <= tol_abs else _INFEASIBLE
-        return F, l0, l1, 0, code, t0, t1
+        return l0, l1, 0, code, t0, t1
     shift = _SHIFT * trace
     if not warm:
         # Cold start: the multiplier of the problem without bounds (weighted least
@@ -336,7 +340,7 @@ def _newton(R, w, u, t0: float, t1: float, l0: float, l1: float, warm: bool, tol
             l1 = 0.0
     gr0, gr1, h00, h01, h11, _, g, g_scale = _evaluate(R, c, w, u, l0, l1, t0, t1, F)
     if max(abs(gr0), abs(gr1)) <= tol_abs:
-        return F, l0, l1, 0, _SOLVED, gr0, gr1
+        return l0, l1, 0, _SOLVED, gr0, gr1
     checked = False
     singular_run = 0
     k = 0
@@ -375,7 +379,7 @@ def _newton(R, w, u, t0: float, t1: float, l0: float, l1: float, warm: bool, tol
             t = _exact_step(R, c, u, l0, l1, d0, d1, t0, t1)
             if t == math.inf:
                 if _zonotope_excess(R, u, t0, t1) > tol_abs:
-                    return F, l0, l1, k, _INFEASIBLE, gr0, gr1
+                    return l0, l1, k, _INFEASIBLE, gr0, gr1
                 break  # unbounded in floating point only: a stall
             if not t > 0.0:
                 break
@@ -387,14 +391,14 @@ def _newton(R, w, u, t0: float, t1: float, l0: float, l1: float, warm: bool, tol
         F[:] = trial
         gr0, gr1, h00, h01, h11, _, g, g_scale = ev
         if max(abs(gr0), abs(gr1)) <= tol_abs:
-            return F, l0, l1, k, _SOLVED, gr0, gr1
+            return l0, l1, k, _SOLVED, gr0, gr1
         if not checked and (k >= _CHECK_AFTER or singular_run >= 3):
             checked = True
             if _zonotope_excess(R, u, t0, t1) > tol_abs:
-                return F, l0, l1, k, _INFEASIBLE, gr0, gr1
+                return l0, l1, k, _INFEASIBLE, gr0, gr1
     # Stalled (no ascent left) or out of iterations: never report "solved".
     code = _INFEASIBLE if _zonotope_excess(R, u, t0, t1) > tol_abs else _MAX_ITER
-    return F, l0, l1, k, code, gr0, gr1
+    return l0, l1, k, code, gr0, gr1
 
 
 @kernel
@@ -531,8 +535,9 @@ def solve_box_qp(R, tau, weights, upper, *, lam0=None, tol: float = DEFAULT_TOL,
         raise ValueError(f"max_iter must be an integer >= 1, got {max_iter!r}")
     t0, t1 = tau.tolist()
     tol_abs = float(tol) * max(1.0, abs(t0), abs(t1))
-    F, l0, l1, k, code, e0, e1 = _newton(R, weights, upper, t0, t1, l0, l1, warm, tol_abs,
-                                         int(max_iter))
+    F = np.empty(R.shape[0])
+    l0, l1, k, code, e0, e1 = _newton(R, weights, upper, t0, t1, l0, l1, warm, tol_abs,
+                                      int(max_iter), F)
     return BoxQPResult(
         forces=F, lam=np.array([l0, l1]), iterations=int(k), status=STATUSES[code],
         residual=np.array([e0, e1]), R=R, tau=tau, weights=weights, upper=upper,
@@ -546,13 +551,15 @@ def _valid_arrays(R, tau, weights, upper) -> bool:
     The control loop's path; anything else goes through ``_checked``, which
     converts or raises.
     """
+    # ``is`` on the native float64 dtype: cheaper than ``==``, and a miss (another
+    # byte order) only sends the input through the full checks.
     if not (type(R) is np.ndarray and type(tau) is np.ndarray and type(weights) is np.ndarray
-            and type(upper) is np.ndarray and R.ndim == 2):
+            and type(upper) is np.ndarray and R.dtype is _F64 and tau.dtype is _F64
+            and weights.dtype is _F64 and upper.dtype is _F64 and R.ndim == 2):
         return False
     m = R.shape[0]
-    if (m == 0 or R.shape[1] != 2 or tau.shape != (2,) or weights.shape != (m,)
-            or upper.shape != (m,) or R.dtype != np.float64 or tau.dtype != np.float64
-            or weights.dtype != np.float64 or upper.dtype != np.float64):
+    if m == 0 or R.shape[1] != 2 or tau.shape != (2,) or weights.shape != (m,) \
+            or upper.shape != (m,):
         return False
     return _valid_values(R, tau, weights, upper)
 

@@ -710,9 +710,10 @@ class QPDistributor:
         """
         t0, t1 = tau.tolist()
         scale = max(1.0, abs(t0), abs(t1))
-        forces, l0, l1, iters, code, e0, e1 = _newton(
+        forces = np.empty(self.n)
+        l0, l1, iters, code, e0, e1 = _newton(
             R, self._c, self._f_max, t0, t1, self._lam0, self._lam1, self._warm,
-            NEWTON_TOL * scale, NEWTON_MAX_ITER)
+            NEWTON_TOL * scale, NEWTON_MAX_ITER, forces)
         ok = STATUSES[code] == "solved"
         # A failed solve's multiplier can be huge (tau outside the reachable set):
         # the next step starts cold instead.

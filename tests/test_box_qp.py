@@ -3,21 +3,29 @@
 References: OSQP (``QPDistributor(solver="osqp")``, polished) and daqp (an
 active-set solver, through qpsolvers) on the same problem; the KKT conditions
 recomputed here from the returned forces and multiplier; scipy's ``linprog``
-for reachability (the largest s with s tau reachable, an LP); closed forms for
-the degenerate cases (a vertex of the reachable set is its support point, two
-muscles left make R^T F = tau a 2 x 2 system).
+for reachability (the largest s with s tau reachable, an LP) and ``lsq_linear``
+for the closest reachable torque; closed forms for the degenerate cases (a
+vertex of the reachable set is its support point, two muscles left make
+R^T F = tau a 2 x 2 system); and the same kernels run as plain Python
+(``NUMBA_DISABLE_JIT=1``, in a subprocess) for the compiled code itself.
 """
 
 from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 import qpsolvers
 from helpers import moment_arms
-from scipy.optimize import linprog
+from scipy.optimize import linprog, lsq_linear
 
 import biarticular
-from biarticular import QPDistributor
+from biarticular import InfeasibleTorque, QPDistributor
 from biarticular.box_qp import BoxQPResult, in_zonotope, kkt_terms, solve_box_qp
 from biarticular.dynamics import inverse_dynamics
 
@@ -27,9 +35,9 @@ ATOL_F = 1e-6  # N, agreement with OSQP / daqp
 KKT_TOL = 1e-9
 
 
-def daqp(R, tau, w, u):
+def daqp(R, tau, w, u, **settings):
     x = qpsolvers.solve_qp(np.diag(w / w.max()), np.zeros(len(w)), A=R.T, b=tau,
-                           lb=np.zeros(len(w)), ub=u, solver="daqp")
+                           lb=np.zeros(len(w)), ub=u, solver="daqp", **settings)
     assert x is not None
     return x
 
@@ -391,3 +399,149 @@ def test_kkt_residual_is_nan_when_a_term_is_nan():
     broken = dataclasses.replace(result, lam=np.array([np.nan, 0.0]))
     assert np.isnan(broken.kkt_residual())
     assert result.kkt_residual() < 1e-9
+
+
+# --------------------------------------------------------------------------- compiled kernels
+
+
+def test_compiled_solver_matches_daqp_with_disabled_muscles_and_warm_starts(rng):
+    """Random problems chained as a control loop would: each solve warm-started from
+    the previous problem's multiplier (or a random one), a random subset of muscles
+    disabled, random weights; daqp (active set, exact to round-off) is the reference."""
+    lam = None
+    kinds = {"cold": 0, "warm": 0, "random": 0}
+    worst = {1e-10: 0.0, 1e-13: 0.0}
+    for k in range(3000):
+        R = moment_arms(rng)
+        u = rng.uniform(100.0, 1200.0, 6)
+        u[rng.random(6) < 0.2] = 0.0  # ~1.3 of 6 disabled on average
+        w = rng.uniform(0.2, 5.0, 6) / np.maximum(u, 100.0) ** 2
+        tau = R.T @ (rng.uniform(0.0, 1.0, 6) * u)
+        kind = ("cold", "warm", "random")[(k // 2) % 3]
+        lam0 = {"cold": None, "warm": lam, "random": rng.normal(0.0, 0.1, 2)}[kind]
+        tol = (1e-10, 1e-13)[k % 2]
+        res = solve_box_qp(R, tau, w, u, lam0=lam0, tol=tol)
+        assert res.status == "solved", (k, kind)
+        lam = res.lam
+        kinds[kind] += 1
+        ref = daqp(R, tau, w, u)
+        worst[tol] = max(worst[tol], float(np.max(np.abs(res.forces - ref))))
+        assert np.all(res.forces[u == 0.0] == 0.0)
+        # the equality is met to the stopping test, tol max(1, |tau|_inf) N m
+        assert independent_kkt(R, tau, w, u, res.forces, res.lam) <= max(
+            KKT_TOL, tol * max(1.0, np.abs(tau).max()))
+    # The default stops at |tau - R^T F| <= 1e-10 |tau|: with 2-5 cm moment arms
+    # that leaves up to ~1e-8 N on a force; asked for 1e-13, it is exact to round-off.
+    assert worst[1e-10] <= ATOL_F
+    assert worst[1e-13] <= 1e-9
+    assert min(kinds.values()) >= 800
+
+
+def _trajectory_with_failure(arm, n=1001):
+    """Bend-stretch R and tau at 1 kHz, F_max per step with the biarticular flexor
+    disabled for the second half (the experiment of issue 4)."""
+    muscles, R, tau = trajectory(arm, n)
+    u = np.tile(muscles.f_max, (n, 1))
+    u[n // 2:, 4] = 0.0
+    # The flexors' work is then spread over the monoarticular ones: keep the torque
+    # reachable by scaling it down where needed (decided by linprog, independent).
+    for k in range(n // 2, n):
+        s = reach_factor(R[k], tau[k], u[k])
+        if s < 1.05:
+            tau[k] *= s / 1.05
+    return muscles, R, tau, u
+
+
+def test_distributor_fast_path_matches_solve_and_daqp_along_a_run(arm):
+    muscles, R, tau, u = _trajectory_with_failure(arm)
+    fast = QPDistributor(muscles.f_max, solver="newton", names=muscles.names)
+    public = QPDistributor(muscles.f_max, solver="newton", names=muscles.names)
+    worst_solve = worst_daqp = 0.0
+    for k in range(len(tau)):
+        if k == len(tau) // 2:
+            fast.disable(4)
+            public.disable(4)
+        Rk, tk = np.ascontiguousarray(R[k]), np.ascontiguousarray(tau[k])
+        F = fast._forces(Rk, tk)
+        d = public.solve(Rk, tk)
+        assert d.status == "solved"
+        ref = daqp(Rk, tk, fast.weights, u[k])
+        worst_solve = max(worst_solve, float(np.max(np.abs(F - d.forces))))
+        worst_daqp = max(worst_daqp, float(np.max(np.abs(F - ref))))
+        assert np.all(F >= 0.0) and np.all(F <= u[k])
+        if k >= len(tau) // 2:
+            assert F[4] == 0.0
+    assert fast._warm  # the chain stayed warm-started (no failure reset it)
+    assert worst_solve <= 1e-9
+    assert worst_daqp <= 1e-9
+
+
+def test_distributor_fast_path_raises_infeasible_with_least_violation_forces(arm, rng):
+    muscles = biarticular.load_muscles(arm)
+    u = muscles.f_max
+    d = QPDistributor(u, solver="newton", names=muscles.names)
+    for _ in range(20):
+        q = np.array([rng.uniform(-0.3, 1.7), rng.uniform(0.1, 2.8)])
+        R = muscles.moment_arms(q)
+        direction = rng.normal(size=2)
+        direction /= np.linalg.norm(direction)
+        s = reach_factor(R, direction, u)
+        feasible_tau = 0.5 * s * direction
+        d._forces(R, feasible_tau)  # a warm start from a good step
+        tau = 1.3 * s * direction  # out of reach (linprog)
+        with pytest.raises(InfeasibleTorque) as info:
+            d._forces(R, tau)
+        F = np.asarray(info.value.forces)
+        assert np.all(F >= 0.0) and np.all(F <= u)
+        # The closest reachable torque is unique: scipy's bounded least squares.
+        closest = R.T @ lsq_linear(R.T, tau, bounds=(np.zeros(6), u), tol=1e-12).x
+        np.testing.assert_allclose(R.T @ F, closest, atol=1e-5 * np.abs(tau).max())
+        np.testing.assert_allclose(info.value.shortfall, tau - R.T @ F, atol=1e-12)
+        assert not d._warm  # the next step starts cold, not from a runaway multiplier
+        # and that next step is solved exactly
+        np.testing.assert_allclose(d._forces(R, feasible_tau),
+                                   daqp(R, feasible_tau, d.weights, u), atol=1e-9)
+
+
+_INTERPRETED = """
+import json, sys
+import numpy as np
+from biarticular.box_qp import _newton, solve_box_qp
+assert not hasattr(_newton, "py_func"), "NUMBA_DISABLE_JIT=1 did not take effect"
+out = []
+for R, tau, w, u, lam0 in json.loads(sys.stdin.read()):
+    r = solve_box_qp(np.array(R), np.array(tau), np.array(w), np.array(u),
+                     lam0=None if lam0 is None else np.array(lam0))
+    out.append([r.forces.tolist(), r.lam.tolist(), r.iterations, r.status])
+print(json.dumps(out))
+"""
+
+
+def test_interpreted_kernels_give_the_compiled_answers(rng):
+    """NUMBA_DISABLE_JIT=1 runs the same functions as Python: same status, same
+    iterations, and forces equal to round-off (math.hypot is CPython's own)."""
+    problems = []
+    for k in range(60):
+        R = moment_arms(rng)
+        u = F_MAX.copy()
+        if k % 4 == 1:
+            u[rng.integers(6)] = 0.0
+        scale = rng.uniform(1.5, 4.0) if k % 3 == 2 else 1.0  # most of these out of reach
+        tau = R.T @ (rng.uniform(0.0, 1.0, 6) * u) * scale
+        lam0 = rng.normal(0.0, 0.05, 2).tolist() if k % 2 else None
+        problems.append([R.tolist(), tau.tolist(), W.tolist(), u.tolist(), lam0])
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1",
+           "PYTHONPATH": os.pathsep.join([str(Path(__file__).parents[1]),
+                                          os.environ.get("PYTHONPATH", "")])}
+    run = subprocess.run([sys.executable, "-c", _INTERPRETED], input=json.dumps(problems),
+                         capture_output=True, text=True, env=env, timeout=300, check=True)
+    interpreted = json.loads(run.stdout)
+    statuses = set()
+    for (R, tau, w, u, lam0), (F, lam, iters, status) in zip(problems, interpreted, strict=True):
+        res = solve_box_qp(np.array(R), np.array(tau), np.array(w), np.array(u),
+                           lam0=None if lam0 is None else np.array(lam0))
+        assert (res.status, res.iterations) == (status, iters)
+        np.testing.assert_allclose(res.forces, F, rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(res.lam, lam, rtol=1e-9, atol=1e-15)
+        statuses.add(status)
+    assert statuses == {"solved", "infeasible"}
