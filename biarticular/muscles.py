@@ -113,73 +113,80 @@ class _Muscle:
     crosses: np.ndarray  # (2,) bool
 
 
+# Columns of the segment tables of ``_one_posture`` (built in ``MuscleSet._flatten``).
+_SI_BODY_A, _SI_BODY_B, _SI_JOINT, _SI_OWNER, _SI_FIXED = range(5)
+_SR_AX, _SR_AY, _SR_BX, _SR_BY, _SR_RADIUS, _SR_SENSE, _SR_RHO, _SR_ALPHA, _SR_GAMMA = range(9)
+
+
+@kernel
+def _point_one(body, x, y, c1, s1, c2, s2, ex, ey, es):
+    """Position (x, y) and its derivatives by q1 and q2 of one path point (6 floats)."""
+    if body == 0:
+        return x, y, 0.0, 0.0, 0.0, 0.0
+    if body == 1:
+        px, py = c1 * x - s1 * y, s1 * x + c1 * y
+        return px, py, -py, px, 0.0, 0.0
+    rx, ry = c2 * x - s2 * y, s2 * x + c2 * y
+    px, py = ex + rx, ey + ry
+    return px, py, -py, px, -es * ry, es * rx
+
+
 @kernel
 def _one_posture(
     q1: float,
     q2: float,
     elbow_sign: float,
-    elbow0: np.ndarray,
-    point_body: np.ndarray,
-    point_local: np.ndarray,
-    seg_index: np.ndarray,
-    seg_wrap: np.ndarray,
-    seg_fixed: np.ndarray,
-    seg_fixed_start: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Lengths (6,) m and dL/dq (6, 2) m/rad of the six muscles at one posture.
+    elbow0_x: float,
+    elbow0_y: float,
+    seg_int: np.ndarray,
+    seg_real: np.ndarray,
+    lengths: np.ndarray,
+    grads: np.ndarray,
+) -> None:
+    """Lengths L (6,) m and dL/dq (6, 2) m/rad of the six muscles at one posture.
 
     The single-posture form of ``MuscleSet._evaluate`` (compiled; a control
     loop calls it every step, where numpy's per-call overhead would dominate):
-    the point kinematics of ``_points``, then per segment the wrap of
-    ``wrapping.wrap_geometry`` and the envelope-theorem gradient of
+    the point kinematics of ``MuscleSet._points``, then per segment the wrap
+    of ``wrapping.wrap_geometry`` (L = |Q - P| straight, or the two tangents
+    plus r theta wrapped) and the envelope-theorem gradient of
     ``wrapping.segment``, dL = u_Q . dQ - u_P . dP + (u_P - u_Q) . dC, summed
     per muscle in segment order. Work whose result is known is skipped: torso
-    points (fixed, zero derivatives), a fixed start point's constants about the
-    shoulder, the straight-line direction of a segment that wraps.
+    points (fixed, zero derivatives), the constants of a torso start point
+    about the shoulder, the straight-line direction of a segment that wraps.
 
     Args:
         q1, q2: shoulder and elbow angles, rad (finite; not checked here).
         elbow_sign: +1 / -1, the elbow axis relative to the shoulder's.
-        elbow0: (2,) in-plane elbow position at q = 0, m.
-        point_body: (K,) int64 body of each point (0 torso, 1 upper arm, 2 forearm).
-        point_local: (K, 2) in-plane coordinates at q = 0 (forearm points minus
-            ``elbow0``), m.
-        seg_index: (S, 4) int64 per segment: start point, end point, wrap joint
-            (-1 straight, 0 shoulder, 1 elbow), owning muscle 0..5.
-        seg_wrap: (S, 2) per segment: wrap radius (m), sense (+1 / -1).
-        seg_fixed: (S,) bool: the start point's constants are ``seg_fixed_start``.
-        seg_fixed_start: (S, 3) distance (m), angle and tangent angle (rad) of
-            that start point about the shoulder.
+        elbow0_x, elbow0_y: in-plane elbow position at q = 0, m.
+        seg_int: (S, 5) int64 per segment (columns ``_SI_*``): body of the
+            start and end point (0 torso, 1 upper arm, 2 forearm), wrap joint
+            (-1 straight, 0 shoulder, 1 elbow), owning muscle 0..5, and 1 when
+            the start point's constants about the shoulder are precomputed.
+        seg_real: (S, 9) per segment (columns ``_SR_*``): start and end point
+            at q = 0 in-plane (forearm points minus the elbow), m; wrap radius,
+            m, and sense (+1 / -1); the precomputed distance (m), angle and
+            tangent angle (rad) of the start point about the shoulder.
+        lengths: (6,) output, overwritten. grads: (6, 2) output, overwritten.
     """
     es = elbow_sign
     c1, s1 = math.cos(q1), math.sin(q1)
     th2 = q1 + es * q2
     c2, s2 = math.cos(th2), math.sin(th2)
-    ex0, ey0 = elbow0[0], elbow0[1]
-    ex, ey = c1 * ex0 - s1 * ey0, s1 * ex0 + c1 * ey0
-    # Per point: position (x, y), derivative by q1 (x, y), by q2 (x, y).
-    pts = np.zeros((point_body.shape[0], 6))
-    for i in range(point_body.shape[0]):
-        x, y = point_local[i, 0], point_local[i, 1]
-        body = point_body[i]
-        if body == 0:
-            pts[i, 0], pts[i, 1] = x, y
-        elif body == 1:
-            px, py = c1 * x - s1 * y, s1 * x + c1 * y
-            pts[i, 0], pts[i, 1], pts[i, 2], pts[i, 3] = px, py, -py, px
-        else:
-            rx, ry = c2 * x - s2 * y, s2 * x + c2 * y
-            px, py = ex + rx, ey + ry
-            pts[i, 0], pts[i, 1], pts[i, 2], pts[i, 3] = px, py, -py, px
-            pts[i, 4], pts[i, 5] = -es * ry, es * rx
-    lengths = np.zeros(6)
-    grads = np.zeros((6, 2))
-    for k in range(seg_index.shape[0]):
-        ia, ib, joint, owner = seg_index[k, 0], seg_index[k, 1], seg_index[k, 2], seg_index[k, 3]
-        r, sense = seg_wrap[k, 0], seg_wrap[k, 1]
-        A, B = pts[ia], pts[ib]
-        ax, ay, a1x, a1y, a2x, a2y = A[0], A[1], A[2], A[3], A[4], A[5]
-        bx, by, b1x, b1y, b2x, b2y = B[0], B[1], B[2], B[3], B[4], B[5]
+    ex, ey = c1 * elbow0_x - s1 * elbow0_y, s1 * elbow0_x + c1 * elbow0_y
+    lengths[:] = 0.0
+    grads[:] = 0.0
+    for k in range(seg_int.shape[0]):
+        joint, owner = seg_int[k, _SI_JOINT], seg_int[k, _SI_OWNER]
+        r, sense = seg_real[k, _SR_RADIUS], seg_real[k, _SR_SENSE]
+        ax, ay, a1x, a1y, a2x, a2y = _point_one(
+            seg_int[k, _SI_BODY_A], seg_real[k, _SR_AX], seg_real[k, _SR_AY],
+            c1, s1, c2, s2, ex, ey, es,
+        )
+        bx, by, b1x, b1y, b2x, b2y = _point_one(
+            seg_int[k, _SI_BODY_B], seg_real[k, _SR_BX], seg_real[k, _SR_BY],
+            c1, s1, c2, s2, ex, ey, es,
+        )
         wrapped = False
         c1x = c1y = 0.0
         L = upx = upy = uqx = uqy = 0.0
@@ -187,8 +194,9 @@ def _one_posture(
             cx = cy = 0.0
             if joint == 1:
                 cx, cy, c1x, c1y = ex, ey, -ey, ex
-            if seg_fixed[k]:
-                rp, al_p, gp = seg_fixed_start[k, 0], seg_fixed_start[k, 1], seg_fixed_start[k, 2]
+            if seg_int[k, _SI_FIXED]:
+                rp, al_p = seg_real[k, _SR_RHO], seg_real[k, _SR_ALPHA]
+                gp = seg_real[k, _SR_GAMMA]
             else:
                 px, py = ax - cx, ay - cy
                 rp = math.hypot(px, py)
@@ -219,7 +227,28 @@ def _one_posture(
             + (upx - uqx) * c1x + (upy - uqy) * c1y
         )
         grads[owner, 1] += uqx * b2x + uqy * b2y - upx * a2x - upy * a2y
-    return lengths, grads
+
+
+@kernel
+def _moment_arms_posture(
+    q1: float,
+    q2: float,
+    elbow_sign: float,
+    elbow0_x: float,
+    elbow0_y: float,
+    seg_int: np.ndarray,
+    seg_real: np.ndarray,
+) -> np.ndarray:
+    """Moment arms R = -dL/dq (6, 2), m, at one posture: ``_one_posture`` negated.
+
+    A kernel of its own so that the negation and the allocations happen in
+    compiled code (from Python each costs about as much as the geometry).
+    """
+    lengths, R = np.empty(6), np.empty((6, 2))
+    _one_posture(q1, q2, elbow_sign, elbow0_x, elbow0_y, seg_int, seg_real, lengths, R)
+    for i in range(6):
+        R[i, 0], R[i, 1] = -R[i, 0], -R[i, 1]
+    return R
 
 
 class MuscleSet:
@@ -324,37 +353,38 @@ class MuscleSet:
         # Segments are stored muscle by muscle: the first segment of each muscle,
         # for summing a muscle's segments with np.add.reduceat.
         self._s_first = np.searchsorted(np.array(owner), np.arange(len(self._muscles)))
-        # Tables of the compiled single-posture kernel (``_one_posture``): the
-        # point and segment arrays above in the dtypes it is compiled for, and
-        # for a shoulder wrap whose first point is on the torso, the distance,
-        # angle and tangent angle of that point about the (fixed) shoulder,
-        # constants computed once here with the operations the kernel would use.
-        fixed = np.zeros(len(ia), dtype=np.bool_)
-        fixed_start = np.zeros((len(ia), 3))
-        for k, (a, j, r) in enumerate(zip(ia, joint, radius, strict=True)):
+        # The compiled single-posture kernel's tables (``_one_posture``): each
+        # segment with its two end points inline (so one row is all it reads),
+        # and for a shoulder wrap whose start point is on the torso the
+        # distance, angle and tangent angle of that point about the (fixed)
+        # shoulder, constants computed once here with the kernel's operations.
+        seg_int = np.zeros((len(ia), 5), dtype=np.int64)
+        seg_real = np.zeros((len(ia), 9))
+        for k, (a, b, j, r, sn, i) in enumerate(
+            zip(ia, ib, joint, radius, sense, owner, strict=True)
+        ):
+            (ax, ay), (bx, by) = local[a], local[b]
+            seg_int[k, :4] = bodies[a], bodies[b], j, i
+            seg_real[k, :6] = ax, ay, bx, by, r, sn
             if j == 0 and bodies[a] == 0:
-                px, py = float(local[a][0]) - 0.0, float(local[a][1]) - 0.0
+                px, py = float(ax) - 0.0, float(ay) - 0.0
                 rp = math.hypot(px, py)
-                fixed[k] = True
-                fixed_start[k] = (rp, math.atan2(py, px), math.acos(min(1.0, float(r) / rp)))
-        self._kernel_args = (
-            float(self._elbow_sign),
-            np.ascontiguousarray(self._elbow0, dtype=np.float64),
-            np.ascontiguousarray(self._k_body, dtype=np.int64),
-            np.ascontiguousarray(self._k_local, dtype=np.float64),
-            np.ascontiguousarray(np.stack([ia, ib, joint, owner], axis=-1), dtype=np.int64),
-            np.ascontiguousarray(np.stack([radius, sense], axis=-1), dtype=np.float64),
-            fixed,
-            fixed_start,
+                seg_int[k, _SI_FIXED] = 1
+                seg_real[k, 6:] = rp, math.atan2(py, px), math.acos(min(1.0, float(r) / rp))
+        self._kernel_tables = (
+            float(self._elbow_sign), float(self._elbow0[0]), float(self._elbow0[1]),
+            seg_int, seg_real,
         )
 
     def _evaluate_one(self, q1: float, q2: float) -> tuple[np.ndarray, np.ndarray]:
         """``_evaluate`` for one posture: lengths (6,) m and dL/dq (6, 2) m/rad.
 
         The compiled kernel ``_one_posture`` (same formulas as the batched
-        path, which is the reference the tests compare it with).
+        path, the reference the tests compare it with), into fresh arrays.
         """
-        return _one_posture(q1, q2, *self._kernel_args)
+        lengths, grads = np.empty(6), np.empty((6, 2))
+        _one_posture(q1, q2, *self._kernel_tables, lengths, grads)
+        return lengths, grads
 
     def _evaluate(self, q: np.ndarray, *, sweeps: bool = False):
         """Lengths (..., 6), dL/dq (..., 6, 2) and, optionally, wrap sweeps (..., S)."""
@@ -409,7 +439,7 @@ class MuscleSet:
         For a loop that already holds a valid state (the simulation calls this
         once or twice per control step); the public method validates.
         """
-        return -self._evaluate_one(float(q[0]), float(q[1]))[1]
+        return _moment_arms_posture(q[0], q[1], *self._kernel_tables)
 
     def velocities(self, q, v) -> np.ndarray:
         """Lengthening speeds dL/dt = -R(q) v, (..., 6) in m/s (eq. 22 with R = -J_m).
