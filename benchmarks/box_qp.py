@@ -11,21 +11,34 @@ from ``biarticular.dynamics.inverse_dynamics``, sampled at ``--rate`` Hz.
 Methods, timed solve by solve in the same process, passes interleaved so that
 load from other jobs hits them alike:
 
-* ``newton cold``: ``solve_box_qp(R, tau, w, F_max)`` (start: the multiplier
-  without bounds);
-* ``newton warm``: the same with ``lam0`` = the previous sample's multiplier,
-  as a control loop would call it;
-* ``QPDistributor osqp``: ``QPDistributor(F_max).solve`` (one OSQP object
-  reused and warm-started, polished; includes its own checks);
+* ``QPDistributor newton _forces``: ``QPDistributor(F_max, solver="newton")._forces``,
+  the control loop's path: the compiled kernel ``box_qp._newton`` called with
+  the stored weights, bounds and warm-start multiplier, no ``Distribution``;
+* ``kernel _newton warm``: the compiled kernel alone, warm-started (the floor:
+  numba's call overhead plus the arithmetic);
+* ``newton cold`` / ``newton warm``: the public ``solve_box_qp(R, tau, w, F_max)``
+  (input checks and a ``BoxQPResult``), from the multiplier without bounds or
+  from the previous sample's;
+* ``QPDistributor osqp _forces``: ``QPDistributor(F_max)._forces`` (one OSQP
+  object reused and warm-started, polished; the loop's path with OSQP), the
+  baseline of the ratio column;
+* ``QPDistributor osqp solve``: the same through ``.solve`` (checks and a
+  ``Distribution``);
 * ``one-shot daqp``: ``qpsolvers.solve_qp(..., solver="daqp")`` built each call.
 
-Columns: median time per solve over all passes (us), ratio to QPDistributor,
-mean / max Newton iterations, and the largest force difference from daqp (N).
+The first call of each method (numba's compilation, or loading its cache) is
+outside the timing. Each timing includes one ``time.perf_counter`` call (about
+0.05-0.1 us).
+
+Columns: median time per solve over all passes (us), ratio of the OSQP
+``_forces`` baseline to the method, mean / max Newton iterations, and the
+largest force difference from daqp (N).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 
@@ -34,7 +47,7 @@ import qpsolvers
 
 import biarticular
 from biarticular import QPDistributor
-from biarticular.box_qp import solve_box_qp
+from biarticular.box_qp import _newton, solve_box_qp
 from biarticular.dynamics import inverse_dynamics
 
 
@@ -64,6 +77,22 @@ def main(argv=None) -> None:
     P = np.diag(w / w.max())
     zeros, lb = np.zeros(6), np.zeros(6)
     qp = QPDistributor(f_max)
+    qp_loop = QPDistributor(f_max)
+    newton_qp = QPDistributor(f_max, solver="newton")
+
+    def newton_forces(k):
+        return newton_qp._forces(Rs[k], taus[k])
+
+    state = [0.0, 0.0, False]  # the kernel's warm start, as QPDistributor keeps it
+    out = np.empty(len(f_max))
+
+    def kernel_warm(k):
+        tau = taus[k]
+        t0, t1 = tau.tolist()
+        l0, l1, _, code, _, _ = _newton(Rs[k], w, f_max, t0, t1, state[0], state[1], state[2],
+                                        1e-10 * max(1.0, abs(t0), abs(t1)), 50, out)
+        state[:] = l0, l1, code == 0
+        return out
 
     def newton_cold(k):
         return solve_box_qp(Rs[k], taus[k], w, f_max).forces
@@ -78,12 +107,18 @@ def main(argv=None) -> None:
     def osqp(k):
         return qp.solve(Rs[k], taus[k]).forces
 
+    def osqp_forces(k):
+        return qp_loop._forces(Rs[k], taus[k])
+
     def daqp(k):
         return qpsolvers.solve_qp(P, zeros, A=Rs[k].T, b=taus[k], lb=lb, ub=f_max,
                                   solver="daqp")
 
-    methods = {"newton cold": newton_cold, "newton warm": newton_warm,
-               "QPDistributor osqp": osqp, "one-shot daqp": daqp}
+    methods = {"QPDistributor newton _forces": newton_forces,
+               "kernel _newton warm": kernel_warm,
+               "newton cold": newton_cold, "newton warm": newton_warm,
+               "QPDistributor osqp _forces": osqp_forces,
+               "QPDistributor osqp solve": osqp, "one-shot daqp": daqp}
     reference = [daqp(k) for k in range(n)]
     diff = {name: max(float(np.max(np.abs(fn(k) - reference[k]))) for k in range(n))
             for name, fn in methods.items()}
@@ -91,6 +126,7 @@ def main(argv=None) -> None:
     for _ in range(args.passes):
         for name, fn in methods.items():
             lam[0] = None
+            state[2] = False
             for k in range(n):
                 t0 = time.perf_counter()
                 fn(k)
@@ -102,10 +138,12 @@ def main(argv=None) -> None:
         lam0 = r.lam
         warm_it.append(r.iterations)
     iters = {"newton cold": cold_it, "newton warm": warm_it}
-    base = statistics.median(times["QPDistributor osqp"])
+    base = statistics.median(times["QPDistributor osqp _forces"])
     print(f"\n### Muscle-force QP, {n} bend-stretch samples at {args.rate:g} Hz, "
           f"{args.passes} passes (median per solve)\n")
-    print("| method | median (us) | QPDistributor / method | iterations mean / max "
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"(load average {load:.2f} on {os.cpu_count()} cores at the start of the table)\n")
+    print("| method | median (us) | osqp _forces / method | iterations mean / max "
           "| max abs(F - daqp) (N) |")
     print("|---|---:|---:|---:|---:|")
     for name in methods:

@@ -358,7 +358,8 @@ class QPDistributor:
     the answer exact to the active set. With ``solver="newton"`` the exact
     semismooth Newton method on the problem's two-dimensional dual
     (``biarticular.box_qp``) solves it, warm-started from the previous step's
-    multiplier: about 3x faster than the reused OSQP object and exact to
+    multiplier, compiled with numba: about 4 us per control-loop call
+    (``_forces``) against ~60 us for the reused OSQP object, and exact to
     machine precision (tested against OSQP and daqp). Any other name runs the
     same problem through ``qpsolvers.solve_problem`` with that backend, for
     comparison. Whatever the solver, an answer is kept only if it verifies
