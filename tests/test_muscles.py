@@ -327,6 +327,104 @@ def test_single_posture_path_equals_vectorized_path(arm, preset, rng):
                                    atol=1e-15)
 
 
+def _wrap_arcs(ms, q):
+    """Arc angle theta (rad) of every wrap segment at postures q (n, 2), (n, W), via the
+    batched numpy path's points and ``wrapping.wrap_geometry`` (to locate lift-off only)."""
+    from biarticular import wrapping
+
+    frames = ms._body_frames(q)
+    arcs = []
+    for m in ms._muscles:
+        pts, _ = ms._points(m, frames)
+        for seg in m.segs:
+            if seg.wrap_joint is not None:
+                C, _ = ms._centre(seg.wrap_joint, frames)
+                g = wrapping.wrap_geometry(pts[seg.a], pts[seg.b], C, seg.radius, seg.sense)
+                arcs.append(g["arc"])
+    return np.stack(arcs, axis=-1) if arcs else np.zeros((len(q), 0))
+
+
+def _lift_off_postures(ms, arm, rng, lines=6):
+    """Postures where some wrap just engages (|theta| < 1e-12 rad) and 1e-8 rad either side.
+
+    Along lines of constant shoulder (elbow) angle, bisect each sign change of
+    every wrap's arc over the elbow (shoulder) range.
+    """
+    out = []
+    for j in (0, 1):
+        for _ in range(lines):
+            q = np.empty((401, 2))
+            q[:, 1 - j] = rng.uniform(arm.q_min[1 - j], arm.q_max[1 - j])
+            q[:, j] = np.linspace(arm.q_min[j], arm.q_max[j], 401)
+            arcs = _wrap_arcs(ms, q)
+            for w in range(arcs.shape[1]):
+                for k in np.flatnonzero(np.diff(np.sign(arcs[:, w])) != 0):
+                    lo, hi = q[k].copy(), q[k + 1].copy()
+                    f_lo = arcs[k, w]
+                    for _ in range(80):
+                        mid = 0.5 * (lo + hi)
+                        f_mid = _wrap_arcs(ms, mid[None])[0, w]
+                        if np.sign(f_mid) == np.sign(f_lo):
+                            lo, f_lo = mid, f_mid
+                        else:
+                            hi = mid
+                    if abs(_wrap_arcs(ms, lo[None])[0, w]) < 1e-12:
+                        e = np.eye(2)[j] * 1e-8
+                        out.extend([lo, lo - e, lo + e])
+    return np.array(out).reshape(-1, 2)
+
+
+@pytest.mark.parametrize("preset", ["default", "paper"])
+def test_compiled_single_posture_kernel_matches_batched_path_and_finite_differences(
+    arm, preset, rng
+):
+    """The numba kernel behind one posture (2,) against the numpy batch path and against
+    central differences of its own lengths, across the range and where wraps engage."""
+    ms = biarticular.load_muscles(arm, preset)
+    random = arm.q_min + (arm.q_max - arm.q_min) * rng.random((300, 2))
+    lift_off = _lift_off_postures(ms, arm, rng)
+    if preset == "default":
+        # the default set's wraps lift off inside the joint range
+        assert len(lift_off) >= 3 * 6, "expected lift-off postures of several wraps"
+        assert np.abs(_wrap_arcs(ms, lift_off[::3])).min(axis=1).max() < 1e-12
+    else:
+        assert len(lift_off) == 0  # the paper's set has no wraps
+    L_batch, g_batch = ms._evaluate(np.vstack([random, lift_off]))
+    for k, q in enumerate(np.vstack([random, lift_off])):
+        near_kink = k >= len(random)
+        L, g = ms._evaluate_one(q[0], q[1])
+        assert L.shape == (6,) and g.shape == (6, 2)
+        np.testing.assert_allclose(L, L_batch[k], rtol=0, atol=1e-14)
+        np.testing.assert_allclose(g, g_batch[k], rtol=0, atol=1e-14)
+        R = ms._moment_arms_one(q)
+        np.testing.assert_array_equal(R, -g)
+        # L is C^1 but not C^2 at lift-off: a smaller step there (error O(eps)).
+        eps = 1e-7 if near_kink else 1e-6
+        fd = np.stack(
+            [
+                -(ms._evaluate_one(*(q + eps * e))[0] - ms._evaluate_one(*(q - eps * e))[0])
+                / (2 * eps)
+                for e in np.eye(2)
+            ],
+            axis=-1,
+        )
+        np.testing.assert_allclose(R, fd, rtol=0, atol=1e-8)
+
+
+def test_single_posture_results_are_fresh_arrays(default):
+    """Callers keep R (the simulation stores it): a later call must not overwrite it."""
+    R1 = default._moment_arms_one(np.array([0.2, 0.4]))
+    kept = R1.copy()
+    R2 = default._moment_arms_one(np.array([1.0, 2.0]))
+    L1, g1 = default._evaluate_one(0.2, 0.4)
+    L1_kept = L1.copy()
+    default._evaluate_one(1.0, 2.0)
+    np.testing.assert_array_equal(R1, kept)
+    np.testing.assert_array_equal(g1, -kept)
+    np.testing.assert_array_equal(L1, L1_kept)
+    assert not np.array_equal(R1, R2)
+
+
 def test_with_disabled(default):
     weak = default.with_disabled("elbow_flexor")
     assert weak.f_max[2] == 0.0
