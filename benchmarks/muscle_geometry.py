@@ -3,6 +3,7 @@
     python benchmarks/muscle_geometry.py            # search, check tables, timing
     python benchmarks/muscle_geometry.py --write    # also rewrite urdf/muscles_default.toml
     python benchmarks/muscle_geometry.py --figures  # also write docs/figures/muscles_*.png
+    python benchmarks/muscle_geometry.py --timing   # only the timing tables
 
 What it does:
 
@@ -206,8 +207,14 @@ def to_toml(ms: MuscleSet, rho_e: float, h_e: float) -> str:
     return "\n".join(out) + "\n"
 
 
-def timing(ms: MuscleSet, repeats: int = 200) -> None:
-    """Median time of moment_arms, batched vs one posture, vs finite differences."""
+def timing(ms: MuscleSet, repeats: int = 5000) -> None:
+    """Median time of moment_arms, batched vs one posture, vs finite differences.
+
+    The baseline is ``_moment_arms_one``, the unchecked compiled single-posture
+    path the control loop calls every step. Each case runs once untimed first
+    (numba loads its cached kernel on the first call); the batch of 1000 runs
+    ``repeats // 50`` times and is reported per posture.
+    """
     rng = np.random.default_rng(0)
     lo, hi = ms.arm.q_min, ms.arm.q_max
     q1 = lo + (hi - lo) * rng.random(2)
@@ -221,25 +228,27 @@ def timing(ms: MuscleSet, repeats: int = 200) -> None:
         )
 
     cases = {
+        "_moment_arms_one, 1 posture (control loop)": lambda: ms._moment_arms_one(q1),
+        "moment_arms, 1 posture (validated)": lambda: ms.moment_arms(q1),
         "lengths, 1 posture": lambda: ms.lengths(q1),
-        "moment_arms, 1 posture (analytic)": lambda: ms.moment_arms(q1),
         "moment_arms, one (1, 2) array (numpy path)": lambda: ms.moment_arms(q1[None]),
         "moment_arms by central differences": fd,
         "moment_arms, batch of 1000 (per posture)": lambda: ms.moment_arms(qb),
     }
     res = {}
     for name, f in cases.items():
+        f()
         ts = []
-        for _ in range(repeats):
+        for _ in range(repeats // 50 if "batch" in name else repeats):
             t0 = time.perf_counter()
             f()
             ts.append(time.perf_counter() - t0)
         res[name] = float(np.median(ts)) / (1000 if "batch" in name else 1)
-    base = res["moment_arms, 1 posture (analytic)"]
-    print(f"\ntiming ({ms.source.name}, median of {repeats})")
-    print(f"{'case':<44}{'median (us)':>12}{'ratio':>8}")
+    base = res["_moment_arms_one, 1 posture (control loop)"]
+    print(f"\ntiming ({ms.source.name}, median of {repeats} calls)")
+    print(f"{'case':<46}{'median (us)':>12}{'ratio':>8}")
     for name, t in res.items():
-        print(f"{name:<44}{1e6 * t:>12.1f}{t / base:>8.2f}")
+        print(f"{name:<46}{1e6 * t:>12.2f}{t / base:>8.2f}")
 
 
 def figures(sets: dict[str, MuscleSet]) -> None:
@@ -334,8 +343,13 @@ def main(argv=None) -> int:
     ap.add_argument("--write", action="store_true", help="rewrite urdf/muscles_default.toml")
     ap.add_argument("--figures", action="store_true", help="write docs/figures/muscles_*.png")
     ap.add_argument("-n", type=int, default=121, help="grid points per joint of the final check")
+    ap.add_argument("--timing", action="store_true", help="only the timing tables")
     args = ap.parse_args(argv)
     arm = biarticular.load_arm()
+    if args.timing:
+        for preset in ("default", "paper"):
+            timing(biarticular.load_muscles(arm, preset))
+        return 0
     rho_e, h_e = search(arm)
     designed = build(arm, rho_e, h_e)
     if args.write:
