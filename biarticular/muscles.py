@@ -364,13 +364,16 @@ class MuscleSet:
             zip(ia, ib, joint, radius, sense, owner, strict=True)
         ):
             (ax, ay), (bx, by) = local[a], local[b]
-            seg_int[k, :4] = bodies[a], bodies[b], j, i
-            seg_real[k, :6] = ax, ay, bx, by, r, sn
+            seg_int[k, [_SI_BODY_A, _SI_BODY_B, _SI_JOINT, _SI_OWNER]] = bodies[a], bodies[b], j, i
+            seg_real[k, [_SR_AX, _SR_AY, _SR_BX, _SR_BY]] = ax, ay, bx, by
+            seg_real[k, [_SR_RADIUS, _SR_SENSE]] = r, sn
             if j == 0 and bodies[a] == 0:
                 px, py = float(ax) - 0.0, float(ay) - 0.0
                 rp = math.hypot(px, py)
                 seg_int[k, _SI_FIXED] = 1
-                seg_real[k, 6:] = rp, math.atan2(py, px), math.acos(min(1.0, float(r) / rp))
+                seg_real[k, [_SR_RHO, _SR_ALPHA, _SR_GAMMA]] = (
+                    rp, math.atan2(py, px), math.acos(min(1.0, float(r) / rp))
+                )
         self._kernel_tables = (
             float(self._elbow_sign), float(self._elbow0[0]), float(self._elbow0[1]),
             seg_int, seg_real,
