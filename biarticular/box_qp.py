@@ -341,64 +341,71 @@ def _newton(R, w, u, t0: float, t1: float, l0: float, l1: float, warm: bool, tol
     gr0, gr1, h00, h01, h11, _, g, g_scale = _evaluate(R, c, w, u, l0, l1, t0, t1, F)
     if max(abs(gr0), abs(gr1)) <= tol_abs:
         return l0, l1, 0, _SOLVED, gr0, gr1
-    checked = False
+    # Whether tau is outside the reachable set does not depend on lambda: the
+    # closed-form test runs at most once, from one call site (each call site of a
+    # kernel is compiled into this one again, which costs seconds on first use).
+    excess = math.nan
     singular_run = 0
     k = 0
-    while k < max_iter:
-        k += 1
-        tr = h00 + h11
-        det = h00 * h11 - h01 * h01
-        if det <= _SINGULAR * tr * tr or tr <= _SINGULAR * trace:
-            # Free set of rank < 2: a tiny Levenberg shift keeps the step defined.
-            # The step is then Newton's in the range of H plus a long move along
-            # its null space, where g is linear up to the next kink; its length
-            # is set by the exact line search below, not by the shift.
-            h00 += shift
-            h11 += shift
+    while True:
+        stop = k >= max_iter  # out of iterations
+        if not stop:
+            k += 1
+            tr = h00 + h11
             det = h00 * h11 - h01 * h01
-            singular_run += 1
-        else:
-            singular_run = 0
-        d0 = (h11 * gr0 - h01 * gr1) / det
-        d1 = (h00 * gr1 - h01 * gr0) / det
-        slope = gr0 * d0 + gr1 * d1  # > 0: H + shift is positive definite
-        accepted = False
-        n0 = l0 + d0
-        n1 = l1 + d1
-        if singular_run == 0:
-            ev = _evaluate(R, c, w, u, n0, n1, t0, t1, trial)
-            # Armijo on g for the full Newton step, with a round-off allowance:
-            # near the optimum the gain (~ slope / 2) is below the last bits of g.
-            accepted = not ev[6] < g + 1e-4 * slope - 1e-13 * (g_scale + ev[7])
-        if not accepted:
-            # Rank-deficient free set or a rejected full step: maximise g along d
-            # exactly (g is piecewise quadratic along a line, so this is a root of
-            # a monotone piecewise-affine derivative). Along a direction where H
-            # sees nothing, g is linear up to the next kink, which no fixed step
-            # length finds quickly.
-            t = _exact_step(R, c, u, l0, l1, d0, d1, t0, t1)
-            if t == math.inf:
-                if _zonotope_excess(R, u, t0, t1) > tol_abs:
-                    return l0, l1, k, _INFEASIBLE, gr0, gr1
-                break  # unbounded in floating point only: a stall
-            if not t > 0.0:
-                break
-            n0 = l0 + t * d0
-            n1 = l1 + t * d1
-            ev = _evaluate(R, c, w, u, n0, n1, t0, t1, trial)
-        l0 = n0
-        l1 = n1
-        F[:] = trial
-        gr0, gr1, h00, h01, h11, _, g, g_scale = ev
-        if max(abs(gr0), abs(gr1)) <= tol_abs:
-            return l0, l1, k, _SOLVED, gr0, gr1
-        if not checked and (k >= _CHECK_AFTER or singular_run >= 3):
-            checked = True
-            if _zonotope_excess(R, u, t0, t1) > tol_abs:
+            if det <= _SINGULAR * tr * tr or tr <= _SINGULAR * trace:
+                # Free set of rank < 2: a tiny Levenberg shift keeps the step defined.
+                # The step is then Newton's in the range of H plus a long move along
+                # its null space, where g is linear up to the next kink; its length
+                # is set by the exact line search below, not by the shift.
+                h00 += shift
+                h11 += shift
+                det = h00 * h11 - h01 * h01
+                singular_run += 1
+            else:
+                singular_run = 0
+            d0 = (h11 * gr0 - h01 * gr1) / det
+            d1 = (h00 * gr1 - h01 * gr0) / det
+            slope = gr0 * d0 + gr1 * d1  # > 0: H + shift is positive definite
+            accepted = False
+            n0 = l0 + d0
+            n1 = l1 + d1
+            if singular_run == 0:
+                ev = _evaluate(R, c, w, u, n0, n1, t0, t1, trial)
+                # Armijo on g for the full Newton step, with a round-off allowance:
+                # near the optimum the gain (~ slope / 2) is below the last bits of g.
+                accepted = not ev[6] < g + 1e-4 * slope - 1e-13 * (g_scale + ev[7])
+            if not accepted:
+                # Rank-deficient free set or a rejected full step: maximise g along d
+                # exactly (g is piecewise quadratic along a line, so this is a root of
+                # a monotone piecewise-affine derivative). Along a direction where H
+                # sees nothing, g is linear up to the next kink, which no fixed step
+                # length finds quickly.
+                t = _exact_step(R, c, u, l0, l1, d0, d1, t0, t1)
+                if 0.0 < t < math.inf:
+                    n0 = l0 + t * d0
+                    n1 = l1 + t * d1
+                    ev = _evaluate(R, c, w, u, n0, n1, t0, t1, trial)
+                    accepted = True
+                else:
+                    # Unbounded along d (tau outside the reachable set, or so in
+                    # floating point only) or no ascent left: a stall.
+                    stop = True
+            if accepted:
+                l0 = n0
+                l1 = n1
+                F[:] = trial
+                gr0, gr1, h00, h01, h11, _, g, g_scale = ev
+                if max(abs(gr0), abs(gr1)) <= tol_abs:
+                    return l0, l1, k, _SOLVED, gr0, gr1
+        if stop or (math.isnan(excess) and (k >= _CHECK_AFTER or singular_run >= 3)):
+            if math.isnan(excess):
+                excess = _zonotope_excess(R, u, t0, t1)
+            if excess > tol_abs:
                 return l0, l1, k, _INFEASIBLE, gr0, gr1
-    # Stalled (no ascent left) or out of iterations: never report "solved".
-    code = _INFEASIBLE if _zonotope_excess(R, u, t0, t1) > tol_abs else _MAX_ITER
-    return l0, l1, k, code, gr0, gr1
+            if stop:
+                # Stalled or out of iterations: never report "solved".
+                return l0, l1, k, _MAX_ITER, gr0, gr1
 
 
 @kernel
@@ -459,16 +466,26 @@ def _exact_step(R, c, u, l0: float, l1: float, d0: float, d1: float, t0: float,
             if t > 0.0:
                 kinks[n_kinks] = t
                 n_kinks += 1
-    kinks = np.sort(kinks[:n_kinks])
+    # Insertion sort: at most 2 m kinks (12 for six muscles); numba's np.sort would
+    # add seconds to the first compilation for no gain at this size.
+    for i in range(1, n_kinks):
+        t = kinks[i]
+        j = i - 1
+        while j >= 0 and kinks[j] > t:
+            kinks[j + 1] = kinks[j]
+            j -= 1
+        kinks[j + 1] = t
+    # Walk t = 0, then the kinks (one call site of _slope: see _newton on compile time).
     t_a = 0.0
-    s_a, curv, eps = _slope(z, dz, c, u, p, 0.0)
-    if s_a <= eps:
-        return 0.0
-    for t_b in kinks:
-        if t_b <= t_a:
+    s_a = curv = 0.0
+    for n in range(-1, n_kinks):
+        t_b = 0.0 if n < 0 else kinks[n]
+        if n >= 0 and t_b <= t_a:
             continue
         s_b, curv_b, eps = _slope(z, dz, c, u, p, t_b)
         if s_b <= eps:
+            if n < 0:
+                return 0.0  # no ascent along d at all
             # g' is affine on [t_a, t_b]: its root, exactly (t_b itself when g' stops
             # at 0 there: a face of the reachable set, g flat beyond).
             return t_b if s_b >= -eps else t_a + s_a * (t_b - t_a) / (s_a - s_b)
