@@ -180,8 +180,6 @@ class StepReplay:
         dist = sim._Distributor(self.scenario, muscles) if muscles is not None else None
         qs, vs, ts = self.result.q, self.result.v, self.result.t
         out = np.empty((len(ts), 2))
-        lam, K = ctrl.Lambda, ctrl.K
-        phi, switching = ctrl._phi_or_nan, ctrl._switching_code
         no_sample = sim._NO_SAMPLE
         F = tau_prev = None
         for k in range(len(ts)):
@@ -194,11 +192,7 @@ class StepReplay:
             else:
                 a = tau_now = no_sample
             des = traj._rows(ts[k])
-            sv = sim.sliding_rows(q, v, des[0], des[1], des[2], lam)
-            s = sv[2]
-            Y_r = law._regressor(q, v, sv[3], sv[4])
-            tau_cmd = sim.torque_one(Y_r @ law.estimate, s, K, phi, switching)
-            law._step(dt, Y_r, s, measured, q, v, a, tau_now)
+            tau_cmd, _ = law._control_step(ctrl, dt, q, v, des, measured, q, v, a, tau_now)
             if dist is not None:
                 F, _ = dist.forces(R, tau_cmd)
                 tau_prev = R.T @ F
@@ -347,16 +341,10 @@ def control_fast(rec: Recording):
     def run():
         law = copy.deepcopy(rec.law)
         ctrl, traj = rec.ctrl, rec.traj
-        lam, K = ctrl.Lambda, ctrl.K
-        phi, switching = ctrl._phi_or_nan, ctrl._switching_code
         for k in range(len(rec.t)):
             q, v, smp = rec.q[k], rec.v[k], rec.samples[k]
             des = traj._rows(rec.t[k])
-            sv = sim.sliding_rows(q, v, des[0], des[1], des[2], lam)
-            s = sv[2]
-            Y_r = law._regressor(q, v, sv[3], sv[4])
-            sim.torque_one(Y_r @ law.estimate, s, K, phi, switching)
-            law._step(rec.dt, Y_r, s, True, smp.q, smp.v, smp.a, smp.tau)
+            law._control_step(ctrl, rec.dt, q, v, des, True, smp.q, smp.v, smp.a, smp.tau)
 
     return run
 

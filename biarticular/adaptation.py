@@ -44,6 +44,7 @@ import numpy as np
 from . import dynamics
 from ._jit import kernel
 from ._validation import as_array
+from .control import sliding_rows, torque_one
 from .model import ArmParams
 
 ADAPTATIONS = ("paper", "base", "none")
@@ -156,6 +157,24 @@ class PaperAdaptation:
         self.estimate = paper_update(self.estimate, self.gamma, self.xi, Y_r, s, dt, measured,
                                      v, a, tau)  # fmt: skip
 
+    def _control_step(self, ctrl, dt: float, q, v, des, measured: bool, s_q, s_v, s_a,
+                      s_tau) -> np.ndarray:  # fmt: skip
+        """One control period, compiled in one call (the loop's path).
+
+        eq. (9)-(11) with the current estimates (``ctrl``'s Lambda, K,
+        switching), then this law's update on the prediction sample
+        (s_q, s_v, s_a, s_tau, used only if ``measured``); the same kernels as
+        ``ctrl.sliding``, ``_regressor``, ``ctrl.torque`` and ``_step`` called
+        one by one. All inputs are float64: q, v (2,) measured state, des
+        (3, 2) desired q_d, q_d', q_d''. Returns (2, 2): the commanded torque
+        (N m) and s (rad/s); ``estimate`` is replaced by the updated one.
+        """
+        lam, K, phi, mode = ctrl._kernel_args
+        out = np.empty((2, 2))
+        self.estimate = paper_control_step(q, v, des, lam, K, phi, mode, self.estimate, self.gamma,
+                                           self.xi, dt, measured, s_v, s_a, s_tau, out)  # fmt: skip
+        return out
+
     def true_values(self, p: ArmParams, q, v) -> np.ndarray:
         """The quantity P^ estimates at (q, q'): the paper's P (10,) for the true arm."""
         return dynamics.matrix_entries(p, q, v, form="paper")
@@ -245,6 +264,27 @@ class BaseAdaptation:
             self.forgetting, self._trace0, self._lo, self._hi, self._sign, self._gravity_angle,
         )
 
+    def _control_step(self, ctrl, dt: float, q, v, des, measured: bool, s_q, s_v, s_a,
+                      s_tau) -> np.ndarray:  # fmt: skip
+        """One control period, compiled in one call (the loop's path).
+
+        eq. (9)-(11) with the current estimates (``ctrl``'s Lambda, K,
+        switching), then this law's update on the prediction sample
+        (s_q, s_v, s_a, s_tau, used only if ``measured``); the same kernels as
+        ``ctrl.sliding``, ``_regressor``, ``ctrl.torque`` and ``_step`` called
+        one by one. All inputs are float64: q, v (2,) measured state, des
+        (3, 2) desired q_d, q_d', q_d''. Returns (2, 2): the commanded torque
+        (N m) and s (rad/s); ``estimate`` is replaced by the updated one.
+        """
+        lam, K, phi, mode = ctrl._kernel_args
+        out = np.empty((2, 2))
+        self.estimate, self.gain = base_control_step(
+            q, v, des, lam, K, phi, mode, self.estimate, self.gain, dt, measured, s_q, s_v, s_a,
+            s_tau, self.xi, self.rls, self.forgetting, self._trace0, self._lo, self._hi,
+            self._sign, self._gravity_angle, out,
+        )
+        return out
+
     def true_values(self, p: ArmParams, q, v) -> np.ndarray:
         """The constant base parameters theta (5,) of the true arm ``p``."""
         return dynamics.base_parameters(p)
@@ -280,6 +320,24 @@ class NoAdaptation:
 
     def _step(self, dt: float, Y_r, s, measured: bool, q, v, a, tau) -> None:
         """Nothing (see ``update``)."""
+
+    def _control_step(self, ctrl, dt: float, q, v, des, measured: bool, s_q, s_v, s_a,
+                      s_tau) -> np.ndarray:  # fmt: skip
+        """One control period, compiled in one call (the loop's path).
+
+        eq. (9)-(11) with the current estimates (``ctrl``'s Lambda, K,
+        switching), then this law's update on the prediction sample
+        (s_q, s_v, s_a, s_tau, used only if ``measured``); the same kernels as
+        ``ctrl.sliding``, ``_regressor``, ``ctrl.torque`` and ``_step`` called
+        one by one. All inputs are float64: q, v (2,) measured state, des
+        (3, 2) desired q_d, q_d', q_d''. Returns (2, 2): the commanded torque
+        (N m) and s (rad/s); ``estimate`` is replaced by the updated one.
+        """
+        lam, K, phi, mode = ctrl._kernel_args
+        out = np.empty((2, 2))
+        fixed_control_step(q, v, des, lam, K, phi, mode, self.estimate, self._sign,
+                           self._gravity_angle, out)  # fmt: skip
+        return out
 
     def true_values(self, p: ArmParams, q, v) -> np.ndarray:
         """The constant base parameters theta (5,) of the true arm ``p``."""
@@ -441,6 +499,53 @@ def base_update(est, gain, Y_r, s, dt: float, measured: bool, q, v, a, tau, xi: 
             for i in range(n):
                 theta[i] += dt * 2.0 * xi * _row_dot(gain, i, ye)
     return _project(theta, lo, hi), P
+
+
+# One control period in one compiled call: eq. (9)-(11), then the update. Each
+# composes the kernels above and control's, in the order a loop calling them one
+# by one would use (tests/test_simulation_speedups.py compares the two paths).
+
+
+@kernel
+def _command(Y_r, est, rows, K, phi, mode: int, out) -> None:
+    """out[0] = Y_r est - K w(s) (eq. 11, N m), out[1] = s (rad/s) from ``rows``."""
+    ff = np.empty(2)
+    ff[0] = _row_dot(Y_r, 0, est)
+    ff[1] = _row_dot(Y_r, 1, est)
+    tau = torque_one(ff, rows[2], K, phi, mode)
+    out[0, 0], out[0, 1] = tau[0], tau[1]
+    out[1, 0], out[1, 1] = rows[2, 0], rows[2, 1]
+
+
+@kernel
+def base_control_step(q, v, des, lam, K, phi, mode: int, est, gain, dt: float, measured: bool,
+                      s_q, s_v, s_a, s_tau, xi: float, rls: bool, forgetting: float,
+                      trace0: float, lo, hi, sign: float, gravity_angle: float, out):  # fmt: skip
+    """Base law: command into ``out`` (2, 2), returns the updated (theta^, gain)."""
+    rows = sliding_rows(q, v, des[0], des[1], des[2], lam)
+    Y_r = slotine_li_kernel(sign, gravity_angle, q, v, rows[3], rows[4])
+    _command(Y_r, est, rows, K, phi, mode, out)
+    return base_update(est, gain, Y_r, rows[2], dt, measured, s_q, s_v, s_a, s_tau, xi, rls,
+                       forgetting, trace0, lo, hi, sign, gravity_angle)  # fmt: skip
+
+
+@kernel
+def paper_control_step(q, v, des, lam, K, phi, mode: int, est, gamma, xi, dt: float,
+                       measured: bool, s_v, s_a, s_tau, out):  # fmt: skip
+    """Paper law, eq. (18): command into ``out`` (2, 2), returns the updated P^."""
+    rows = sliding_rows(q, v, des[0], des[1], des[2], lam)
+    Y_r = paper_kernel(rows[3], rows[4])
+    _command(Y_r, est, rows, K, phi, mode, out)
+    return paper_update(est, gamma, xi, Y_r, rows[2], dt, measured, s_v, s_a, s_tau)
+
+
+@kernel
+def fixed_control_step(q, v, des, lam, K, phi, mode: int, est, sign: float,
+                       gravity_angle: float, out) -> None:  # fmt: skip
+    """Fixed estimates: the command into ``out`` (2, 2)."""
+    rows = sliding_rows(q, v, des[0], des[1], des[2], lam)
+    Y_r = slotine_li_kernel(sign, gravity_angle, q, v, rows[3], rows[4])
+    _command(Y_r, est, rows, K, phi, mode, out)
 
 
 AdaptationLaw = PaperAdaptation | BaseAdaptation | NoAdaptation

@@ -145,6 +145,12 @@ class SlidingModeController:
         object.__setattr__(self, "Lambda", lam)
         object.__setattr__(self, "K", K)
         object.__setattr__(self, "phi", phi)
+        # What the compiled kernels take (a loop reads these once per step):
+        # Lambda, K, phi (NaN for sgn without one) and the switching index.
+        phi_or_nan = phi if phi is not None else np.full(2, math.nan)
+        object.__setattr__(
+            self, "_kernel_args", (lam, K, phi_or_nan, SWITCHING.index(self.switching))
+        )
 
     @property
     def K_D(self) -> np.ndarray:
@@ -175,19 +181,10 @@ class SlidingModeController:
         rows = sliding_rows(q, v, q_d, v_d, a_d, self.Lambda)
         return SlidingVariables(q_err=rows[0], v_err=rows[1], s=rows[2], v_r=rows[3], a_r=rows[4])
 
-    @property
-    def _switching_code(self) -> int:
-        """``switching`` as the integer the ``torque_one`` kernel takes."""
-        return SWITCHING.index(self.switching)
-
-    @property
-    def _phi_or_nan(self) -> np.ndarray:
-        """(2,) phi, NaN for sgn without a phi (the kernel ignores it then)."""
-        return self.phi if self.phi is not None else np.full(2, math.nan)
-
     def _torque_one(self, feedforward, s) -> np.ndarray:
         """``torque`` for one (2,) state through the compiled ``torque_one`` kernel."""
-        return torque_one(feedforward, s, self.K, self._phi_or_nan, self._switching_code)
+        _, K, phi, mode = self._kernel_args
+        return torque_one(feedforward, s, K, phi, mode)
 
     def switching_term(self, s) -> np.ndarray:
         """K w(s) (N m), shape of s; the torque is feed-forward minus this."""

@@ -44,7 +44,7 @@ from .adaptation import (
     NoAdaptation,
     PaperAdaptation,
 )
-from .control import SlidingModeController, default_phi, sliding_rows, torque_one
+from .control import SlidingModeController, default_phi
 from .distribution import _RankDeficient
 from .errors import InfeasibleTorque, ModelError, SimulationDiverged
 from .scenario import Scenario
@@ -573,9 +573,6 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
     q_meas_prev = v_meas_prev = None
     tau_prev_start = None
     exact_acceleration = scenario.measured_acceleration == "exact"
-    # The controller's constants as the compiled kernels take them.
-    lam, K = ctrl.Lambda, ctrl.K
-    phi_or_nan, switching = ctrl._phi_or_nan, ctrl._switching_code
 
     bar = _progress_bar(n, progress)
     step_report = max(1, n // 200)
@@ -610,12 +607,8 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
 
             # 3. control law with the current estimates, then adaptation
             des = traj._rows(t)
-            sv = sliding_rows(q_m, v_m, des[0], des[1], des[2], lam)
-            s = sv[2]
-            Y_r = law._regressor(q_m, v_m, sv[3], sv[4])  # once for the law and its update
-            tau_cmd = torque_one(Y_r @ law.estimate, s, K, phi_or_nan, switching)
             out["estimates"][k] = law.estimate
-            law._step(dt, Y_r, s, measured, s_q, s_v, s_a, s_tau)
+            tau_cmd, s = law._control_step(ctrl, dt, q_m, v_m, des, measured, s_q, s_v, s_a, s_tau)
 
             # 4. distribution
             if use_muscles:

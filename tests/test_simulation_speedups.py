@@ -339,6 +339,53 @@ def test_exact_qp_solver_closes_the_loop_like_osqp():
     assert np.all(exact.forces >= 0.0) and np.all(exact.forces[exact.t >= 1.0, 4] == 0.0)
 
 
+@pytest.mark.parametrize("law_kind", ["base", "base_gradient", "paper", "none"])
+@pytest.mark.parametrize("switching", ["sgn", "sat", "linear"])
+def test_one_call_control_step_is_the_step_by_step_path(arm, rng, law_kind, switching):
+    """``law._control_step`` (one compiled call: eq. 9-11, then the update) against the
+    public calls made one by one: ``ctrl.sliding``, the law's ``feedforward``,
+    ``ctrl.torque`` and ``update`` with a ``PredictionSample``; 200 chained steps
+    with and without a sample, estimates and gains compared after every step."""
+    from biarticular import dynamics
+    from biarticular.adaptation import (
+        BaseAdaptation,
+        NoAdaptation,
+        PaperAdaptation,
+        PredictionSample,
+    )
+    from biarticular.control import SlidingModeController
+
+    p = arm.params
+    theta = dynamics.base_parameters(p)
+    make = {
+        "base": lambda: BaseAdaptation(p, 0.8 * theta, gamma=np.full(5, 10.0), xi=100.0,
+                                       rls=True, forgetting=0.99, lower=0 * theta,
+                                       upper=1.5 * theta),
+        "base_gradient": lambda: BaseAdaptation(p, 0.8 * theta, gamma=np.full(5, 0.5), xi=2.0),
+        "paper": lambda: PaperAdaptation(p, dynamics.matrix_entries(p, np.zeros(2), np.zeros(2))),
+        "none": lambda: NoAdaptation(p, theta),
+    }[law_kind]  # fmt: skip
+    fused, stepwise = make(), make()
+    ctrl = SlidingModeController(Lambda=[20.0, 15.0], K=[20.0, 12.0], switching=switching,
+                                 phi=[0.05, 0.08])  # fmt: skip
+    dt = 1e-3
+    for k in range(200):
+        q, v, q_d, v_d, a_d, a = rng.normal(size=(6, 2)) * [[1], [2], [1], [2], [20], [20]]
+        tau = rng.normal(size=2) * 5.0
+        sample = PredictionSample(q, v, a, tau) if k % 3 else None
+        des = np.array([q_d, v_d, a_d])
+        command = fused._control_step(ctrl, dt, q, v, des, sample is not None, q, v, a, tau)
+        sv = ctrl.sliding(q, v, q_d, v_d, a_d)
+        want = ctrl.torque(stepwise.feedforward(q, v, sv.v_r, sv.a_r), sv.s)
+        stepwise.update(dt, q, v, sv.v_r, sv.a_r, sv.s, sample)
+        np.testing.assert_array_equal(command[1], sv.s)
+        np.testing.assert_allclose(command[0], want, rtol=1e-13, atol=1e-12)
+        np.testing.assert_allclose(fused.estimate, stepwise.estimate, rtol=1e-13, atol=1e-15)
+        if law_kind.startswith("base"):
+            np.testing.assert_allclose(fused.gain, stepwise.gain, rtol=1e-12,
+                                       atol=1e-13 * np.abs(stepwise.gain).max())  # fmt: skip
+
+
 def _torque_sequence(muscles, rng, n=300):
     """Postures along a smooth path and torques, some far outside what the muscles reach."""
     t = np.linspace(0.0, 3.0, n)
