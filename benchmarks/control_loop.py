@@ -8,7 +8,8 @@ Issue 4, item 9. Configurations: adaptation ``base`` (the default scenario,
 ``Scenario()``), ``paper`` (``Scenario.paper(switching="sat")``: the ten-entry
 law; as printed, with sgn, it diverges) and ``none`` (known model: fixed
 estimates equal to the true theta) x distribution ``none`` (ideal joint
-actuators), ``pinv`` (eq. 25-26) and ``qp`` (OSQP). Every other knob is the
+actuators), ``pinv`` (eq. 25-26) and ``qp`` (the scenario's default solver, the
+exact compiled dual Newton of ``biarticular.box_qp``). Every other knob is the
 scenario's default (sat switching, phi = 1.5 x the discrete bound at the
 run's own rate, Lambda = K = 20, exact measured acceleration).
 
@@ -33,9 +34,9 @@ Tables (markdown, to paste into docs/control.md):
    <= 6e-6 rad (the paper's number).
 4. **stages** of one control step on the states of a 1 s, 1 kHz run (QP, base
    law): the loop's fast path, the public (validating) path of this tree and,
-   if available, the baseline tree's public path; plus what the QP costs
-   alone (the OSQP update + solve call) and with another backend (daqp
-   through qpsolvers).
+   if available, the baseline tree's public path; the QP with the loop's
+   solver and with OSQP, what OSQP costs alone (its update + solve call) and
+   another backend (daqp through qpsolvers, and called directly).
 
 Baseline (optional): the code before the speed-ups (git revision ``e5dfa22``
 by default), extracted with ``git archive`` into a temporary directory and
@@ -70,7 +71,7 @@ from biarticular import simulation as sim
 ROOT = Path(__file__).resolve().parents[1]
 BASELINE_REV = "e5dfa22"
 LAWS = ("base", "paper", "none")
-DISTRIBUTIONS = ("none", "pinv", "qp")
+DISTRIBUTIONS = ("none", "pinv", "qp", "qp-osqp")  # qp-osqp: the same QP through OSQP
 LAW_LABEL = {"base": "base", "paper": "paper (sat)", "none": "none (known model)"}
 
 GOAL_STEP_US = 50.0  # one control step with QP, median (us)
@@ -129,6 +130,8 @@ def revision() -> str:
 def make_scenario(pkg, rate: float, distribution: str, law: str, duration: float):
     """The benchmarked configuration ``law`` x ``distribution`` in package ``pkg``."""
     common = {"distribution": distribution, "control_rate": rate, "duration": duration}
+    if distribution == "qp-osqp":
+        common.update(distribution="qp", qp_solver="osqp")
     if law == "paper":
         return pkg.Scenario.paper(switching="sat", **common)
     if law == "none":
@@ -443,7 +446,10 @@ def stages(baseline, repeats: int) -> list[list[str]]:
 
         return run
 
-    add("distribution qp", qp_loop(r, True), qp_loop(r, False), qp_loop(o, False) if o else None)
+    # The loop's solver is the scenario's: the exact dual Newton now, OSQP before.
+    add("distribution qp, newton (the loop's default; before: OSQP)", qp_loop(r, True, "newton"),
+        qp_loop(r, False, "newton"), qp_loop(o, False) if o else None)  # fmt: skip
+    add("distribution qp, OSQP", qp_loop(r, True), qp_loop(r, False), None)
 
     def osqp_call():
         # The compiled OSQP object alone: data update + solve, what any Python
@@ -509,6 +515,10 @@ def goals(step_us: dict, runs_1k: list[dict], runs_10k: list[dict]) -> list[list
         us = step_us[(law, "qp")]
         out.append([f"control step, QP, {LAW_LABEL[law]}", f"{us:.0f} us",
                     f"<= {GOAL_STEP_US:g} us", verdict(us <= GOAL_STEP_US)])  # fmt: skip
+    us = step_us[("base", "qp-osqp")]
+    out.append([f"(for comparison) control step, QP through OSQP, {LAW_LABEL['base']}",
+                f"{us:.0f} us", f"<= {GOAL_STEP_US:g} us",
+                verdict(us <= GOAL_STEP_US) + " (not the default)"])  # fmt: skip
     r = find(runs_1k, "base", "qp")
     wall = r["now"] * 10.0 / r["duration"]  # the goal is for 10 s simulated
     scaled = "" if r["duration"] == 10.0 else f", scaled from a {r['duration']:g} s run"

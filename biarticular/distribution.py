@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._jit import kernel
 from ._validation import as_array
 from .box_qp import DEFAULT_MAX_ITER as NEWTON_MAX_ITER
 from .box_qp import DEFAULT_TOL as NEWTON_TOL
@@ -264,21 +265,44 @@ class PseudoInverseDistributor:
         A control loop's path: no input checks, no ``Distribution`` (a few
         microseconds each, as much as the solve); same arithmetic.
         """
-        M = R.T @ R
-        # Eigenvalues of the 2 x 2 R^T R in closed form: cond(R)^2 = l_max / l_min.
-        half_tr = 0.5 * (M[0, 0] + M[1, 1])
-        det = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
-        disc = max(half_tr * half_tr - det, 0.0) ** 0.5
-        l_max, l_min = half_tr + disc, half_tr - disc
-        if not l_min > self.rank_tol**2 * l_max:
+        forces = np.empty(R.shape[0])
+        if not _pinv_kernel(R, tau, self.k_c, self.rank_tol, forces):
             raise _RankDeficient(
                 f"pinv: R has rank {_rank(R, self.rank_tol)} < 2 at this posture (singular "
                 f"values {np.linalg.svd(R, compute_uv=False)} m): (R^T)^+ = R (R^T R)^-1 of "
                 "eq. (26) does not exist and some joint torques need no or infinite force"
             )
-        b = tau - R.T @ self.k_c
-        y = np.array([M[1, 1] * b[0] - M[0, 1] * b[1], M[0, 0] * b[1] - M[1, 0] * b[0]]) / det
-        return self.k_c + R @ y
+        return forces
+
+
+@kernel
+def _pinv_kernel(R, tau, k_c, rank_tol: float, out) -> bool:
+    """out = k_c + R (R^T R)^-1 (tau - R^T k_c), eq. (25)-(26) (compiled).
+
+    Returns False, leaving ``out`` undefined, when R (n, 2) is rank-deficient:
+    the eigenvalues of the 2 x 2 R^T R in closed form give cond(R)^2 =
+    l_max / l_min, and l_min <= rank_tol^2 l_max counts as singular.
+    """
+    n = R.shape[0]
+    m00 = m01 = m11 = b0 = b1 = 0.0
+    for i in range(n):
+        m00 += R[i, 0] * R[i, 0]
+        m01 += R[i, 0] * R[i, 1]
+        m11 += R[i, 1] * R[i, 1]
+        b0 += R[i, 0] * k_c[i]
+        b1 += R[i, 1] * k_c[i]
+    half_tr = 0.5 * (m00 + m11)
+    det = m00 * m11 - m01 * m01
+    disc = max(half_tr * half_tr - det, 0.0) ** 0.5
+    l_max, l_min = half_tr + disc, half_tr - disc
+    if not l_min > rank_tol**2 * l_max:
+        return False
+    b0, b1 = tau[0] - b0, tau[1] - b1
+    y0 = (m11 * b0 - m01 * b1) / det
+    y1 = (m00 * b1 - m01 * b0) / det
+    for i in range(n):
+        out[i] = k_c[i] + (R[i, 0] * y0 + R[i, 1] * y1)
+    return True
 
 
 def _osqp_quiet() -> contextlib.AbstractContextManager:
