@@ -66,8 +66,8 @@ def reference_scenarios() -> dict[str, Scenario]:
             payload=[(0.1, 0.5)], muscle_failures={"elbow_flexor": 0.3},
         ),
         "qp_paper_sat_difference": Scenario.paper(
-            switching="sat", distribution="qp", qp_solver="osqp", measured_acceleration="difference",
-            duration=0.4,
+            switching="sat", distribution="qp", qp_solver="osqp",
+            measured_acceleration="difference", duration=0.4,
         ),
         "none_base_gradient_linear_payload": Scenario(
             distribution="none", rls=False, duration=0.4, payload=[(0.15, 1.0)],
