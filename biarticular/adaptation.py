@@ -549,3 +549,19 @@ def fixed_control_step(q, v, des, lam, K, phi, mode: int, est, sign: float,
 
 
 AdaptationLaw = PaperAdaptation | BaseAdaptation | NoAdaptation
+
+# The compiled kernels of this module are internal: the loop's building blocks.
+__all__ = [
+    "ADAPTATIONS",
+    "BASE_LABELS",
+    "PAPER_GAMMA",
+    "PAPER_LABELS",
+    "PAPER_XI",
+    "AdaptationLaw",
+    "BaseAdaptation",
+    "NoAdaptation",
+    "PaperAdaptation",
+    "PredictionSample",
+    "paper_row",
+    "slotine_li_row",
+]

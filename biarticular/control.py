@@ -249,3 +249,15 @@ def torque_one(feedforward, s, K, phi, mode: int) -> np.ndarray:
                     w = 1.0
         out[j] = feedforward[j] - K[j] * w
     return out
+
+# The compiled kernels of this module are internal: the loop's building blocks.
+__all__ = [
+    "DEFAULT_K",
+    "DEFAULT_LAMBDA",
+    "DEFAULT_PHI_MARGIN",
+    "SWITCHING",
+    "SlidingModeController",
+    "SlidingVariables",
+    "default_phi",
+    "max_inverse_inertia",
+]

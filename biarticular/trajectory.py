@@ -115,3 +115,6 @@ def bend_stretch_rows(t: float, w: float, offset, amplitude) -> np.ndarray:
         out[1, j] = half * (w * s)
         out[2, j] = half * (w**2 * c)
     return out
+
+# The compiled kernels of this module are internal: the loop's building blocks.
+__all__ = ["BendStretch", "DesiredState"]
