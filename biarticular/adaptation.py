@@ -107,8 +107,41 @@ def _gain(name: str, value, k: int) -> np.ndarray:
     return arr
 
 
+class _LoopStep:
+    """What the three laws share: the loop's per-period entry points.
+
+    A law provides ``_step(dt, Y_r, s, measured, q, v, a, tau)`` (its update
+    from float64 arrays) and ``_control_kernel(...)`` (its compiled period).
+    """
+
+    def _update(self, dt: float, Y_r: np.ndarray, s, sample: PredictionSample | None) -> None:
+        """``update`` given Y_r = ``_regressor(q, v, v_r, a_r)`` (a loop computes it once)."""
+        if sample is None:
+            self._step(dt, Y_r, s, False, _NO_SAMPLE, _NO_SAMPLE, _NO_SAMPLE, _NO_SAMPLE)
+        else:
+            self._step(dt, Y_r, s, True, _f64(sample.q), _f64(sample.v), _f64(sample.a),
+                       _f64(sample.tau))  # fmt: skip
+
+    def _control_step(self, ctrl, dt: float, q, v, des, measured: bool, s_q, s_v, s_a,
+                      s_tau) -> np.ndarray:  # fmt: skip
+        """One control period, compiled in one call (the loop's path).
+
+        eq. (9)-(11) with the current estimates (``ctrl``'s Lambda, K,
+        switching), then this law's update on the prediction sample
+        (s_q, s_v, s_a, s_tau, used only if ``measured``); the same kernels as
+        ``ctrl.sliding``, ``_regressor``, ``ctrl.torque`` and ``_step`` called
+        one by one. All inputs are float64: q, v (2,) measured state, des
+        (3, 2) desired q_d, q_d', q_d''. Returns (2, 2): the commanded torque
+        (N m) and s (rad/s); ``estimate`` is replaced by the updated one.
+        """
+        lam, K, phi, mode = ctrl._kernel_args
+        out = np.empty((2, 2))
+        self._control_kernel(out, q, v, des, lam, K, phi, mode, dt, measured, s_q, s_v, s_a, s_tau)
+        return out
+
+
 @dataclass
-class PaperAdaptation:
+class PaperAdaptation(_LoopStep):
     """Eq. (18) over the ten matrix entries P (see module docstring).
 
     Attributes:
@@ -144,36 +177,16 @@ class PaperAdaptation:
         """P^ += dt (-Gamma^-1 Y_r^T s - 2 Xi S^T (S P^ - tau)), eq. (18)."""
         self._update(dt, paper_row(v_r, a_r), _f64(s), sample)
 
-    def _update(self, dt: float, Y_r: np.ndarray, s, sample: PredictionSample | None) -> None:
-        """``update`` given Y_r = ``_regressor(q, v, v_r, a_r)`` (a loop computes it once)."""
-        if sample is None:
-            self._step(dt, Y_r, s, False, _NO_SAMPLE, _NO_SAMPLE, _NO_SAMPLE, _NO_SAMPLE)
-        else:
-            self._step(dt, Y_r, s, True, _f64(sample.q), _f64(sample.v), _f64(sample.a),
-                       _f64(sample.tau))  # fmt: skip
-
     def _step(self, dt: float, Y_r, s, measured: bool, q, v, a, tau) -> None:
         """``_update`` with the sample's (2,) float64 fields (``measured`` False: none)."""
         self.estimate = paper_update(self.estimate, self.gamma, self.xi, Y_r, s, dt, measured,
                                      v, a, tau)  # fmt: skip
 
-    def _control_step(self, ctrl, dt: float, q, v, des, measured: bool, s_q, s_v, s_a,
-                      s_tau) -> np.ndarray:  # fmt: skip
-        """One control period, compiled in one call (the loop's path).
-
-        eq. (9)-(11) with the current estimates (``ctrl``'s Lambda, K,
-        switching), then this law's update on the prediction sample
-        (s_q, s_v, s_a, s_tau, used only if ``measured``); the same kernels as
-        ``ctrl.sliding``, ``_regressor``, ``ctrl.torque`` and ``_step`` called
-        one by one. All inputs are float64: q, v (2,) measured state, des
-        (3, 2) desired q_d, q_d', q_d''. Returns (2, 2): the commanded torque
-        (N m) and s (rad/s); ``estimate`` is replaced by the updated one.
-        """
-        lam, K, phi, mode = ctrl._kernel_args
-        out = np.empty((2, 2))
+    def _control_kernel(self, out, q, v, des, lam, K, phi, mode: int, dt: float, measured: bool,
+                        s_q, s_v, s_a, s_tau) -> None:  # fmt: skip
+        """The compiled period of ``_LoopStep._control_step`` for this law."""
         self.estimate = paper_control_step(q, v, des, lam, K, phi, mode, self.estimate, self.gamma,
                                            self.xi, dt, measured, s_v, s_a, s_tau, out)  # fmt: skip
-        return out
 
     def true_values(self, p: ArmParams, q, v) -> np.ndarray:
         """The quantity P^ estimates at (q, q'): the paper's P (10,) for the true arm."""
@@ -181,7 +194,7 @@ class PaperAdaptation:
 
 
 @dataclass
-class BaseAdaptation:
+class BaseAdaptation(_LoopStep):
     """Composite adaptive law over the base parameters theta (module docstring).
 
     Attributes:
@@ -249,14 +262,6 @@ class BaseAdaptation:
         """One control period of the composite law (module docstring)."""
         self._update(dt, slotine_li_row(self.params, q, v, v_r, a_r), _f64(s), sample)
 
-    def _update(self, dt: float, Y_r: np.ndarray, s, sample: PredictionSample | None) -> None:
-        """``update`` given Y_r = ``_regressor(q, v, v_r, a_r)`` (a loop computes it once)."""
-        if sample is None:
-            self._step(dt, Y_r, s, False, _NO_SAMPLE, _NO_SAMPLE, _NO_SAMPLE, _NO_SAMPLE)
-        else:
-            self._step(dt, Y_r, s, True, _f64(sample.q), _f64(sample.v), _f64(sample.a),
-                       _f64(sample.tau))  # fmt: skip
-
     def _step(self, dt: float, Y_r, s, measured: bool, q, v, a, tau) -> None:
         """``_update`` with the sample's (2,) float64 fields (``measured`` False: none)."""
         self.estimate, self.gain = base_update(
@@ -264,26 +269,14 @@ class BaseAdaptation:
             self.forgetting, self._trace0, self._lo, self._hi, self._sign, self._gravity_angle,
         )
 
-    def _control_step(self, ctrl, dt: float, q, v, des, measured: bool, s_q, s_v, s_a,
-                      s_tau) -> np.ndarray:  # fmt: skip
-        """One control period, compiled in one call (the loop's path).
-
-        eq. (9)-(11) with the current estimates (``ctrl``'s Lambda, K,
-        switching), then this law's update on the prediction sample
-        (s_q, s_v, s_a, s_tau, used only if ``measured``); the same kernels as
-        ``ctrl.sliding``, ``_regressor``, ``ctrl.torque`` and ``_step`` called
-        one by one. All inputs are float64: q, v (2,) measured state, des
-        (3, 2) desired q_d, q_d', q_d''. Returns (2, 2): the commanded torque
-        (N m) and s (rad/s); ``estimate`` is replaced by the updated one.
-        """
-        lam, K, phi, mode = ctrl._kernel_args
-        out = np.empty((2, 2))
+    def _control_kernel(self, out, q, v, des, lam, K, phi, mode: int, dt: float, measured: bool,
+                        s_q, s_v, s_a, s_tau) -> None:  # fmt: skip
+        """The compiled period of ``_LoopStep._control_step`` for this law."""
         self.estimate, self.gain = base_control_step(
             q, v, des, lam, K, phi, mode, self.estimate, self.gain, dt, measured, s_q, s_v, s_a,
             s_tau, self.xi, self.rls, self.forgetting, self._trace0, self._lo, self._hi,
             self._sign, self._gravity_angle, out,
         )
-        return out
 
     def true_values(self, p: ArmParams, q, v) -> np.ndarray:
         """The constant base parameters theta (5,) of the true arm ``p``."""
@@ -291,7 +284,7 @@ class BaseAdaptation:
 
 
 @dataclass
-class NoAdaptation:
+class NoAdaptation(_LoopStep):
     """Fixed base-parameter estimates theta^ (5,): the "none" law."""
 
     params: ArmParams
@@ -315,29 +308,14 @@ class NoAdaptation:
     def update(self, dt: float, q, v, v_r, a_r, s, sample: PredictionSample | None) -> None:
         """Nothing: the estimates stay fixed."""
 
-    def _update(self, dt: float, Y_r: np.ndarray, s, sample: PredictionSample | None) -> None:
-        """Nothing (see ``update``)."""
-
     def _step(self, dt: float, Y_r, s, measured: bool, q, v, a, tau) -> None:
         """Nothing (see ``update``)."""
 
-    def _control_step(self, ctrl, dt: float, q, v, des, measured: bool, s_q, s_v, s_a,
-                      s_tau) -> np.ndarray:  # fmt: skip
-        """One control period, compiled in one call (the loop's path).
-
-        eq. (9)-(11) with the current estimates (``ctrl``'s Lambda, K,
-        switching), then this law's update on the prediction sample
-        (s_q, s_v, s_a, s_tau, used only if ``measured``); the same kernels as
-        ``ctrl.sliding``, ``_regressor``, ``ctrl.torque`` and ``_step`` called
-        one by one. All inputs are float64: q, v (2,) measured state, des
-        (3, 2) desired q_d, q_d', q_d''. Returns (2, 2): the commanded torque
-        (N m) and s (rad/s); ``estimate`` is replaced by the updated one.
-        """
-        lam, K, phi, mode = ctrl._kernel_args
-        out = np.empty((2, 2))
+    def _control_kernel(self, out, q, v, des, lam, K, phi, mode: int, dt: float, measured: bool,
+                        s_q, s_v, s_a, s_tau) -> None:  # fmt: skip
+        """The compiled period of ``_LoopStep._control_step`` for this law."""
         fixed_control_step(q, v, des, lam, K, phi, mode, self.estimate, self._sign,
                            self._gravity_angle, out)  # fmt: skip
-        return out
 
     def true_values(self, p: ArmParams, q, v) -> np.ndarray:
         """The constant base parameters theta (5,) of the true arm ``p``."""
