@@ -386,6 +386,34 @@ def test_one_call_control_step_is_the_step_by_step_path(arm, rng, law_kind, swit
                                        atol=1e-13 * np.abs(stepwise.gain).max())  # fmt: skip
 
 
+def test_interpreted_kernels_close_the_loop_like_the_compiled_ones(tmp_path):
+    """The loop with every kernel run as plain Python (``NUMBA_DISABLE_JIT=1``, in a
+    subprocess) against the compiled loop in this process: numba's arithmetic is
+    the Python code's (no fastmath), so a run with noise, a payload, a failing
+    muscle and infeasible steps agrees to round-off (measured: 2e-16 rad,
+    1e-11 N)."""
+    import os
+    import subprocess
+
+    sc = Scenario(duration=0.25, noise=NOISE, seed=2, payload=[(0.05, 1.0)],
+                  muscle_failures={"biarticular_flexor": 0.1}, forgetting=0.995)  # fmt: skip
+    path = tmp_path / "interpreted.npz"
+    code = (
+        "import sys; from biarticular import Scenario, simulate; "
+        f"simulate(Scenario.from_toml(sys.stdin.read()), progress=False).save({str(path)!r})"
+    )
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+    subprocess.run([sys.executable, "-c", code], input=sc.to_toml(), text=True, env=env,
+                   check=True, capture_output=True)  # fmt: skip
+    interpreted, compiled = Result.load(path), simulate(sc, progress=False)
+    for name in ("q", "v", "tau_cmd", "forces", "estimates"):
+        got, want = getattr(interpreted, name), getattr(compiled, name)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * max(1.0, np.abs(want).max()),
+                                   err_msg=name)  # fmt: skip
+    np.testing.assert_array_equal(interpreted.infeasible, compiled.infeasible)
+    assert compiled.infeasible.any()  # the fallback chain is exercised (42 steps)
+
+
 def _torque_sequence(muscles, rng, n=300):
     """Postures along a smooth path and torques, some far outside what the muscles reach."""
     t = np.linspace(0.0, 3.0, n)
