@@ -4,10 +4,11 @@ Plant: Pinocchio's forward dynamics (ABA) of the URDF arm, integrated with a
 fixed-step RK4 (``substeps`` steps per control period). The muscle forces F are
 held constant over a control period (zero-order hold) and the moment arms are
 sampled at the control instant, so the joint torque tau = R(q_k)^T F_k is held
-too. (Re-evaluating R at each RK4 stage changes tau by O(dt |q'| |dR/dq|) and
-would cost four single-state moment-arm evaluations per period, ~45 us each,
-as much as the rest of a period.) With ``distribution="none"`` the commanded torque is
-applied directly (ideal joint actuators).
+too. (Re-evaluating R at each RK4 stage would change tau by O(dt |q'| |dR/dq|);
+holding it keeps the plant's input piecewise constant, the assumption of the
+discrete-stability bound on phi, and costs one moment-arm evaluation a period.)
+With ``distribution="none"`` the commanded torque is applied directly (ideal
+joint actuators).
 
 Per control period k at t_k = k dt (dt = 1 / control_rate):
 
