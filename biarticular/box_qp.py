@@ -80,6 +80,7 @@ import numpy as np
 
 from ._jit import kernel
 from ._validation import as_array
+from .zonotope import zonotope_excess as _zonotope_excess
 
 __all__ = ["BoxQPResult", "in_zonotope", "kkt_terms", "solve_box_qp"]
 
@@ -187,50 +188,10 @@ def kkt_terms(R, tau, weights, upper, forces, lam) -> dict[str, float]:
 # --------------------------------------------------------------------------- feasibility
 
 
-@kernel
-def _edge_excess(R, u, n0: float, n1: float, t0: float, t1: float) -> float:
-    """max(n . tau - h(n), -n . tau - h(-n)) for one unit normal n (N m)."""
-    hp = 0.0  # h(n)
-    hm = 0.0  # h(-n)
-    for j in range(u.shape[0]):
-        d = n0 * (R[j, 0] * u[j]) + n1 * (R[j, 1] * u[j])
-        if d > 0.0:
-            hp += d
-        else:
-            hm -= d
-    nt = n0 * t0 + n1 * t1
-    return max(nt - hp, -nt - hm)
-
-
-@kernel
-def _zonotope_excess(R, u, t0: float, t1: float) -> float:
-    """max over edge normals n of n . tau - h(n) (N m; <= 0 iff tau in Z).
-
-    Z = {R^T F : 0 <= F <= u} = sum_i [0, g_i] with g_i = u_i r_i. Its support
-    function is h(n) = sum_i max(0, n . g_i); in 2-D the edge normals are
-    +-perp(g_i), and +-g_i / |g_i| close the list when Z is a segment. An
-    empty list (every g_i = 0, Z = {0}) leaves |tau|.
-
-    Args: R (m, 2) float64 m, u (m,) float64 N, tau = (t0, t1) N m.
-    """
-    excess = -math.inf
-    any_gen = False
-    for i in range(u.shape[0]):
-        g0 = R[i, 0] * u[i]
-        g1 = R[i, 1] * u[i]
-        norm = math.hypot(g0, g1)
-        if norm == 0.0:
-            continue
-        any_gen = True
-        excess = max(excess, _edge_excess(R, u, -g1 / norm, g0 / norm, t0, t1))
-        excess = max(excess, _edge_excess(R, u, g0 / norm, g1 / norm, t0, t1))
-    return excess if any_gen else math.hypot(t0, t1)
-
-
 def in_zonotope(R, tau, upper, tol: float = 0.0) -> bool:
     """Whether tau (2,) N m is in {R^T F : 0 <= F <= upper}, to ``tol`` N m (closed form).
 
-    The support-function test of the module docstring; R (m, 2) m, upper (m,) N.
+    The support-function test of ``biarticular.zonotope``; R (m, 2) m, upper (m,) N.
     """
     R = as_array("R", R, (2,))
     if R.ndim != 2:

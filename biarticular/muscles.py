@@ -30,6 +30,7 @@ from ._validation import as_array, batch_shape
 from .errors import ModelError
 from .model import Arm, data_file
 from .wrapping import DEGENERATE_LENGTH, TWO_PI, perp, sample_wrap, segment
+from .zonotope import weakest_torque  # re-exported: part of this module's API
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -566,31 +567,6 @@ class MuscleSet:
             rank_tol=float(rank_tol),
             source=str(self.source),
         )
-
-
-def weakest_torque(R, f_max) -> np.ndarray:
-    """Distance from 0 to the boundary of the torque zonotope, (...,) in N m.
-
-    The set of producible torques is the zonotope Z = {R^T F : 0 <= F <= F_max}
-    with generators g_i = F_max,i R_i (2-vectors). Its support function is
-    h(u) = sum_i max(0, g_i . u); a 2-D zonotope's edges are parallel to the
-    generators, so its facet normals are +-perp(g_i) and the distance from the
-    origin to the boundary is min over those normals of h (0 when the g_i do
-    not positively span the plane: some torque direction would need a push).
-
-    Args:
-        R: (..., 6, 2) moment arms, m. f_max: (6,) or (..., 6) N.
-    """
-    G = np.asarray(R, dtype=float) * np.asarray(f_max, dtype=float)[..., :, None]
-    norm = np.linalg.norm(G, axis=-1)
-    nonzero = norm > 0
-    nrm = np.where(nonzero[..., None], perp(G) / np.where(nonzero, norm, 1.0)[..., None], 0.0)
-    normals = np.concatenate([nrm, -nrm], axis=-2)  # (..., 12, 2)
-    h = np.maximum(np.einsum("...ik,...nk->...ni", G, normals), 0.0).sum(axis=-1)
-    valid = np.concatenate([nonzero, nonzero], axis=-1)
-    h = np.where(valid, h, np.inf)
-    out = h.min(axis=-1)
-    return np.where(np.isfinite(out), out, 0.0)
 
 
 @dataclass
