@@ -7,15 +7,17 @@ Two kinds of checks:
   against reference results written by the code *before* the speed-ups
   (tests/data/simulation_reference/, commit e5dfa22), to 1e-8 relative;
 * each fast path against the public, validating function it shortcuts, on
-  random states: the float controller and desired sample vs
+  random states: the compiled controller and desired sample vs
   ``SlidingModeController`` and ``BendStretch.sample`` (bit for bit), the
   held-torque RK4 vs ``rk4_step`` (bit for bit), single-posture moment arms
   vs the batched numpy path, the batched segment sums vs a per-segment loop,
   the base law's update vs a numpy transcription of the law (np.linalg.inv,
   np.clip), the paper law's split update vs ``update``, the QP and pinv fast
   paths vs ``solve`` (infeasible torques and a disabled muscle included), the
-  activation mask vs what ``hill.activation_from_force`` refuses, and the
-  cheap divergence test on NaN and huge estimates.
+  one-call control step vs the public calls one by one, the interpreted
+  kernels vs the compiled ones, and the cheap divergence test on NaN and huge
+  estimates. (The activation mask is checked per muscle in
+  tests/test_simulation_errors.py.)
 
 Regenerate the references (only when a change of results is intended) with the
 old code on the path: ``PYTHONPATH=<old tree> python tests/test_simulation_speedups.py``.
@@ -219,30 +221,6 @@ def test_batched_segment_sums_match_a_per_segment_loop(muscles, rng):
                 want_g[m] += g
         np.testing.assert_allclose(lengths[k], want_L, rtol=0, atol=1e-14)
         np.testing.assert_allclose(grads[k], want_g, rtol=0, atol=1e-14)
-
-
-def test_activations_with_undefined_samples_match_per_sample_calls(muscles, rng):
-    """Samples where the Hill model has no activation are NaN rows, the rest as computed
-    one sample at a time by the public function."""
-    from biarticular import hill
-    from biarticular.simulation import _activations
-
-    q = rng.uniform(0.0, 1.5, size=(60, 2))
-    v = rng.normal(size=(60, 2))
-    v[::7] *= 200.0  # shortening beyond v_max on some muscles: f_V ~ 0
-    F = rng.uniform(0.0, 300.0, size=(60, 6))
-    got = _activations(muscles, q, v, F)
-    lengths, velocities = muscles.lengths(q), muscles.velocities(q, v)
-    undefined = 0
-    for k in range(60):
-        try:
-            want = hill.activation_from_force(F[k], lengths[k], velocities[k], muscles)
-        except ValueError:
-            undefined += 1
-            assert np.isnan(got[k]).any(), k  # per muscle since the NaN mask is per muscle
-            continue
-        np.testing.assert_allclose(got[k], want, rtol=1e-13, atol=1e-15)
-    assert 0 < undefined < 60  # both kinds of samples were exercised
 
 
 @pytest.mark.parametrize(
