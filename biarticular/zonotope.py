@@ -25,8 +25,10 @@ import math
 import numpy as np
 
 from ._jit import kernel
+from ._validation import as_array, first_index
 
-__all__ = ["weakest_torque", "zonotope_excess"]
+# zonotope_excess is an unchecked kernel; box_qp.in_zonotope is its validated form.
+__all__ = ["weakest_torque"]
 
 
 @kernel
@@ -81,11 +83,25 @@ def weakest_torque(R, f_max) -> np.ndarray:
 
     Args:
         R: (..., m, 2) moment arms, m. f_max: (m,) or (..., m) N (>= 0).
+
+    Raises:
+        ValueError: naming the argument: wrong shape, non-finite entries, a
+            negative f_max, shapes that do not broadcast.
     """
-    R = np.asarray(R, dtype=float)
-    if R.ndim < 2 or R.shape[-1] != 2:
+    R = as_array("R", R, (2,))
+    if R.ndim < 2:
         raise ValueError(f"R must have shape (..., m, 2), got shape {R.shape}")
-    u = np.broadcast_to(np.asarray(f_max, dtype=float), R.shape[:-1])
+    f_max = as_array("f_max", f_max)
+    if np.any(f_max < 0.0):
+        idx = first_index(f_max < 0.0)
+        raise ValueError(f"f_max has a negative entry {f_max[idx]} N at index {idx}")
+    try:
+        u = np.broadcast_to(f_max, R.shape[:-1])
+    except ValueError as exc:
+        raise ValueError(
+            f"f_max of shape {f_max.shape} does not fit R of shape {R.shape} "
+            f"(want (m,) or (..., m) with m = {R.shape[-2]})"
+        ) from exc
     batch = R.shape[:-2]
     flat_R = np.ascontiguousarray(R.reshape(-1, *R.shape[-2:]))
     flat_u = np.ascontiguousarray(u.reshape(-1, R.shape[-2]))
