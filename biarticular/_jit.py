@@ -5,9 +5,10 @@ period the loop evaluates small float computations (six wrapped muscle paths,
 the 2-D dual Newton solve of the force QP, a five-parameter least-squares
 update) whose numpy or plain-Python cost is almost all interpreter overhead,
 about 100 us a step, while compiled they take about a microsecond each. numba
-ships binary wheels (no compiler at install time), compiles a kernel on its
-first call and caches the machine code beside the source (``cache=True``), so
-only the first run on a machine pays for the compilation (a few seconds).
+ships binary wheels (no compiler at install time) and compiles a kernel on its
+first call; the machine code is cached on disk, so only the first run on a
+machine pays for the compilation (about 15 s for every kernel a simulation
+uses, on a 2-core machine; loading them from the cache takes about 0.6 s).
 
 Settings, and why:
 
@@ -15,7 +16,13 @@ Settings, and why:
   reference it mirrors to round-off, and NaN / inf are never assumed away (a
   diverging run must still be detected);
 * numba's default ``error_model="python"``: a division by zero raises
-  ``ZeroDivisionError`` as the plain-Python code did, instead of returning inf.
+  ``ZeroDivisionError`` as the plain-Python code did, instead of returning inf;
+* ``cache=True`` in a directory named by a hash of *all* of the package's
+  sources (``cache_dir()``). numba alone checks only the file of the kernel
+  it loads, but a kernel inlines the kernels it calls from other modules
+  (``adaptation``'s control step calls ``control``'s, ``box_qp``'s solver
+  calls ``zonotope``'s) and freezes module constants: editing any module must
+  invalidate every cached kernel, and a new directory does.
 
 Each kernel lives in the module of its concept (muscle paths in ``muscles``,
 the QP in ``box_qp``, ...); this module only fixes how they are compiled. Set
@@ -25,14 +32,77 @@ Python (for a debugger or coverage).
 
 from __future__ import annotations
 
+import hashlib
+import os
+import shutil
+import tempfile
 from collections.abc import Callable
+from functools import lru_cache
+from pathlib import Path
 from typing import TypeVar
 
 import numba
 
 F = TypeVar("F", bound=Callable)
 
+_PACKAGE = Path(__file__).resolve().parent
+_PREFIX = "numba-"
+
+
+def _source_tag(package: Path = _PACKAGE) -> str:
+    """numba's version and a hash of every module of ``package`` (their bytes)."""
+    digest = hashlib.sha256()
+    for path in sorted(package.glob("*.py")):
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
+    return f"{_PREFIX}{numba.__version__}-{digest.hexdigest()[:16]}"
+
+
+def _writable(directory: Path) -> bool:
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=directory).close()
+    except OSError:
+        return False
+    return True
+
+
+@lru_cache(maxsize=1)
+def cache_dir() -> Path | None:
+    """The kernel cache of this source tree, or None (no writable place: no cache).
+
+    ``<base>/numba-<numba version>-<source hash>``, where base is
+    ``$NUMBA_CACHE_DIR`` if set, else the package's ``__pycache__``, else
+    ``$XDG_CACHE_HOME/biarticular`` (``~/.cache/biarticular``). Directories of
+    other source trees under the same base are removed when a new one is made
+    (they can never be loaded again).
+    """
+    user = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    bases = [Path(p) for p in (os.environ.get("NUMBA_CACHE_DIR"),) if p]
+    bases += [_PACKAGE / "__pycache__", Path(user) / "biarticular"]
+    tag = _source_tag()
+    for base in bases:
+        target = base / tag
+        fresh = not target.exists()
+        if _writable(target):
+            if fresh:
+                for old in base.glob(_PREFIX + "*"):
+                    if old != target and old.is_dir():
+                        shutil.rmtree(old, ignore_errors=True)
+            return target
+    return None
+
 
 def kernel(fn: F) -> F:
-    """``numba.njit(cache=True)``: compile ``fn`` in nopython mode on first call."""
-    return numba.njit(cache=True)(fn)
+    """``numba.njit``: compile ``fn`` in nopython mode on its first call, cached in
+    ``cache_dir()`` (module docstring)."""
+    directory = cache_dir()
+    if directory is None:
+        return numba.njit(fn)
+    # numba's locator reads the cache directory when the kernel is declared.
+    previous = numba.config.CACHE_DIR
+    numba.config.CACHE_DIR = str(directory)
+    try:
+        return numba.njit(cache=True)(fn)
+    finally:
+        numba.config.CACHE_DIR = previous

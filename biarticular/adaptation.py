@@ -80,24 +80,55 @@ class PredictionSample:
 
 
 def slotine_li_row(p: ArmParams, q, v, v_r, a_r) -> np.ndarray:
-    """Single-state fast path of ``dynamics.slotine_li_regressor`` (2, 5).
+    """Y_r(q, q', q_r', q_r'') (2, 5) of one state: ``dynamics.slotine_li_regressor``
+    for (2,) vectors (rad, rad/s, rad/s, rad/s^2), through the compiled
+    ``slotine_li_kernel`` (the batched version's checks cost ~50 us a call).
+    The tests compare both to machine precision.
 
-    Compiled (``slotine_li_kernel``): the control loop evaluates this twice per
-    period, and the batched version's checks cost ~50 us a call. The tests
-    compare both to machine precision.
+    Raises:
+        ValueError: naming the argument: not a (2,) vector, or not finite.
     """
-    return slotine_li_kernel(float(p.elbow_sign), float(p.gravity_angle), _f64(q), _f64(v),
-                             _f64(v_r), _f64(a_r))  # fmt: skip
+    return slotine_li_kernel(float(p.elbow_sign), float(p.gravity_angle), _vec2("q", q),
+                             _vec2("v", v), _vec2("v_r", v_r), _vec2("a_r", a_r))  # fmt: skip
 
 
 def paper_row(v, a) -> np.ndarray:
-    """Single-state fast path of ``dynamics.paper_regressor`` (2, 10)."""
-    return paper_kernel(_f64(v), _f64(a))
+    """S(q', q'') (2, 10) of one state: ``dynamics.paper_regressor`` for (2,) vectors.
+
+    Raises:
+        ValueError: naming the argument: not a (2,) vector, or not finite.
+    """
+    return paper_kernel(_vec2("v", v), _vec2("a", a))
 
 
-def _f64(x) -> np.ndarray:
-    """x as a float64 array (no copy when it already is one): what the kernels take."""
-    return x if type(x) is np.ndarray and x.dtype == np.float64 else np.asarray(x, dtype=float)
+def _vec2(name: str, x) -> np.ndarray:
+    """x as a finite, contiguous float64 (2,) array, what the kernels take (no copy
+    when it already is one), or a ValueError naming ``name``."""
+    if (type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (2,)
+            and x.flags.c_contiguous and math.isfinite(x[0] + x[1])):  # fmt: skip
+        return x
+    arr = as_array(name, x, (2,))
+    if arr.shape != (2,):
+        raise ValueError(f"{name} must have shape (2,) (one state), got shape {arr.shape}")
+    return np.ascontiguousarray(arr)
+
+
+def _vec5(name: str, x) -> np.ndarray:
+    """x as a finite, contiguous float64 (5,) array, or a ValueError naming ``name``."""
+    arr = as_array(name, x, (5,))
+    if arr.shape != (5,):
+        raise ValueError(f"{name} must have shape (5,), got shape {arr.shape}")
+    return np.ascontiguousarray(arr)
+
+
+def _period(dt) -> float:
+    """The control period as a float (s), > 0; one float type keeps one compiled kernel."""
+    if isinstance(dt, bool) or not isinstance(dt, (int, float, np.integer, np.floating)):
+        raise ValueError(f"dt must be a number of seconds, got {dt!r}")
+    dt = float(dt)
+    if not (dt > 0.0 and math.isfinite(dt)):
+        raise ValueError(f"dt must be a positive, finite number of seconds, got {dt}")
+    return dt
 
 
 def _gain(name: str, value, k: int) -> np.ndarray:
@@ -114,13 +145,27 @@ class _LoopStep:
     from float64 arrays) and ``_control_kernel(...)`` (its compiled period).
     """
 
+    # What the cached kernel constants were built from (identity, not equality:
+    # rebinding a field rebuilds them); class-level defaults until first use.
+    _geometry_of = _UNSET = object()
+    _bounds_of = (_UNSET, _UNSET)
+
+    def _geometry(self) -> tuple[float, float]:
+        """(elbow sign, gravity angle in rad) of ``params``, rebuilt when it is rebound."""
+        if self._geometry_of is not self.params:
+            p = self.params
+            self._geometry_of = p
+            self._geometry_cache = (float(p.elbow_sign), float(p.gravity_angle))
+        return self._geometry_cache
+
     def _update(self, dt: float, Y_r: np.ndarray, s, sample: PredictionSample | None) -> None:
-        """``update`` given Y_r = ``_regressor(q, v, v_r, a_r)`` (a loop computes it once)."""
+        """``update`` given the regressor Y_r of the reference signals and a checked s."""
+        dt = _period(dt)
         if sample is None:
             self._step(dt, Y_r, s, False, _NO_SAMPLE, _NO_SAMPLE, _NO_SAMPLE, _NO_SAMPLE)
         else:
-            self._step(dt, Y_r, s, True, _f64(sample.q), _f64(sample.v), _f64(sample.a),
-                       _f64(sample.tau))  # fmt: skip
+            self._step(dt, Y_r, s, True, _vec2("sample.q", sample.q), _vec2("sample.v", sample.v),
+                       _vec2("sample.a", sample.a), _vec2("sample.tau", sample.tau))  # fmt: skip
 
     def _control_step(self, ctrl, dt: float, q, v, des, measured: bool, s_q, s_v, s_a,
                       s_tau) -> np.ndarray:  # fmt: skip
@@ -128,15 +173,18 @@ class _LoopStep:
 
         eq. (9)-(11) with the current estimates (``ctrl``'s Lambda, K,
         switching), then this law's update on the prediction sample
-        (s_q, s_v, s_a, s_tau, used only if ``measured``); the same kernels as
-        ``ctrl.sliding``, ``_regressor``, ``ctrl.torque`` and ``_step`` called
-        one by one. All inputs are float64: q, v (2,) measured state, des
-        (3, 2) desired q_d, q_d', q_d''. Returns (2, 2): the commanded torque
-        (N m) and s (rad/s); ``estimate`` is replaced by the updated one.
+        (s_q, s_v, s_a, s_tau, used only if ``measured``): control's
+        ``sliding_rows`` and ``torque_one`` and this law's regressor and update
+        kernels, composed (tested against ``ctrl.sliding``, ``feedforward``,
+        ``ctrl.torque`` and ``update`` called one by one). All inputs are
+        float64, unchecked: q, v (2,) measured state, des (3, 2) desired q_d,
+        q_d', q_d''. Returns (2, 2): the commanded torque (N m) and s (rad/s);
+        ``estimate`` is replaced by the updated one.
         """
         lam, K, phi, mode = ctrl._kernel_args
         out = np.empty((2, 2))
-        self._control_kernel(out, q, v, des, lam, K, phi, mode, dt, measured, s_q, s_v, s_a, s_tau)
+        self._control_kernel(out, q, v, des, lam, K, phi, mode, float(dt), measured, s_q, s_v,
+                             s_a, s_tau)  # fmt: skip
         return out
 
 
@@ -169,13 +217,9 @@ class PaperAdaptation(_LoopStep):
         """H^ q_r'' + C^ q_r' + G^ = S(q_r', q_r'') P^ (N m), eq. (11)."""
         return paper_row(v_r, a_r) @ self.estimate
 
-    def _regressor(self, q, v, v_r, a_r) -> np.ndarray:
-        """Y_r = S(q_r', q_r'') (2, 10): shared by ``feedforward`` and ``update``."""
-        return paper_kernel(v_r, a_r)
-
     def update(self, dt: float, q, v, v_r, a_r, s, sample: PredictionSample | None) -> None:
         """P^ += dt (-Gamma^-1 Y_r^T s - 2 Xi S^T (S P^ - tau)), eq. (18)."""
-        self._update(dt, paper_row(v_r, a_r), _f64(s), sample)
+        self._update(dt, paper_row(v_r, a_r), _vec2("s", s), sample)
 
     def _step(self, dt: float, Y_r, s, measured: bool, q, v, a, tau) -> None:
         """``_update`` with the sample's (2,) float64 fields (``measured`` False: none)."""
@@ -236,37 +280,40 @@ class BaseAdaptation(_LoopStep):
             raise ValueError(f"forgetting must be in (0, 1], got {self.forgetting}")
         self.lower = None if self.lower is None else as_array("lower", self.lower, (5,)).copy()
         self.upper = None if self.upper is None else as_array("upper", self.upper, (5,)).copy()
-        if self.lower is not None and self.upper is not None and np.any(self.lower > self.upper):
-            raise ValueError(f"parameter bounds: lower {self.lower} exceeds upper {self.upper}")
         self.gain = np.diag(self.gamma)
         self._trace0 = float(np.sum(self.gamma))
-        # The projection box as arrays for the kernel; an open side is +-inf.
-        self._lo = np.full(5, -math.inf) if self.lower is None else self.lower
-        self._hi = np.full(5, math.inf) if self.upper is None else self.upper
-        self._sign = float(self.params.elbow_sign)
-        self._gravity_angle = float(self.params.gravity_angle)
-        self.estimate = _project(self.estimate, self._lo, self._hi)
+        self.estimate = _project(self.estimate, *self._bounds())
+
+    def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The projection box as (5,) arrays for the kernels (an open side is +-inf),
+        rebuilt and checked whenever ``lower`` or ``upper`` was rebound."""
+        if self._bounds_of[0] is not self.lower or self._bounds_of[1] is not self.upper:
+            lo = np.full(5, -math.inf) if self.lower is None else _vec5("lower", self.lower)
+            hi = np.full(5, math.inf) if self.upper is None else _vec5("upper", self.upper)
+            if np.any(lo > hi):
+                raise ValueError(f"parameter bounds: lower {lo} exceeds upper {hi}")
+            self._bounds_of, self._bounds_cache = (self.lower, self.upper), (lo, hi)
+        return self._bounds_cache
+
+    def _law_constants(self) -> tuple:
+        """(xi, rls, forgetting, trace0, lo, hi, elbow sign, gravity angle), as the
+        kernels take them: read at each call, so that a knob set after
+        construction takes effect (and one float / bool type keeps one kernel)."""
+        return (float(self.xi), bool(self.rls), float(self.forgetting), self._trace0,
+                *self._bounds(), *self._geometry())  # fmt: skip
 
     def feedforward(self, q, v, v_r, a_r) -> np.ndarray:
         """Y_r(q, q', q_r', q_r'') theta^ (N m)."""
         return slotine_li_row(self.params, q, v, v_r, a_r) @ self.estimate
 
-    def _regressor(self, q, v, v_r, a_r) -> np.ndarray:
-        """Y_r(q, q', q_r', q_r'') (2, 5): shared by ``feedforward`` and ``update``.
-
-        (2,) float64 arrays only (the loop's path; ``feedforward`` accepts any).
-        """
-        return slotine_li_kernel(self._sign, self._gravity_angle, q, v, v_r, a_r)
-
     def update(self, dt: float, q, v, v_r, a_r, s, sample: PredictionSample | None) -> None:
         """One control period of the composite law (module docstring)."""
-        self._update(dt, slotine_li_row(self.params, q, v, v_r, a_r), _f64(s), sample)
+        self._update(dt, slotine_li_row(self.params, q, v, v_r, a_r), _vec2("s", s), sample)
 
     def _step(self, dt: float, Y_r, s, measured: bool, q, v, a, tau) -> None:
         """``_update`` with the sample's (2,) float64 fields (``measured`` False: none)."""
         self.estimate, self.gain = base_update(
-            self.estimate, self.gain, Y_r, s, dt, measured, q, v, a, tau, self.xi, self.rls,
-            self.forgetting, self._trace0, self._lo, self._hi, self._sign, self._gravity_angle,
+            self.estimate, self.gain, Y_r, s, dt, measured, q, v, a, tau, *self._law_constants()
         )
 
     def _control_kernel(self, out, q, v, des, lam, K, phi, mode: int, dt: float, measured: bool,
@@ -274,8 +321,7 @@ class BaseAdaptation(_LoopStep):
         """The compiled period of ``_LoopStep._control_step`` for this law."""
         self.estimate, self.gain = base_control_step(
             q, v, des, lam, K, phi, mode, self.estimate, self.gain, dt, measured, s_q, s_v, s_a,
-            s_tau, self.xi, self.rls, self.forgetting, self._trace0, self._lo, self._hi,
-            self._sign, self._gravity_angle, out,
+            s_tau, *self._law_constants(), out,
         )
 
     def true_values(self, p: ArmParams, q, v) -> np.ndarray:
@@ -294,16 +340,10 @@ class NoAdaptation(_LoopStep):
 
     def __post_init__(self) -> None:
         self.estimate = as_array("initial estimate (no adaptation)", self.estimate, (5,)).copy()
-        self._sign = float(self.params.elbow_sign)
-        self._gravity_angle = float(self.params.gravity_angle)
 
     def feedforward(self, q, v, v_r, a_r) -> np.ndarray:
         """Y_r(q, q', q_r', q_r'') theta^ (N m)."""
         return slotine_li_row(self.params, q, v, v_r, a_r) @ self.estimate
-
-    def _regressor(self, q, v, v_r, a_r) -> np.ndarray:
-        """Y_r(q, q', q_r', q_r'') (2, 5), (2,) float64 arrays only (the loop's path)."""
-        return slotine_li_kernel(self._sign, self._gravity_angle, q, v, v_r, a_r)
 
     def update(self, dt: float, q, v, v_r, a_r, s, sample: PredictionSample | None) -> None:
         """Nothing: the estimates stay fixed."""
@@ -314,8 +354,7 @@ class NoAdaptation(_LoopStep):
     def _control_kernel(self, out, q, v, des, lam, K, phi, mode: int, dt: float, measured: bool,
                         s_q, s_v, s_a, s_tau) -> None:  # fmt: skip
         """The compiled period of ``_LoopStep._control_step`` for this law."""
-        fixed_control_step(q, v, des, lam, K, phi, mode, self.estimate, self._sign,
-                           self._gravity_angle, out)  # fmt: skip
+        fixed_control_step(q, v, des, lam, K, phi, mode, self.estimate, *self._geometry(), out)
 
     def true_values(self, p: ArmParams, q, v) -> np.ndarray:
         """The constant base parameters theta (5,) of the true arm ``p``."""

@@ -198,7 +198,9 @@ def in_zonotope(R, tau, upper, tol: float = 0.0) -> bool:
         raise ValueError(f"R must have shape (m, 2), got shape {R.shape}")
     tau = _vector("tau", tau, 2)
     u = _vector("upper", upper, R.shape[0])
-    return bool(_zonotope_excess(R, u, float(tau[0]), float(tau[1])) <= tol)
+    excess = _zonotope_excess(np.ascontiguousarray(R), np.ascontiguousarray(u), float(tau[0]),
+                              float(tau[1]))  # fmt: skip
+    return bool(excess <= tol)
 
 
 # --------------------------------------------------------------------------- Newton
@@ -539,6 +541,10 @@ def _valid_arrays(R, tau, weights, upper) -> bool:
     if m == 0 or R.shape[1] != 2 or tau.shape != (2,) or weights.shape != (m,) \
             or upper.shape != (m,):
         return False
+    # C-contiguous only: each other memory layout would compile the kernels again.
+    if not (R.flags.c_contiguous and tau.flags.c_contiguous and weights.flags.c_contiguous
+            and upper.flags.c_contiguous):
+        return False
     return _valid_values(R, tau, weights, upper)
 
 
@@ -568,4 +574,5 @@ def _checked(R, tau, weights, upper):
     bad = np.flatnonzero(u < 0.0)
     if bad.size:
         raise ValueError(f"upper[{bad[0]}] is {u[bad[0]]} N; upper bounds must be >= 0")
-    return R, tau, w, u
+    contiguous = np.ascontiguousarray
+    return contiguous(R), contiguous(tau), contiguous(w), contiguous(u)

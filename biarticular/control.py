@@ -171,21 +171,6 @@ class SlidingModeController:
             a_r=a_d - self.Lambda * v_err,
         )
 
-    def _sliding_one(self, q, v, q_d, v_d, a_d) -> SlidingVariables:
-        """``sliding`` for one state through the compiled ``sliding_rows`` kernel.
-
-        Inputs are finite (2,) float64 arrays; the operations and their order
-        are those of ``sliding``, so the result is bit-identical (tests compare
-        them). A loop calls ``sliding_rows`` itself and skips this wrapper.
-        """
-        rows = sliding_rows(q, v, q_d, v_d, a_d, self.Lambda)
-        return SlidingVariables(q_err=rows[0], v_err=rows[1], s=rows[2], v_r=rows[3], a_r=rows[4])
-
-    def _torque_one(self, feedforward, s) -> np.ndarray:
-        """``torque`` for one (2,) state through the compiled ``torque_one`` kernel."""
-        _, K, phi, mode = self._kernel_args
-        return torque_one(feedforward, s, K, phi, mode)
-
     def switching_term(self, s) -> np.ndarray:
         """K w(s) (N m), shape of s; the torque is feed-forward minus this."""
         if self.switching == "sgn":

@@ -182,11 +182,14 @@ def _names(names, n: int) -> tuple[str, ...]:
 
 
 def _check_problem(R, tau, n: int, source: str) -> tuple[np.ndarray, np.ndarray]:
-    """Checked float copies of R (n, 2) and tau (2,); ``source`` names what set n."""
-    # Fast path for the common case (float arrays of the right shape, finite): this
-    # runs every control step, so skip the generic checks when nothing is wrong.
+    """R (n, 2) and tau (2,) as checked, C-contiguous float arrays (the input itself
+    when it already is one); ``source`` names what set n."""
+    # Fast path for the common case (float arrays of the right shape, finite): skip
+    # the generic checks when nothing is wrong. C-contiguous only: the compiled
+    # kernels would compile again for each other memory layout.
     if (type(R) is np.ndarray and type(tau) is np.ndarray and R.dtype == np.float64
             and tau.dtype == np.float64 and R.shape == (n, 2) and tau.shape == (2,)
+            and R.flags.c_contiguous and tau.flags.c_contiguous
             and np.isfinite(R).all() and np.isfinite(tau).all()):
         return R, tau
     R = as_array("R", R)
@@ -203,7 +206,7 @@ def _check_problem(R, tau, n: int, source: str) -> tuple[np.ndarray, np.ndarray]
     tau = as_array("tau", tau, (2,))
     if tau.ndim != 1:
         raise ValueError(f"tau must have shape (2,) (one torque per solve), got shape {tau.shape}")
-    return R, tau
+    return np.ascontiguousarray(R), np.ascontiguousarray(tau)
 
 
 def _rank(R: np.ndarray, rank_tol: float) -> int:

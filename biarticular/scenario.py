@@ -83,7 +83,7 @@ class Scenario:
             joint-torque actuators, no muscles).
         qp_solver: solver of the QP distributor: ``"newton"`` (default: the
             exact, compiled dual Newton solver of ``biarticular.box_qp``, a few
-            us a step), ``"osqp"`` (the reused OSQP problem, ~40 us a step,
+            us a step), ``"osqp"`` (the reused OSQP problem, ~60 us a step,
             ``QPDistributor``'s own default) or a qpsolvers backend name. The
             problem is the same; docs/control.md says why the loop defaults
             to the exact solver.

@@ -91,7 +91,8 @@ class BendStretch:
         return self(t).a
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(q_d, q_d', q_d'') at one scalar time, with plain math (the control loop's path)."""
+        """(q_d, q_d', q_d'') at one scalar time, with plain math (the reference of the
+        loop's compiled ``_rows``)."""
         wt = self.w * float(t)
         c, s = math.cos(wt), math.sin(wt)
         half = 0.5 * self.amplitude

@@ -210,3 +210,96 @@ def test_projection_keeps_estimates_in_the_box(arm):
     assert np.all(law.estimate <= 2 * theta + 1e-15)
     with pytest.raises(ValueError, match=r"initial estimate \(base law\) must have shape"):
         BaseAdaptation(arm.params, np.ones(3))
+
+
+# --------------------------------------------------- single-state entry points
+@pytest.mark.parametrize(
+    ("call", "match"),
+    [
+        (lambda p: slotine_li_row(p, np.array([0.3]), [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]),
+         r"q must have shape \(\.\.\., 2\)"),
+        (lambda p: slotine_li_row(p, [0.0, 0.0], np.zeros((1, 2)), [0, 0], [0, 0]),
+         r"v must have shape \(2,\)"),
+        (lambda p: slotine_li_row(p, [0.0, 0.0], [0, 0], [0, np.nan], [0, 0]),
+         "v_r has a non-finite entry"),
+        (lambda p: paper_row([1.0], [3.0]), r"v must have shape \(\.\.\., 2\)"),
+        (lambda p: paper_row([], []), "v must have shape"),
+        (lambda p: paper_row([1.0, 2.0], "a"), "a must be a numeric array"),
+    ],
+)
+def test_single_state_rows_name_bad_input(arm, call, match):
+    """The compiled kernels index x[1] unchecked: the public rows check first."""
+    with pytest.raises(ValueError, match=match):
+        call(arm.params)
+
+
+def test_single_state_rows_accept_lists_ints_and_float32(arm, rng):
+    p = arm.params
+    q, v, vr, ar = rng.normal(size=(4, 2))
+    want = slotine_li_row(p, q, v, vr, ar)
+    np.testing.assert_array_equal(
+        slotine_li_row(p, q.tolist(), v.astype(np.float64)[::1], list(vr), tuple(ar)), want
+    )
+    np.testing.assert_array_equal(slotine_li_row(p, [0, 1], [1, 0], [0, 0], [2, 1]),
+                                  slotine_li_row(p, [0.0, 1.0], [1.0, 0.0], [0.0, 0.0],
+                                                 [2.0, 1.0]))  # fmt: skip
+    strided = np.stack([q, v], axis=-1)[:, 0]  # a non-contiguous view of q
+    np.testing.assert_array_equal(slotine_li_row(p, strided, v, vr, ar), want)
+    np.testing.assert_allclose(paper_row(v.astype(np.float32), ar), paper_row(v, ar), atol=1e-7)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"s": [0.1]}, r"s must have shape \(\.\.\., 2\)"),
+        ({"s": [0.1, 0.2, 0.3]}, r"s must have shape \(\.\.\., 2\)"),
+        ({"tau": np.ones(3)}, r"sample.tau must have shape"),
+        ({"tau": np.ones(1)}, r"sample.tau must have shape"),
+        ({"dt": 0.0}, "dt must be a positive"),
+        ({"dt": "1e-3"}, "dt must be a number"),
+    ],
+)
+def test_law_update_names_bad_input(arm, kwargs, match):
+    """A wrong-length vector must raise, not be read past its end by a kernel."""
+    theta = dynamics.base_parameters(arm.params)
+    law = BaseAdaptation(arm.params, theta, gamma=np.full(5, 1.0), xi=1.0, rls=True)
+    args = {"dt": 1e-3, "s": [0.1, -0.2], "tau": np.array([1.0, 2.0])} | kwargs
+    sample = PredictionSample(np.zeros(2), np.zeros(2), np.ones(2), args["tau"])
+    before = law.estimate.copy()
+    with pytest.raises(ValueError, match=match):
+        law.update(args["dt"], [0.1, 0.2], [0.0, 0.0], [0.0, 0.0], [1.0, 1.0], args["s"], sample)
+    np.testing.assert_array_equal(law.estimate, before)  # nothing half-applied
+
+
+def test_rebinding_bounds_and_params_takes_effect(arm, rng):
+    """The kernels' constants follow the public fields when they are rebound."""
+    theta = dynamics.base_parameters(arm.params)
+    law = BaseAdaptation(arm.params, theta, gamma=np.full(5, 1.0), xi=0.0)
+    law.upper = 0.5 * theta
+    law.update(1e-3, [0.1, 0.2], [0.0, 0.0], [0.0, 0.0], [1.0, 1.0], [0.0, 0.0], None)
+    np.testing.assert_array_equal(law.estimate, 0.5 * theta)  # projected onto the new box
+    law.lower = np.full(5, 1e3)
+    with pytest.raises(ValueError, match=r"lower .* exceeds upper"):
+        law.update(1e-3, [0.1, 0.2], [0.0, 0.0], [0.0, 0.0], [1.0, 1.0], [0.0, 0.0], None)
+    # a horizontal arm (gravity_angle = pi/2) set after construction changes Y_r's gravity columns
+    p2 = replace(arm.params, gravity_angle=0.5 * math.pi)
+    fixed = BaseAdaptation(arm.params, theta, xi=0.0)
+    fixed.params = p2
+    q, v, vr, ar = rng.normal(size=(4, 2))
+    s = rng.normal(size=2)
+    est = fixed.estimate.copy()
+    fixed.update(1e-3, q, v, vr, ar, s, None)
+    Y_r = dynamics.slotine_li_regressor(p2, q, v, vr, ar)
+    np.testing.assert_allclose(fixed.estimate, est - 1e-3 * fixed.gamma * (Y_r.T @ s), rtol=1e-14)
+
+
+def test_period_of_any_float_type_gives_the_same_update(arm, rng):
+    theta = dynamics.base_parameters(arm.params)
+    results = []
+    for dt in (1e-3, np.float64(1e-3), np.float32(1e-3).item()):
+        law = BaseAdaptation(arm.params, 0.8 * theta, gamma=np.full(5, 10.0), xi=100.0, rls=1)
+        sample = PredictionSample(np.array([0.2, 0.4]), np.ones(2), np.ones(2), np.ones(2))
+        law.update(dt, [0.1, 0.2], [0.3, 0.1], [0.0, 0.0], [1.0, 1.0], [0.1, -0.1], sample)
+        results.append(law.estimate)
+    np.testing.assert_array_equal(results[0], results[1])
+    np.testing.assert_allclose(results[2], results[0], rtol=1e-6)

@@ -15,9 +15,10 @@ Two kinds of checks:
   np.clip), the paper law's split update vs ``update``, the QP and pinv fast
   paths vs ``solve`` (infeasible torques and a disabled muscle included), the
   one-call control step vs the public calls one by one, the interpreted
-  kernels vs the compiled ones, and the cheap divergence test on NaN and huge
-  estimates. (The activation mask is checked per muscle in
-  tests/test_simulation_errors.py.)
+  kernels vs the compiled ones, the Hill model's undefined-activation mask vs
+  what ``hill.activation_from_force`` refuses, and the cheap divergence test
+  on NaN and huge estimates. (The activations of a run with undefined entries
+  are checked muscle by muscle in tests/test_simulation_errors.py.)
 
 Regenerate the references (only when a change of results is intended) with the
 old code on the path: ``PYTHONPATH=<old tree> python tests/test_simulation_speedups.py``.
@@ -143,21 +144,23 @@ def _states(rng, n):
 
 @pytest.mark.parametrize("switching", ["sgn", "sat", "linear"])
 def test_float_controller_is_bit_identical_to_the_public_one(switching, rng):
-    from biarticular.control import SlidingModeController
+    from biarticular.control import SlidingModeController, sliding_rows, torque_one
 
     ctrl = SlidingModeController(Lambda=[20.0, 15.0], K=[20.0, 12.0], switching=switching,
                                  phi=[0.01, 0.03])
     for q, v, q_d, v_d, a_d in _states(rng, 200):
         ref = ctrl.sliding(q, v, q_d, v_d, a_d)
-        fast = ctrl._sliding_one(q, v, q_d, v_d, a_d)
-        for name in ("q_err", "v_err", "s", "v_r", "a_r"):
-            np.testing.assert_array_equal(getattr(fast, name), getattr(ref, name), err_msg=name)
+        fast = sliding_rows(q, v, q_d, v_d, a_d, ctrl.Lambda)
+        for row, name in enumerate(("q_err", "v_err", "s", "v_r", "a_r")):
+            np.testing.assert_array_equal(fast[row], getattr(ref, name), err_msg=name)
         ff = rng.normal(size=2)
-        np.testing.assert_array_equal(ctrl._torque_one(ff, ref.s), ctrl.torque(ff, ref.s))
+        np.testing.assert_array_equal(torque_one(ff, ref.s, *ctrl._kernel_args[1:]),
+                                      ctrl.torque(ff, ref.s))  # fmt: skip
     # s exactly 0 (sgn's third value) and inside / outside the layer on each joint
     for s in ([0.0, -0.0], [0.005, -0.5], [-0.02, 0.02]):
         s = np.array(s)
-        np.testing.assert_array_equal(ctrl._torque_one(np.ones(2), s), ctrl.torque(np.ones(2), s))
+        np.testing.assert_array_equal(torque_one(np.ones(2), s, *ctrl._kernel_args[1:]),
+                                      ctrl.torque(np.ones(2), s))  # fmt: skip
 
 
 def test_desired_sample_is_bit_identical_to_the_trajectory(rng):
@@ -281,24 +284,6 @@ def test_base_law_update_matches_a_numpy_transcription(arm, rng, rls):
     assert clipped  # the projection was exercised
 
 
-def test_paper_law_split_update_is_the_public_update(arm, rng):
-    """``_regressor`` + ``_update`` (the loop's path) == ``update``, bit for bit."""
-    from biarticular import dynamics
-    from biarticular.adaptation import PaperAdaptation, PredictionSample
-
-    est = dynamics.matrix_entries(arm.params, np.zeros(2), np.zeros(2))
-    a, b = PaperAdaptation(arm.params, est), PaperAdaptation(arm.params, est)
-    for _ in range(100):
-        q, v, v_r, a_r, acc = rng.normal(size=(5, 2))
-        s, tau = rng.normal(size=2), rng.normal(size=2)
-        sample = PredictionSample(q, v, acc, tau)
-        np.testing.assert_array_equal(a._regressor(q, v, v_r, a_r),
-                                      dynamics.paper_regressor(v_r, a_r))
-        a.update(1e-3, q, v, v_r, a_r, s, sample)
-        b._update(1e-3, b._regressor(q, v, v_r, a_r), s, sample)
-        np.testing.assert_array_equal(a.estimate, b.estimate)
-
-
 def test_exact_qp_solver_closes_the_loop_like_osqp():
     """The loop's default QP solver (the compiled dual Newton) against OSQP, an
     independent solver of the same QP, over a run with noise, a payload and a
@@ -375,14 +360,25 @@ def test_interpreted_kernels_close_the_loop_like_the_compiled_ones(tmp_path):
 
     sc = Scenario(duration=0.25, noise=NOISE, seed=2, payload=[(0.05, 1.0)],
                   muscle_failures={"biarticular_flexor": 0.1}, forgetting=0.995)  # fmt: skip
+    import biarticular
+    from biarticular.adaptation import base_update
+
     path = tmp_path / "interpreted.npz"
     code = (
-        "import sys; from biarticular import Scenario, simulate; "
+        "import sys, biarticular; from biarticular import Scenario, simulate; "
+        "from biarticular.adaptation import base_update; "
+        "assert not hasattr(base_update, 'py_func'), 'NUMBA_DISABLE_JIT=1 did not take effect'; "
+        "print(biarticular.__file__); "
         f"simulate(Scenario.from_toml(sys.stdin.read()), progress=False).save({str(path)!r})"
     )
-    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
-    subprocess.run([sys.executable, "-c", code], input=sc.to_toml(), text=True, env=env,
-                   check=True, capture_output=True)  # fmt: skip
+    # the subprocess must import the very copy under test (not another installed one)
+    tree = str(Path(biarticular.__file__).resolve().parents[1])
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1",
+           "PYTHONPATH": os.pathsep.join([tree, os.environ.get("PYTHONPATH", "")])}  # fmt: skip
+    run = subprocess.run([sys.executable, "-c", code], input=sc.to_toml(), text=True, env=env,
+                         check=True, capture_output=True, timeout=300)  # fmt: skip
+    assert Path(run.stdout.split()[0]).resolve() == Path(biarticular.__file__).resolve()
+    assert hasattr(base_update, "py_func")  # and this process runs the compiled kernels
     interpreted, compiled = Result.load(path), simulate(sc, progress=False)
     for name in ("q", "v", "tau_cmd", "forces", "estimates"):
         got, want = getattr(interpreted, name), getattr(compiled, name)
