@@ -213,6 +213,17 @@ class PaperAdaptation(_LoopStep):
         self.gamma = _gain("gamma", self.gamma, 10)
         self.xi = _gain("xi", self.xi, 10)
 
+    _gains_of = (None, None)
+
+    def _gains(self) -> tuple[np.ndarray, np.ndarray]:
+        """(Gamma^-1, Xi) diagonals (10,) as the kernels take them, rebuilt and checked
+        whenever ``gamma`` or ``xi`` was rebound after construction."""
+        if self._gains_of[0] is not self.gamma or self._gains_of[1] is not self.xi:
+            self._gains_of = (self.gamma, self.xi)
+            self._gains_cache = (np.ascontiguousarray(_gain("gamma", self.gamma, 10)),
+                                 np.ascontiguousarray(_gain("xi", self.xi, 10)))  # fmt: skip
+        return self._gains_cache
+
     def feedforward(self, q, v, v_r, a_r) -> np.ndarray:
         """H^ q_r'' + C^ q_r' + G^ = S(q_r', q_r'') P^ (N m), eq. (11)."""
         return paper_row(v_r, a_r) @ self.estimate
@@ -223,14 +234,15 @@ class PaperAdaptation(_LoopStep):
 
     def _step(self, dt: float, Y_r, s, measured: bool, q, v, a, tau) -> None:
         """``_update`` with the sample's (2,) float64 fields (``measured`` False: none)."""
-        self.estimate = paper_update(self.estimate, self.gamma, self.xi, Y_r, s, dt, measured,
-                                     v, a, tau)  # fmt: skip
+        self.estimate = paper_update(self.estimate, *self._gains(), Y_r, s, dt, measured, v, a,
+                                     tau)  # fmt: skip
 
     def _control_kernel(self, out, q, v, des, lam, K, phi, mode: int, dt: float, measured: bool,
                         s_q, s_v, s_a, s_tau) -> None:  # fmt: skip
         """The compiled period of ``_LoopStep._control_step`` for this law."""
-        self.estimate = paper_control_step(q, v, des, lam, K, phi, mode, self.estimate, self.gamma,
-                                           self.xi, dt, measured, s_v, s_a, s_tau, out)  # fmt: skip
+        self.estimate = paper_control_step(q, v, des, lam, K, phi, mode, self.estimate,
+                                           *self._gains(), dt, measured, s_v, s_a, s_tau,
+                                           out)  # fmt: skip
 
     def true_values(self, p: ArmParams, q, v) -> np.ndarray:
         """The quantity P^ estimates at (q, q'): the paper's P (10,) for the true arm."""

@@ -303,3 +303,16 @@ def test_period_of_any_float_type_gives_the_same_update(arm, rng):
         results.append(law.estimate)
     np.testing.assert_array_equal(results[0], results[1])
     np.testing.assert_allclose(results[2], results[0], rtol=1e-6)
+
+
+def test_rebinding_the_paper_law_gains_takes_effect(arm):
+    est = dynamics.matrix_entries(arm.params, np.zeros(2), np.zeros(2))
+    rebound, built = PaperAdaptation(arm.params, est), PaperAdaptation(arm.params, est, gamma=0.5)
+    rebound.gamma = 0.5  # a scalar set after construction, as the constructor accepts
+    for law in (rebound, built):
+        law.update(1e-3, [0.0, 0.0], [0.0, 0.0], [1.0, 1.0], [1.0, 1.0], [0.1, 0.2], None)
+    np.testing.assert_array_equal(rebound.estimate, built.estimate)
+    rebound.xi = -1.0
+    sample = PredictionSample(np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2))
+    with pytest.raises(ValueError, match="xi must be non-negative"):
+        rebound.update(1e-3, [0.0, 0.0], [0.0, 0.0], [1.0, 1.0], [1.0, 1.0], [0.1, 0.2], sample)
