@@ -36,6 +36,20 @@ def as_array(name: str, value, trailing: tuple[int, ...] = ()) -> np.ndarray:
     return arr
 
 
+def as_vector(name: str, value, n: int | None = None) -> np.ndarray:
+    """Return ``value`` as a finite float vector of shape (n,) (any length if n is None).
+
+    Raises:
+        ValueError: naming the argument: not numeric, not finite, not 1-D or of
+            another length.
+    """
+    arr = as_array(name, value)
+    if arr.ndim != 1 or (n is not None and arr.shape[0] != n):
+        want = f"({n},)" if n is not None else "(n,)"
+        raise ValueError(f"{name} must have shape {want}, got shape {arr.shape}")
+    return arr
+
+
 def first_index(mask: np.ndarray) -> tuple[int, ...]:
     """Index (as a tuple of ints) of the first True entry of ``mask``, for messages
     that name the offending entry; the caller has checked that there is one."""

@@ -43,7 +43,7 @@ import numpy as np
 
 from . import dynamics
 from ._jit import kernel
-from ._validation import as_array
+from ._validation import as_array, as_vector
 from .control import sliding_rows, torque_one
 from .model import ArmParams
 
@@ -110,14 +110,6 @@ def _vec2(name: str, x) -> np.ndarray:
     arr = as_array(name, x, (2,))
     if arr.shape != (2,):
         raise ValueError(f"{name} must have shape (2,) (one state), got shape {arr.shape}")
-    return np.ascontiguousarray(arr)
-
-
-def _vec5(name: str, x) -> np.ndarray:
-    """x as a finite, contiguous float64 (5,) array, or a ValueError naming ``name``."""
-    arr = as_array(name, x, (5,))
-    if arr.shape != (5,):
-        raise ValueError(f"{name} must have shape (5,), got shape {arr.shape}")
     return np.ascontiguousarray(arr)
 
 
@@ -300,8 +292,11 @@ class BaseAdaptation(_LoopStep):
         """The projection box as (5,) arrays for the kernels (an open side is +-inf),
         rebuilt and checked whenever ``lower`` or ``upper`` was rebound."""
         if self._bounds_of[0] is not self.lower or self._bounds_of[1] is not self.upper:
-            lo = np.full(5, -math.inf) if self.lower is None else _vec5("lower", self.lower)
-            hi = np.full(5, math.inf) if self.upper is None else _vec5("upper", self.upper)
+            lo, hi = np.full(5, -math.inf), np.full(5, math.inf)  # an open side
+            if self.lower is not None:
+                lo = np.ascontiguousarray(as_vector("lower", self.lower, 5))
+            if self.upper is not None:
+                hi = np.ascontiguousarray(as_vector("upper", self.upper, 5))
             if np.any(lo > hi):
                 raise ValueError(f"parameter bounds: lower {lo} exceeds upper {hi}")
             self._bounds_of, self._bounds_cache = (self.lower, self.upper), (lo, hi)

@@ -79,7 +79,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._jit import kernel
-from ._validation import as_array
+from ._validation import as_array, as_vector
 from .zonotope import zonotope_excess as _zonotope_excess
 
 __all__ = ["BoxQPResult", "in_zonotope", "kkt_terms", "solve_box_qp"]
@@ -196,8 +196,8 @@ def in_zonotope(R, tau, upper, tol: float = 0.0) -> bool:
     R = as_array("R", R, (2,))
     if R.ndim != 2:
         raise ValueError(f"R must have shape (m, 2), got shape {R.shape}")
-    tau = _vector("tau", tau, 2)
-    u = _vector("upper", upper, R.shape[0])
+    tau = as_vector("tau", tau, 2)
+    u = as_vector("upper", upper, R.shape[0])
     excess = _zonotope_excess(np.ascontiguousarray(R), np.ascontiguousarray(u), float(tau[0]),
                               float(tau[1]))  # fmt: skip
     return bool(excess <= tol)
@@ -461,13 +461,6 @@ def _exact_step(R, c, u, l0: float, l1: float, d0: float, d1: float, t0: float,
 # --------------------------------------------------------------------------- public
 
 
-def _vector(name: str, value, n: int) -> np.ndarray:
-    arr = as_array(name, value)
-    if arr.shape != (n,):
-        raise ValueError(f"{name} must have shape ({n},), got shape {arr.shape}")
-    return arr
-
-
 def solve_box_qp(R, tau, weights, upper, *, lam0=None, tol: float = DEFAULT_TOL,
                  max_iter: int = DEFAULT_MAX_ITER) -> BoxQPResult:
     """Solve ``min sum_i w_i F_i^2  s.t.  R^T F = tau, 0 <= F <= u`` exactly.
@@ -507,7 +500,7 @@ def solve_box_qp(R, tau, weights, upper, *, lam0=None, tol: float = DEFAULT_TOL,
           and math.isfinite(lam0[0] + lam0[1])):
         warm, (l0, l1) = True, lam0.tolist()
     else:
-        lam = _vector("lam0", lam0, 2)
+        lam = as_vector("lam0", lam0, 2)
         warm, l0, l1 = True, float(lam[0]), float(lam[1])
     if not (isinstance(tol, (int, float)) and tol > 0.0 and math.isfinite(tol)):
         raise ValueError(f"tol must be a positive number, got {tol!r}")
@@ -565,9 +558,9 @@ def _checked(R, tau, weights, upper):
     if R.ndim != 2 or R.shape[0] == 0:
         raise ValueError(f"R must have shape (m, 2) with m >= 1, got shape {R.shape}")
     m = R.shape[0]
-    tau = _vector("tau", tau, 2)
-    w = _vector("weights", weights, m)
-    u = _vector("upper", upper, m)
+    tau = as_vector("tau", tau, 2)
+    w = as_vector("weights", weights, m)
+    u = as_vector("upper", upper, m)
     bad = np.flatnonzero(w <= 0.0)
     if bad.size:
         raise ValueError(f"weights[{bad[0]}] is {w[bad[0]]}; weights must be > 0")

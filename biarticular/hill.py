@@ -52,7 +52,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validation import as_array, first_index
+from ._validation import as_array, as_vector, first_index
 
 __all__ = [
     "ACTIVE_FORCE_LENGTH_PARAMS",
@@ -239,20 +239,20 @@ class _Params:
             if not hasattr(muscles, attr):
                 raise ValueError(f"muscles has no attribute {attr!r} (needs f_max, "
                                  "optimal_fiber_length, tendon_slack_length)")
-        f_max = _vector("muscles.f_max", muscles.f_max)
+        f_max = as_vector("muscles.f_max", muscles.f_max)
         n = f_max.shape[0]
         names = getattr(muscles, "names", None)
         names = tuple(str(s) for s in names) if names is not None else tuple(
             f"muscle {i}" for i in range(n))
         if len(names) != n:
             raise ValueError(f"muscles.names has {len(names)} entries for {n} muscles")
-        l_opt = _vector("muscles.optimal_fiber_length", muscles.optimal_fiber_length, n)
-        l_slack = _vector("muscles.tendon_slack_length", muscles.tendon_slack_length, n)
+        l_opt = as_vector("muscles.optimal_fiber_length", muscles.optimal_fiber_length, n)
+        l_slack = as_vector("muscles.tendon_slack_length", muscles.tendon_slack_length, n)
         v_max = getattr(muscles, "max_contraction_velocity", None)
         v_max = (DEFAULT_MAX_CONTRACTION_VELOCITY * l_opt if v_max is None
-                 else _vector("muscles.max_contraction_velocity", v_max, n))
+                 else as_vector("muscles.max_contraction_velocity", v_max, n))
         alpha0 = getattr(muscles, "pennation_angle", None)
-        alpha0 = np.zeros(n) if alpha0 is None else _vector("muscles.pennation_angle", alpha0, n)
+        alpha0 = np.zeros(n) if alpha0 is None else as_vector("muscles.pennation_angle", alpha0, n)
         _positive("muscles.f_max", f_max, names, allow_zero=True)
         _positive("muscles.optimal_fiber_length", l_opt, names)
         _positive("muscles.tendon_slack_length", l_slack, names, allow_zero=True)
@@ -263,14 +263,6 @@ class _Params:
             raise ValueError(f"muscles.pennation_angle of {names[i]} is {alpha0[i]} rad; "
                              "it must be in [0, pi/2)")
         return _Params(f_max, l_opt, l_slack, v_max, alpha0, names)
-
-
-def _vector(name: str, value, n: int | None = None) -> np.ndarray:
-    arr = as_array(name, value)
-    if arr.ndim != 1 or (n is not None and arr.shape[0] != n):
-        want = f"({n},)" if n is not None else "(n,)"
-        raise ValueError(f"{name} must have shape {want}, got shape {arr.shape}")
-    return arr
 
 
 def _positive(name: str, arr: np.ndarray, names, *, allow_zero: bool = False) -> None:

@@ -53,7 +53,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from ._validation import as_array
+from ._validation import as_array, as_vector
 from .errors import ModelError
 
 # meshcat 0.3.2 imports zmq.eventloop.ioloop, deprecated since pyzmq 17: the
@@ -462,9 +462,7 @@ def show_arm(
     Raises:
         ViewerError: the server cannot be started or does not answer.
     """
-    q = np.zeros(2) if q is None else as_array("q", q, (2,))
-    if q.shape != (2,):
-        raise ValueError(f"q must have shape (2,), got {q.shape}")
+    q = np.zeros(2) if q is None else as_vector("q", q, 2)
     server = None
     if url is None:
         server = MeshcatServer(port, timeout=max(timeout, 30.0))
@@ -498,9 +496,7 @@ def show_arm(
 
 def display(viewer: ArmViewer, q) -> None:
     """Place the arm's visuals at posture q (2,) rad (Pinocchio forward kinematics)."""
-    q = as_array("q", q, (2,))
-    if q.shape != (2,):
-        raise ValueError(f"q must have shape (2,), got {q.shape}")
+    q = as_vector("q", q, 2)
     viewer.pin_viz.display(q)
     viewer.q = q.copy()
 
@@ -683,9 +679,7 @@ def show_muscles(viewer: ArmViewer, muscles, q, forces=None, *, activations=None
     Returns:
         (6,) the levels in [0, 1] drawn (before clipping).
     """
-    q = as_array("q", q, (2,))
-    if q.shape != (2,):
-        raise ValueError(f"q must have shape (2,), got {q.shape}")
+    q = as_vector("q", q, 2)
     level, _ = _levels(muscles, forces, activations, None)
     if level.shape != (6,):
         raise ValueError(f"forces/activations must have shape (6,), got {level.shape}")
