@@ -39,9 +39,10 @@ from ._jit import kernel
 from ._validation import as_array
 from .box_qp import DEFAULT_MAX_ITER as NEWTON_MAX_ITER
 from .box_qp import DEFAULT_TOL as NEWTON_TOL
-from .box_qp import STATUSES, _newton, _zonotope_excess, solve_box_qp
+from .box_qp import STATUSES, _newton, solve_box_qp
 from .errors import ConstraintViolation, InfeasibleTorque
 from .muscles import MUSCLE_NAMES  # the one definition; re-exported here for convenience
+from .zonotope import zonotope_excess
 
 __all__ = [
     "JOINT_NAMES",
@@ -610,10 +611,10 @@ class QPDistributor:
         if not ok:
             # The solver reported infeasible, stalled, or returned an inexact point.
             # Reachability is decided by the closed-form support-function test of
-            # the zonotope {R^T F : 0 <= F <= F_max} (box_qp), not by an iterative
+            # the zonotope {R^T F : 0 <= F <= F_max} (biarticular.zonotope), not by an iterative
             # solve: an unconverged least-violation solve once declared reachable
             # boundary torques infeasible.
-            excess = _zonotope_excess(R, upper, float(tau[0]), float(tau[1]))
+            excess = zonotope_excess(R, upper, float(tau[0]), float(tau[1]))
             if excess > scale:
                 lv_forces, shortfall = self._least_violation(R, tau)
                 return self._infeasible(R, tau, lv_forces, shortfall, lower, upper, t0)
