@@ -482,7 +482,7 @@ def stages(baseline, repeats: int) -> list[list[str]]:
 
     def rk4_fast():
         for q, v, tau in zip(r.q, r.v, r.tau, strict=True):
-            sim._rk4_held(r.model, r.data, q, v, r.dt, tau)
+            sim.rk4_step(r.model, r.data, q, v, r.dt, tau)
 
     add("plant RK4 (1 substep)", rk4_fast, rk4_public(r), rk4_public(o) if o else None)
 

@@ -48,6 +48,7 @@ from .adaptation import (
 from .control import SlidingModeController, default_phi
 from .distribution import _RankDeficient
 from .errors import InfeasibleTorque, ModelError, SimulationDiverged
+from .plant import params_with_payload, plant_with_payload, point_mass_inertia, rk4_step
 from .scenario import Scenario
 from .trajectory import BendStretch
 
@@ -57,104 +58,6 @@ MAX_SPEED = 100.0
 MAX_ANGLE = 4.0 * math.pi
 #: ... or an estimate exceeds this in absolute value.
 MAX_ESTIMATE = 1e6
-
-
-# --------------------------------------------------------------------- plant
-def point_mass_inertia(mass: float, position) -> pin.Inertia:
-    """Pinocchio inertia of a point mass (kg) at ``position`` (3,) in a joint frame (m)."""
-    return pin.Inertia(float(mass), np.asarray(position, dtype=float), np.zeros((3, 3)))
-
-
-def plant_with_payload(arm, mass: float) -> pin.Model:
-    """A copy of ``arm.model`` with a point mass ``mass`` (kg) at the hand.
-
-    The mass is added to the forearm's inertia (joint 2) at the hand frame's
-    placement; the original model is untouched.
-    """
-    model = pin.Model(arm.model)
-    if mass <= 0.0:
-        return model
-    if arm.hand_frame is None:
-        raise ModelError(f"{arm.urdf_path}: a payload needs a hand frame on the forearm")
-    frame = model.frames[model.getFrameId(arm.hand_frame)]
-    if frame.parentJoint != 2:
-        raise ModelError(f"{arm.urdf_path}: frame {arm.hand_frame!r} is not on the forearm")
-    model.inertias[2] = model.inertias[2] + point_mass_inertia(mass, frame.placement.translation)
-    return model
-
-
-def params_with_payload(p, mass: float, d2: float):
-    """The ``ArmParams`` of the arm carrying a point mass at the hand (closed form).
-
-    m2' = m2 + m, c2' = (m2 c2 + m d2) / m2', I2' = I2 + m2 (c2' - c2)^2
-    + m (d2 - c2')^2 (parallel-axis theorem about the new centre of mass).
-    """
-    from dataclasses import replace
-
-    if mass <= 0.0:
-        return p
-    m2 = p.m2 + mass
-    c2 = (p.m2 * p.c2 + mass * d2) / m2
-    I2 = p.I2 + p.m2 * (c2 - p.c2) ** 2 + mass * (d2 - c2) ** 2
-    return replace(p, m2=m2, c2=c2, I2=I2)
-
-
-def rk4_step(
-    model: pin.Model, data: pin.Data, q, v, h: float, torque
-) -> tuple[np.ndarray, np.ndarray]:
-    """One classical RK4 step of q'' = ABA(q, q', tau(q)) over h (s).
-
-    Args:
-        model, data: the plant.
-        q, v: (2,) state (rad, rad/s).
-        h: step (s).
-        torque: callable q -> (2,) joint torque (N m), evaluated at each stage.
-
-    Returns:
-        (q, v) after the step.
-    """
-    a1 = pin.aba(model, data, q, v, torque(q))
-    q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
-    a2 = pin.aba(model, data, q2, v2, torque(q2))
-    q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
-    a3 = pin.aba(model, data, q3, v3, torque(q3))
-    q4, v4 = q + h * v3, v + h * a3
-    a4 = pin.aba(model, data, q4, v4, torque(q4))
-    q_next = q + (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
-    v_next = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-    return q_next, v_next
-
-
-def _rk4_held(model: pin.Model, data: pin.Data, q, v, h: float, tau, steps: int = 1):
-    """``steps`` calls of ``rk4_step`` with the constant torque ``tau`` (2,) (N m).
-
-    The loop's path (zero-order hold): the state lives in plain floats between
-    the ABA calls, since numpy's per-call cost on (2,) arrays is most of a
-    step's time. Same operations in the same order as ``rk4_step``, so the
-    result is bit-identical (tests compare them).
-
-    Returns:
-        (q, v), new (2,) arrays.
-    """
-    aba = pin.aba
-    q1, q2 = q.tolist()
-    v1, v2 = v.tolist()
-    hh, h6 = 0.5 * h, h / 6.0
-    for _ in range(steps):
-        a11, a12 = aba(model, data, np.array((q1, q2)), np.array((v1, v2)), tau).tolist()
-        x1, x2, w1, w2 = q1 + hh * v1, q2 + hh * v2, v1 + hh * a11, v2 + hh * a12
-        a21, a22 = aba(model, data, np.array((x1, x2)), np.array((w1, w2)), tau).tolist()
-        y1, y2, u1, u2 = q1 + hh * w1, q2 + hh * w2, v1 + hh * a21, v2 + hh * a22
-        a31, a32 = aba(model, data, np.array((y1, y2)), np.array((u1, u2)), tau).tolist()
-        z1, z2, r1, r2 = q1 + h * u1, q2 + h * u2, v1 + h * a31, v2 + h * a32
-        a41, a42 = aba(model, data, np.array((z1, z2)), np.array((r1, r2)), tau).tolist()
-        q1, q2, v1, v2 = (
-            q1 + h6 * (v1 + 2.0 * w1 + 2.0 * u1 + r1),
-            q2 + h6 * (v2 + 2.0 * w2 + 2.0 * u2 + r2),
-            v1 + h6 * (a11 + 2.0 * a21 + 2.0 * a31 + a41),
-            v2 + h6 * (a12 + 2.0 * a22 + 2.0 * a32 + a42),
-        )
-    return np.array((q1, q2)), np.array((v1, v2))
 
 
 # -------------------------------------------------------------------- result
@@ -637,7 +540,7 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
             # 5. plant
             tau_prev, tau_prev_start = tau_applied, tau_applied
             q_meas_prev, v_meas_prev = q_m, v_m
-            q, v = _rk4_held(model, data, q, v, h, tau_applied, scenario.substeps)
+            q, v = rk4_step(model, data, q, v, h, tau_applied, scenario.substeps)
             if k % step_report == 0:
                 bar.update(step_report)
     finally:

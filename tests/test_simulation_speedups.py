@@ -173,7 +173,7 @@ def test_desired_sample_is_bit_identical_to_the_trajectory(rng):
 
 
 def test_held_torque_rk4_is_bit_identical_to_rk4_step(arm, rng):
-    from biarticular.simulation import _rk4_held, plant_with_payload, rk4_step
+    from biarticular.plant import plant_with_payload, rk4_step
 
     model = plant_with_payload(arm, 0.7)
     data = model.createData()
@@ -183,7 +183,7 @@ def test_held_torque_rk4_is_bit_identical_to_rk4_step(arm, rng):
         want_q, want_v = q, v
         for _ in range(3):
             want_q, want_v = rk4_step(model, data, want_q, want_v, h, lambda _q, t=tau: t)
-        got_q, got_v = _rk4_held(model, data, q, v, h, tau, steps=3)
+        got_q, got_v = rk4_step(model, data, q, v, h, tau, steps=3)
         np.testing.assert_array_equal(got_q, want_q)
         np.testing.assert_array_equal(got_v, want_v)
 
