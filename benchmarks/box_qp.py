@@ -11,15 +11,16 @@ from ``biarticular.dynamics.inverse_dynamics``, sampled at ``--rate`` Hz.
 Methods, timed solve by solve in the same process, passes interleaved so that
 load from other jobs hits them alike:
 
-* ``QPDistributor newton _forces``: ``QPDistributor(F_max, solver="newton")._forces``,
-  the control loop's path: the compiled kernel ``box_qp._newton`` called with
+* ``QPDistributor newton forces_unchecked``:
+  ``QPDistributor(F_max, solver="newton").forces_unchecked``,
+  the control loop's path: the compiled kernel ``box_qp.dual_newton_kernel`` called with
   the stored weights, bounds and warm-start multiplier, no ``Distribution``;
-* ``kernel _newton warm``: the compiled kernel alone, warm-started (the floor:
+* ``kernel dual_newton_kernel warm``: the compiled kernel alone, warm-started (the floor:
   numba's call overhead plus the arithmetic);
 * ``newton cold`` / ``newton warm``: the public ``solve_box_qp(R, tau, w, F_max)``
   (input checks and a ``BoxQPResult``), from the multiplier without bounds or
   from the previous sample's;
-* ``QPDistributor osqp _forces``: ``QPDistributor(F_max)._forces`` (one OSQP
+* ``QPDistributor osqp forces_unchecked``: ``QPDistributor(F_max).forces_unchecked`` (one OSQP
   object reused and warm-started, polished; the loop's path with OSQP), the
   baseline of the ratio column;
 * ``QPDistributor osqp solve``: the same through ``.solve`` (checks and a
@@ -31,7 +32,7 @@ outside the timing. Each timing includes one ``time.perf_counter`` call (about
 0.05-0.1 us).
 
 Columns: median time per solve over all passes (us), ratio of the OSQP
-``_forces`` baseline to the method, mean / max Newton iterations, and the
+``forces_unchecked`` baseline to the method, mean / max Newton iterations, and the
 largest force difference from daqp (N).
 """
 
@@ -47,7 +48,7 @@ import qpsolvers
 
 import biarticular
 from biarticular import QPDistributor
-from biarticular.box_qp import _newton, solve_box_qp
+from biarticular.box_qp import dual_newton_kernel, solve_box_qp
 from biarticular.dynamics import inverse_dynamics
 
 
@@ -81,7 +82,7 @@ def main(argv=None) -> None:
     newton_qp = QPDistributor(f_max, solver="newton")
 
     def newton_forces(k):
-        return newton_qp._forces(Rs[k], taus[k])
+        return newton_qp.forces_unchecked(Rs[k], taus[k])
 
     state = [0.0, 0.0, False]  # the kernel's warm start, as QPDistributor keeps it
     out = np.empty(len(f_max))
@@ -89,8 +90,9 @@ def main(argv=None) -> None:
     def kernel_warm(k):
         tau = taus[k]
         t0, t1 = tau.tolist()
-        l0, l1, _, code, _, _ = _newton(Rs[k], w, f_max, t0, t1, state[0], state[1], state[2],
-                                        1e-10 * max(1.0, abs(t0), abs(t1)), 50, out)
+        l0, l1, _, code, _, _ = dual_newton_kernel(
+            Rs[k], w, f_max, t0, t1, state[0], state[1], state[2],
+            1e-10 * max(1.0, abs(t0), abs(t1)), 50, out)
         state[:] = l0, l1, code == 0
         return out
 
@@ -108,16 +110,16 @@ def main(argv=None) -> None:
         return qp.solve(Rs[k], taus[k]).forces
 
     def osqp_forces(k):
-        return qp_loop._forces(Rs[k], taus[k])
+        return qp_loop.forces_unchecked(Rs[k], taus[k])
 
     def daqp(k):
         return qpsolvers.solve_qp(P, zeros, A=Rs[k].T, b=taus[k], lb=lb, ub=f_max,
                                   solver="daqp")
 
-    methods = {"QPDistributor newton _forces": newton_forces,
-               "kernel _newton warm": kernel_warm,
+    methods = {"QPDistributor newton forces_unchecked": newton_forces,
+               "kernel dual_newton_kernel warm": kernel_warm,
                "newton cold": newton_cold, "newton warm": newton_warm,
-               "QPDistributor osqp _forces": osqp_forces,
+               "QPDistributor osqp forces_unchecked": osqp_forces,
                "QPDistributor osqp solve": osqp, "one-shot daqp": daqp}
     reference = [daqp(k) for k in range(n)]
     diff = {name: max(float(np.max(np.abs(fn(k) - reference[k]))) for k in range(n))
@@ -138,12 +140,12 @@ def main(argv=None) -> None:
         lam0 = r.lam
         warm_it.append(r.iterations)
     iters = {"newton cold": cold_it, "newton warm": warm_it}
-    base = statistics.median(times["QPDistributor osqp _forces"])
+    base = statistics.median(times["QPDistributor osqp forces_unchecked"])
     print(f"\n### Muscle-force QP, {n} bend-stretch samples at {args.rate:g} Hz, "
           f"{args.passes} passes (median per solve)\n")
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"(load average {load:.2f} on {os.cpu_count()} cores at the start of the table)\n")
-    print("| method | median (us) | osqp _forces / method | iterations mean / max "
+    print("| method | median (us) | osqp forces_unchecked / method | iterations mean / max "
           "| max abs(F - daqp) (N) |")
     print("|---|---:|---:|---:|---:|")
     for name in methods:

@@ -59,14 +59,14 @@ only when all g_i are parallel and Z is a segment). tau outside Z by more than
 the tolerance gives status "infeasible"; a "solved" status always carries the
 residual it was accepted with, so it is never wrong.
 
-The core loop (``_newton`` and the functions it calls) is compiled with numba
+The core loop (``dual_newton_kernel`` and the functions it calls) is compiled with numba
 (``biarticular._jit.kernel``) and works on float64 arrays, element by element:
 with m = 6, numpy's per-call overhead (about a microsecond per operation)
 would cost far more than the arithmetic, and interpreted Python floats cost
 ~25 us a solve; compiled, a warm-started solve takes about a microsecond
 plus the call. ``solve_box_qp`` checks the input and wraps the kernel's
 answer in a ``BoxQPResult``; a control loop that already holds checked arrays
-(``QPDistributor(solver="newton")``) calls ``_newton`` directly. With
+(``QPDistributor(solver="newton")``) calls ``dual_newton_kernel`` directly. With
 ``NUMBA_DISABLE_JIT=1`` the same functions run as plain Python. It works for
 any number of muscles m (it is O(m) per iteration).
 """
@@ -82,7 +82,7 @@ from ._jit import kernel
 from ._validation import as_array, as_vector
 from .zonotope import zonotope_excess as _zonotope_excess
 
-__all__ = ["BoxQPResult", "in_zonotope", "kkt_terms", "solve_box_qp"]
+__all__ = ["BoxQPResult", "dual_newton_kernel", "in_zonotope", "kkt_terms", "solve_box_qp"]
 
 #: Statuses of ``BoxQPResult.status``, indexed by the kernel's integer status code.
 STATUSES = ("solved", "infeasible", "max_iter")
@@ -248,8 +248,8 @@ def _evaluate(R, c, w, u, l0: float, l1: float, t0: float, t1: float, F):
 
 
 @kernel
-def _newton(R, w, u, t0: float, t1: float, l0: float, l1: float, warm: bool, tol_abs: float,
-            max_iter: int, F):
+def dual_newton_kernel(R, w, u, t0: float, t1: float, l0: float, l1: float, warm: bool,
+                       tol_abs: float, max_iter: int, F):
     """The semismooth Newton iteration (module docstring), compiled.
 
     Args:
@@ -438,7 +438,7 @@ def _exact_step(R, c, u, l0: float, l1: float, d0: float, d1: float, t0: float,
             kinks[j + 1] = kinks[j]
             j -= 1
         kinks[j + 1] = t
-    # Walk t = 0, then the kinks (one call site of _slope: see _newton on compile time).
+    # Walk t = 0, then the kinks (one call site of _slope: see dual_newton_kernel on compile time).
     t_a = 0.0
     s_a = curv = 0.0
     for n in range(-1, n_kinks):
@@ -509,7 +509,7 @@ def solve_box_qp(R, tau, weights, upper, *, lam0=None, tol: float = DEFAULT_TOL,
     t0, t1 = tau.tolist()
     tol_abs = float(tol) * max(1.0, abs(t0), abs(t1))
     F = np.empty(R.shape[0])
-    l0, l1, k, code, e0, e1 = _newton(R, weights, upper, t0, t1, l0, l1, warm, tol_abs,
+    l0, l1, k, code, e0, e1 = dual_newton_kernel(R, weights, upper, t0, t1, l0, l1, warm, tol_abs,
                                       int(max_iter), F)
     return BoxQPResult(
         forces=F, lam=np.array([l0, l1]), iterations=int(k), status=STATUSES[code],

@@ -46,7 +46,7 @@ from .adaptation import (
     PaperAdaptation,
 )
 from .control import SlidingModeController, default_phi
-from .distribution import _RankDeficient
+from .distribution import RankDeficient
 from .errors import InfeasibleTorque, ModelError, SimulationDiverged
 from .plant import params_with_payload, plant_with_payload, point_mass_inertia, rk4_step
 from .scenario import Scenario
@@ -399,7 +399,7 @@ class _Distributor:
         """Applied forces (n,) for R (n, 2) and tau (2,) from the loop, and infeasibility."""
         # The distributors' unchecked path; a non-finite torque (a diverging run)
         # goes through the public, checking one, which reports it.
-        solve = self.solver._forces if math.isfinite(tau[0] + tau[1]) else self._checked
+        solve = self.solver.forces_unchecked if math.isfinite(tau[0] + tau[1]) else self._checked
         try:
             F = solve(R, tau)
             infeasible = False
@@ -519,7 +519,7 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
                 R_meas = R_true if sd_q == 0.0 else muscles._moment_arms_one(q_m)
                 try:
                     F, infeasible[k] = dist.forces(R_meas, tau_cmd)
-                except _RankDeficient as exc:
+                except RankDeficient as exc:
                     raise ValueError(_singular_message(scenario, t, q_m, exc)) from exc
                 tau_applied = R_true.T @ F
             else:

@@ -462,7 +462,7 @@ def test_distributor_fast_path_matches_solve_and_daqp_along_a_run(arm):
             fast.disable(4)
             public.disable(4)
         Rk, tk = np.ascontiguousarray(R[k]), np.ascontiguousarray(tau[k])
-        F = fast._forces(Rk, tk)
+        F = fast.forces_unchecked(Rk, tk)
         d = public.solve(Rk, tk)
         assert d.status == "solved"
         ref = daqp(Rk, tk, fast.weights, u[k])
@@ -471,7 +471,7 @@ def test_distributor_fast_path_matches_solve_and_daqp_along_a_run(arm):
         assert np.all(F >= 0.0) and np.all(F <= u[k])
         if k >= len(tau) // 2:
             assert F[4] == 0.0
-    assert fast._warm  # the chain stayed warm-started (no failure reset it)
+    assert fast.backend.warm  # the chain stayed warm-started (no failure reset it)
     assert worst_solve <= 1e-9
     assert worst_daqp <= 1e-9
 
@@ -487,27 +487,27 @@ def test_distributor_fast_path_raises_infeasible_with_least_violation_forces(arm
         direction /= np.linalg.norm(direction)
         s = reach_factor(R, direction, u)
         feasible_tau = 0.5 * s * direction
-        d._forces(R, feasible_tau)  # a warm start from a good step
+        d.forces_unchecked(R, feasible_tau)  # a warm start from a good step
         tau = 1.3 * s * direction  # out of reach (linprog)
         with pytest.raises(InfeasibleTorque) as info:
-            d._forces(R, tau)
+            d.forces_unchecked(R, tau)
         F = np.asarray(info.value.forces)
         assert np.all(F >= 0.0) and np.all(F <= u)
         # The closest reachable torque is unique: scipy's bounded least squares.
         closest = R.T @ lsq_linear(R.T, tau, bounds=(np.zeros(6), u), tol=1e-12).x
         np.testing.assert_allclose(R.T @ F, closest, atol=1e-5 * np.abs(tau).max())
         np.testing.assert_allclose(info.value.shortfall, tau - R.T @ F, atol=1e-12)
-        assert not d._warm  # the next step starts cold, not from a runaway multiplier
+        assert not d.backend.warm  # the next step starts cold, not from a runaway multiplier
         # and that next step is solved exactly
-        np.testing.assert_allclose(d._forces(R, feasible_tau),
+        np.testing.assert_allclose(d.forces_unchecked(R, feasible_tau),
                                    daqp(R, feasible_tau, d.weights, u), atol=1e-9)
 
 
 _INTERPRETED = """
 import json, sys
 import numpy as np
-from biarticular.box_qp import _newton, solve_box_qp
-assert not hasattr(_newton, "py_func"), "NUMBA_DISABLE_JIT=1 did not take effect"
+from biarticular.box_qp import dual_newton_kernel, solve_box_qp
+assert not hasattr(dual_newton_kernel, "py_func"), "NUMBA_DISABLE_JIT=1 did not take effect"
 out = []
 for R, tau, w, u, lam0 in json.loads(sys.stdin.read()):
     r = solve_box_qp(np.array(R), np.array(tau), np.array(w), np.array(u),

@@ -177,12 +177,12 @@ def test_reused_osqp_object_matches_fresh_solves(rng):
         R = R0 * (1 + 0.2 * np.sin(2 * np.pi * t))
         problems.append((R, np.array([10 * np.sin(2 * np.pi * t) + 5, 3 * np.cos(2 * np.pi * t)])))
     qp.solve(*problems[0])
-    handle = qp._osqp.wrapper
+    handle = qp.backend.handle.wrapper
     for R, tau in problems:
         d_reused = qp.solve(R, tau)
         d_fresh = QPDistributor(F_MAX).solve(R, tau)
         np.testing.assert_allclose(d_reused.forces, d_fresh.forces, atol=1e-9 * F_MAX.max())
-    assert qp._osqp.wrapper is handle  # one OSQP problem, set up once
+    assert qp.backend.handle.wrapper is handle  # one OSQP problem, set up once
 
 
 # --------------------------------------------------------------------------- infeasible

@@ -21,6 +21,7 @@ import pytest
 import biarticular
 from biarticular import distribution, hill, muscles
 from biarticular.distribution import QPDistributor, distribute
+from biarticular.distribution.osqp_backend import osqp_matrices
 from biarticular.errors import InfeasibleTorque, ModelError
 from biarticular.scenario import Scenario
 from biarticular.simulation import RESULT_FORMAT_VERSION, Result, _activations, simulate
@@ -316,13 +317,13 @@ def test_osqp_matrices_are_the_written_out_problem(arm):
     """P = diag(c) scaled, A = [R^T; I]: the layout both OSQP set-ups share."""
     qp = QPDistributor(np.array([400.0, 300.0, 250.0, 350.0, 200.0, 220.0]))
     R = _R(arm)
-    P, A = qp._osqp_matrices(R)
+    P, A = osqp_matrices(qp.weights / qp.weights.max(), R)
     c = 1.0 / np.array([400.0, 300.0, 250.0, 350.0, 200.0, 220.0]) ** 2
     np.testing.assert_allclose(P.toarray(), np.diag(c / c.max()), rtol=1e-15)
     np.testing.assert_array_equal(A.toarray(), np.vstack([R.T, np.eye(6)]))
     # the cold solve (which builds its own problem) agrees with the reused one
     tau = np.array([3.0, 1.5])
-    x_fresh, _, _, ok = qp._solve_fresh(R, tau)
+    x_fresh, _, _, ok = qp.backend.solve_cold(R, tau, qp.f_max)
     assert ok
     np.testing.assert_allclose(x_fresh, qp.solve(R, tau).forces, atol=1e-6)
     np.testing.assert_allclose(R.T @ x_fresh, tau, atol=1e-7)

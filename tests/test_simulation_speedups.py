@@ -415,11 +415,11 @@ def test_qp_fast_path_gives_the_forces_of_solve(muscles, rng):
         except InfeasibleTorque as exc:
             infeasible += 1
             with pytest.raises(InfeasibleTorque) as got:
-                fast._forces(R, tau)
+                fast.forces_unchecked(R, tau)
             np.testing.assert_array_equal(got.value.forces, exc.forces)
             np.testing.assert_array_equal(got.value.shortfall, exc.shortfall)
             continue
-        np.testing.assert_array_equal(fast._forces(R, tau), want)
+        np.testing.assert_array_equal(fast.forces_unchecked(R, tau), want)
     assert infeasible >= 5
 
 
@@ -428,9 +428,10 @@ def test_pinv_fast_path_gives_the_forces_of_solve(muscles, rng):
 
     pinv = PseudoInverseDistributor()
     for R, tau in zip(*_torque_sequence(muscles, rng), strict=True):
-        np.testing.assert_array_equal(pinv._forces(R, tau), pinv.solve(R, tau).check().forces)
+        want = pinv.solve(R, tau).check().forces
+        np.testing.assert_array_equal(pinv.forces_unchecked(R, tau), want)
     with pytest.raises(ValueError, match="rank 1"):
-        pinv._forces(np.outer(np.ones(6), [1.0, 2.0]), np.ones(2))
+        pinv.forces_unchecked(np.outer(np.ones(6), [1.0, 2.0]), np.ones(2))
 
 
 def test_undefined_activation_mask_matches_what_the_public_function_refuses(rng):
