@@ -130,12 +130,20 @@ def _gain(name: str, value, k: int) -> np.ndarray:
     return arr
 
 
-class _LoopStep:
-    """What the three laws share: the loop's per-period entry points.
+class AdaptationLaw:
+    """What every adaptation law provides (``PaperAdaptation``, ``BaseAdaptation``,
+    ``NoAdaptation``).
 
-    A law provides ``_step(dt, Y_r, s, measured, q, v, a, tau)`` (its update
-    from float64 arrays) and ``_control_kernel(...)`` (its compiled period).
+    Attributes every law has: ``params`` (``ArmParams``), ``estimate`` (k,),
+    ``name`` and ``labels`` (k names of the estimates). Methods:
+    ``feedforward(q, v, v_r, a_r)``, ``update(dt, q, v, v_r, a_r, s, sample)``,
+    ``true_values(p, q, v)`` and the loop's fast path ``control_step``. A law
+    supplies ``_step`` (its update from float64 arrays) and ``_period`` (its
+    compiled control period); this base turns them into the public calls.
     """
+
+    params: ArmParams
+    estimate: np.ndarray
 
     # What the cached kernel constants were built from (identity, not equality:
     # rebinding a field rebuilds them); class-level defaults until first use.
@@ -154,34 +162,38 @@ class _LoopStep:
         """``update`` given the regressor Y_r of the reference signals and a checked s."""
         dt = _period(dt)
         if sample is None:
-            self._step(dt, Y_r, s, False, _NO_SAMPLE, _NO_SAMPLE, _NO_SAMPLE, _NO_SAMPLE)
+            self._step(dt, Y_r, s, False, NO_SAMPLE)
         else:
-            self._step(dt, Y_r, s, True, _vec2("sample.q", sample.q), _vec2("sample.v", sample.v),
-                       _vec2("sample.a", sample.a), _vec2("sample.tau", sample.tau))  # fmt: skip
+            self._step(dt, Y_r, s, True, (_vec2("sample.q", sample.q), _vec2("sample.v", sample.v),
+                       _vec2("sample.a", sample.a), _vec2("sample.tau", sample.tau)))  # fmt: skip
 
-    def _control_step(self, ctrl, dt: float, q, v, des, measured: bool, s_q, s_v, s_a,
-                      s_tau) -> np.ndarray:  # fmt: skip
-        """One control period, compiled in one call (the loop's path).
+    def control_step(self, ctrl, dt: float, q, v, des, measured: bool, sample) -> np.ndarray:
+        """One control period in one compiled call: the control loop's fast path.
 
         eq. (9)-(11) with the current estimates (``ctrl``'s Lambda, K,
-        switching), then this law's update on the prediction sample
-        (s_q, s_v, s_a, s_tau, used only if ``measured``): control's
-        ``sliding_rows`` and ``torque_one`` and this law's regressor and update
-        kernels, composed (tested against ``ctrl.sliding``, ``feedforward``,
-        ``ctrl.torque`` and ``update`` called one by one). All inputs are
-        float64, unchecked: q, v (2,) measured state, des (3, 2) desired q_d,
-        q_d', q_d''. Returns (2, 2): the commanded torque (N m) and s (rad/s);
-        ``estimate`` is replaced by the updated one.
+        switching), then this law's update on the prediction sample (used only
+        if ``measured``): control's ``sliding_rows`` and ``torque_one`` and
+        this law's regressor and update kernels, composed, in the order the
+        public calls ``ctrl.sliding``, ``feedforward``, ``ctrl.torque`` and
+        ``update`` make them (tests compare the two paths).
+
+        Unchecked: every array must be C-contiguous float64 and finite, as the
+        public methods would check. q, v (2,) the measured state (rad, rad/s);
+        des (3, 2) desired q_d, q_d', q_d''; ``sample`` a tuple of four (2,)
+        arrays (q, q', q'', tau) of the prediction sample (``NO_SAMPLE`` when
+        there is none); dt (s) a float > 0.
+
+        Returns:
+            (2, 2): the commanded torque (N m) and s (rad/s); ``estimate`` is
+            replaced by the updated one.
         """
-        lam, K, phi, mode = ctrl._kernel_args
         out = np.empty((2, 2))
-        self._control_kernel(out, q, v, des, lam, K, phi, mode, float(dt), measured, s_q, s_v,
-                             s_a, s_tau)  # fmt: skip
+        self._period(out, q, v, des, ctrl.kernel_constants, float(dt), measured, sample)
         return out
 
 
 @dataclass
-class PaperAdaptation(_LoopStep):
+class PaperAdaptation(AdaptationLaw):
     """Eq. (18) over the ten matrix entries P (see module docstring).
 
     Attributes:
@@ -208,8 +220,8 @@ class PaperAdaptation(_LoopStep):
     _gains_of = (None, None)
 
     def _gains(self) -> tuple[np.ndarray, np.ndarray]:
-        """(Gamma^-1, Xi) diagonals (10,) as the kernels take them, rebuilt and checked
-        whenever ``gamma`` or ``xi`` was rebound after construction."""
+        """The law's kernel constants: (Gamma^-1, Xi) diagonals (10,), rebuilt and
+        checked whenever ``gamma`` or ``xi`` was rebound after construction."""
         if self._gains_of[0] is not self.gamma or self._gains_of[1] is not self.xi:
             self._gains_of = (self.gamma, self.xi)
             self._gains_cache = (np.ascontiguousarray(_gain("gamma", self.gamma, 10)),
@@ -224,17 +236,14 @@ class PaperAdaptation(_LoopStep):
         """P^ += dt (-Gamma^-1 Y_r^T s - 2 Xi S^T (S P^ - tau)), eq. (18)."""
         self._update(dt, paper_row(v_r, a_r), _vec2("s", s), sample)
 
-    def _step(self, dt: float, Y_r, s, measured: bool, q, v, a, tau) -> None:
+    def _step(self, dt: float, Y_r, s, measured: bool, sample) -> None:
         """``_update`` with the sample's (2,) float64 fields (``measured`` False: none)."""
-        self.estimate = paper_update(self.estimate, *self._gains(), Y_r, s, dt, measured, v, a,
-                                     tau)  # fmt: skip
+        self.estimate = paper_update(self.estimate, self._gains(), Y_r, s, dt, measured, sample)
 
-    def _control_kernel(self, out, q, v, des, lam, K, phi, mode: int, dt: float, measured: bool,
-                        s_q, s_v, s_a, s_tau) -> None:  # fmt: skip
-        """The compiled period of ``_LoopStep._control_step`` for this law."""
-        self.estimate = paper_control_step(q, v, des, lam, K, phi, mode, self.estimate,
-                                           *self._gains(), dt, measured, s_v, s_a, s_tau,
-                                           out)  # fmt: skip
+    def _period(self, out, q, v, des, ctrl, dt: float, measured: bool, sample) -> None:
+        """The compiled period of ``AdaptationLaw.control_step`` for this law."""
+        self.estimate = paper_control_step(q, v, des, ctrl, self.estimate, self._gains(), dt,
+                                           measured, sample, out)  # fmt: skip
 
     def true_values(self, p: ArmParams, q, v) -> np.ndarray:
         """The quantity P^ estimates at (q, q'): the paper's P (10,) for the true arm."""
@@ -242,7 +251,7 @@ class PaperAdaptation(_LoopStep):
 
 
 @dataclass
-class BaseAdaptation(_LoopStep):
+class BaseAdaptation(AdaptationLaw):
     """Composite adaptive law over the base parameters theta (module docstring).
 
     Attributes:
@@ -303,11 +312,13 @@ class BaseAdaptation(_LoopStep):
         return self._bounds_cache
 
     def _law_constants(self) -> tuple:
-        """(xi, rls, forgetting, trace0, lo, hi, elbow sign, gravity angle), as the
-        kernels take them: read at each call, so that a knob set after
-        construction takes effect (and one float / bool type keeps one kernel)."""
-        return (float(self.xi), bool(self.rls), float(self.forgetting), self._trace0,
-                *self._bounds(), *self._geometry())  # fmt: skip
+        """The law's kernel constants, one tuple: ((elbow sign, gravity angle), xi, rls,
+        forgetting, trace0, lo, hi), unpacked in one line by ``base_update``. Read at
+        each call, so that a knob set after construction takes effect (and one
+        float / bool type keeps one compiled kernel). A new gain is one more entry
+        here and in that line."""
+        return (self._geometry(), float(self.xi), bool(self.rls), float(self.forgetting),
+                self._trace0, *self._bounds())  # fmt: skip
 
     def feedforward(self, q, v, v_r, a_r) -> np.ndarray:
         """Y_r(q, q', q_r', q_r'') theta^ (N m)."""
@@ -317,18 +328,17 @@ class BaseAdaptation(_LoopStep):
         """One control period of the composite law (module docstring)."""
         self._update(dt, slotine_li_row(self.params, q, v, v_r, a_r), _vec2("s", s), sample)
 
-    def _step(self, dt: float, Y_r, s, measured: bool, q, v, a, tau) -> None:
+    def _step(self, dt: float, Y_r, s, measured: bool, sample) -> None:
         """``_update`` with the sample's (2,) float64 fields (``measured`` False: none)."""
         self.estimate, self.gain = base_update(
-            self.estimate, self.gain, Y_r, s, dt, measured, q, v, a, tau, *self._law_constants()
+            self.estimate, self.gain, Y_r, s, dt, measured, sample, self._law_constants()
         )
 
-    def _control_kernel(self, out, q, v, des, lam, K, phi, mode: int, dt: float, measured: bool,
-                        s_q, s_v, s_a, s_tau) -> None:  # fmt: skip
-        """The compiled period of ``_LoopStep._control_step`` for this law."""
+    def _period(self, out, q, v, des, ctrl, dt: float, measured: bool, sample) -> None:
+        """The compiled period of ``AdaptationLaw.control_step`` for this law."""
         self.estimate, self.gain = base_control_step(
-            q, v, des, lam, K, phi, mode, self.estimate, self.gain, dt, measured, s_q, s_v, s_a,
-            s_tau, *self._law_constants(), out,
+            q, v, des, ctrl, self.estimate, self.gain, dt, measured, sample,
+            self._law_constants(), out,
         )
 
     def true_values(self, p: ArmParams, q, v) -> np.ndarray:
@@ -337,7 +347,7 @@ class BaseAdaptation(_LoopStep):
 
 
 @dataclass
-class NoAdaptation(_LoopStep):
+class NoAdaptation(AdaptationLaw):
     """Fixed base-parameter estimates theta^ (5,): the "none" law."""
 
     params: ArmParams
@@ -355,13 +365,12 @@ class NoAdaptation(_LoopStep):
     def update(self, dt: float, q, v, v_r, a_r, s, sample: PredictionSample | None) -> None:
         """Nothing: the estimates stay fixed."""
 
-    def _step(self, dt: float, Y_r, s, measured: bool, q, v, a, tau) -> None:
+    def _step(self, dt: float, Y_r, s, measured: bool, sample) -> None:
         """Nothing (see ``update``)."""
 
-    def _control_kernel(self, out, q, v, des, lam, K, phi, mode: int, dt: float, measured: bool,
-                        s_q, s_v, s_a, s_tau) -> None:  # fmt: skip
-        """The compiled period of ``_LoopStep._control_step`` for this law."""
-        fixed_control_step(q, v, des, lam, K, phi, mode, self.estimate, *self._geometry(), out)
+    def _period(self, out, q, v, des, ctrl, dt: float, measured: bool, sample) -> None:
+        """The compiled period of ``AdaptationLaw.control_step`` for this law."""
+        fixed_control_step(q, v, des, ctrl, self.estimate, self._geometry(), out)
 
     def true_values(self, p: ArmParams, q, v) -> np.ndarray:
         """The constant base parameters theta (5,) of the true arm ``p``."""
@@ -372,8 +381,8 @@ class NoAdaptation(_LoopStep):
 # The single-state arithmetic of the laws, compiled (biarticular._jit): one
 # implementation, used by the public methods and by the control loop alike.
 
-#: Placeholder for the (2,) fields of an absent prediction sample.
-_NO_SAMPLE = np.zeros(2)
+#: The prediction sample (q, q', q'', tau) of ``control_step`` when there is none.
+NO_SAMPLE = (np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2))
 
 
 @kernel
@@ -421,8 +430,14 @@ def _row_dot(M, i: int, x) -> float:
 
 
 @kernel
-def paper_update(est, gamma, xi, Y_r, s, dt: float, measured: bool, v, a, tau) -> np.ndarray:
-    """P^ + dt (-Gamma^-1 Y_r^T s - 2 Xi S^T (S P^ - tau)), eq. (18) (compiled), (10,)."""
+def paper_update(est, gains, Y_r, s, dt: float, measured: bool, sample) -> np.ndarray:
+    """P^ + dt (-Gamma^-1 Y_r^T s - 2 Xi S^T (S P^ - tau)), eq. (18) (compiled), (10,).
+
+    ``gains`` = (Gamma^-1, Xi) diagonals (10,); ``sample`` = (q, q', q'', tau)
+    of the prediction sample, used if ``measured``.
+    """
+    gamma, xi = gains
+    _, v, a, tau = sample
     n = est.shape[0]
     rate = np.empty(n)
     for i in range(n):
@@ -452,16 +467,20 @@ def _project(theta, lo, hi) -> np.ndarray:
 
 
 @kernel
-def base_update(est, gain, Y_r, s, dt: float, measured: bool, q, v, a, tau, xi: float,
-                rls: bool, forgetting: float, trace0: float, lo, hi, sign: float,
-                gravity_angle: float):  # fmt: skip
+def base_update(est, gain, Y_r, s, dt: float, measured: bool, sample, law):
     """One period of the composite base-parameter law (module docstring), compiled.
 
+    ``sample`` = (q, q', q'', tau) of the prediction sample, used if
+    ``measured``; ``law`` = ``BaseAdaptation._law_constants()``.
+
     Returns (theta^ (5,), gain (5, 5)): the tracking step -dt Gamma Y_r^T s, the
-    prediction-error step on the sample (q, q', q'', tau) when ``measured``
-    (gradient, or the discrete RLS with weight 2 xi dt and bounded forgetting),
-    then the projection onto [lo, hi].
+    prediction-error step on the sample when ``measured`` (gradient, or the
+    discrete RLS with weight 2 xi dt and bounded forgetting), then the
+    projection onto [lo, hi].
     """
+    geometry, xi, rls, forgetting, trace0, lo, hi = law
+    sign, gravity_angle = geometry
+    q, v, a, tau = sample
     n = est.shape[0]
     ys = np.empty(n)
     for j in range(n):
@@ -531,53 +550,53 @@ def base_update(est, gain, Y_r, s, dt: float, measured: bool, q, v, a, tau, xi: 
 
 
 @kernel
-def _command(Y_r, est, rows, K, phi, mode: int, out) -> None:
+def _command(Y_r, est, rows, ctrl, out) -> None:
     """out[0] = Y_r est - K w(s) (eq. 11, N m), out[1] = s (rad/s) from ``rows``."""
     ff = np.empty(2)
     ff[0] = _row_dot(Y_r, 0, est)
     ff[1] = _row_dot(Y_r, 1, est)
-    tau = torque_one(ff, rows[2], K, phi, mode)
+    tau = torque_one(ff, rows[2], ctrl[1], ctrl[2], ctrl[3])
     out[0, 0], out[0, 1] = tau[0], tau[1]
     out[1, 0], out[1, 1] = rows[2, 0], rows[2, 1]
 
 
 @kernel
-def base_control_step(q, v, des, lam, K, phi, mode: int, est, gain, dt: float, measured: bool,
-                      s_q, s_v, s_a, s_tau, xi: float, rls: bool, forgetting: float,
-                      trace0: float, lo, hi, sign: float, gravity_angle: float, out):  # fmt: skip
-    """Base law: command into ``out`` (2, 2), returns the updated (theta^, gain)."""
-    rows = sliding_rows(q, v, des[0], des[1], des[2], lam)
-    Y_r = slotine_li_kernel(sign, gravity_angle, q, v, rows[3], rows[4])
-    _command(Y_r, est, rows, K, phi, mode, out)
-    return base_update(est, gain, Y_r, rows[2], dt, measured, s_q, s_v, s_a, s_tau, xi, rls,
-                       forgetting, trace0, lo, hi, sign, gravity_angle)  # fmt: skip
+def base_control_step(q, v, des, ctrl, est, gain, dt: float, measured: bool, sample, law, out):
+    """Base law: command into ``out`` (2, 2), returns the updated (theta^, gain).
+
+    ``ctrl`` = ``SlidingModeController.kernel_constants``, ``law`` =
+    ``BaseAdaptation._law_constants()``.
+    """
+    rows = sliding_rows(q, v, des[0], des[1], des[2], ctrl[0])
+    geometry = law[0]  # (elbow sign, gravity angle)
+    Y_r = slotine_li_kernel(geometry[0], geometry[1], q, v, rows[3], rows[4])
+    _command(Y_r, est, rows, ctrl, out)
+    return base_update(est, gain, Y_r, rows[2], dt, measured, sample, law)
 
 
 @kernel
-def paper_control_step(q, v, des, lam, K, phi, mode: int, est, gamma, xi, dt: float,
-                       measured: bool, s_v, s_a, s_tau, out):  # fmt: skip
+def paper_control_step(q, v, des, ctrl, est, gains, dt: float, measured: bool, sample, out):
     """Paper law, eq. (18): command into ``out`` (2, 2), returns the updated P^."""
-    rows = sliding_rows(q, v, des[0], des[1], des[2], lam)
+    rows = sliding_rows(q, v, des[0], des[1], des[2], ctrl[0])
     Y_r = paper_kernel(rows[3], rows[4])
-    _command(Y_r, est, rows, K, phi, mode, out)
-    return paper_update(est, gamma, xi, Y_r, rows[2], dt, measured, s_v, s_a, s_tau)
+    _command(Y_r, est, rows, ctrl, out)
+    return paper_update(est, gains, Y_r, rows[2], dt, measured, sample)
 
 
 @kernel
-def fixed_control_step(q, v, des, lam, K, phi, mode: int, est, sign: float,
-                       gravity_angle: float, out) -> None:  # fmt: skip
-    """Fixed estimates: the command into ``out`` (2, 2)."""
-    rows = sliding_rows(q, v, des[0], des[1], des[2], lam)
-    Y_r = slotine_li_kernel(sign, gravity_angle, q, v, rows[3], rows[4])
-    _command(Y_r, est, rows, K, phi, mode, out)
+def fixed_control_step(q, v, des, ctrl, est, geometry, out) -> None:
+    """Fixed estimates: the command into ``out`` (2, 2); geometry = (elbow sign,
+    gravity angle)."""
+    rows = sliding_rows(q, v, des[0], des[1], des[2], ctrl[0])
+    Y_r = slotine_li_kernel(geometry[0], geometry[1], q, v, rows[3], rows[4])
+    _command(Y_r, est, rows, ctrl, out)
 
-
-AdaptationLaw = PaperAdaptation | BaseAdaptation | NoAdaptation
 
 # The compiled kernels of this module are internal: the loop's building blocks.
 __all__ = [
     "ADAPTATIONS",
     "BASE_LABELS",
+    "NO_SAMPLE",
     "PAPER_GAMMA",
     "PAPER_LABELS",
     "PAPER_XI",

@@ -117,6 +117,10 @@ class SlidingModeController:
         switching: ``"sgn"`` | ``"sat"`` | ``"linear"`` (module docstring).
         phi: (2,) boundary-layer width (rad/s) for ``"sat"`` and ``"linear"``;
             ignored by ``"sgn"``. Use ``default_phi`` for the stable default.
+        kernel_constants: what the compiled kernels take, one tuple read once
+            per control step: (Lambda (2,), K (2,), phi (2,), NaN for sgn
+            without one, the index of ``switching`` in ``SWITCHING``). Set at
+            construction (the controller is frozen).
     """
 
     Lambda: np.ndarray
@@ -145,11 +149,9 @@ class SlidingModeController:
         object.__setattr__(self, "Lambda", lam)
         object.__setattr__(self, "K", K)
         object.__setattr__(self, "phi", phi)
-        # What the compiled kernels take (a loop reads these once per step):
-        # Lambda, K, phi (NaN for sgn without one) and the switching index.
         phi_or_nan = phi if phi is not None else np.full(2, math.nan)
         object.__setattr__(
-            self, "_kernel_args", (lam, K, phi_or_nan, SWITCHING.index(self.switching))
+            self, "kernel_constants", (lam, K, phi_or_nan, SWITCHING.index(self.switching))
         )
 
     @property

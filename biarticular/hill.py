@@ -64,6 +64,7 @@ __all__ = [
     "MuscleProperties",
     "MuscleState",
     "activation_from_force",
+    "activation_or_nan",
     "active_force_length",
     "active_force_length_derivative",
     "fiber_state",
@@ -416,6 +417,42 @@ def activation_from_force(force, length, velocity, muscles) -> np.ndarray:
     safe_active = np.where(enabled, f_l * f_v, 1.0)
     a = (f / (safe_fmax * cos_a) - f_pe) / safe_active
     return np.where(enabled, a, 0.0)
+
+
+def activation_or_nan(force, length, velocity, muscles) -> np.ndarray:
+    """``activation_from_force`` over a whole record: NaN where it has no answer.
+
+    Each (sample, muscle) entry that ``activation_from_force`` would refuse (a
+    fibre length <= 0, f_L f_V < ``MIN_ACTIVE_FORCE``, a disabled muscle asked
+    for force) becomes NaN; every other entry is computed as that function
+    computes it, in one batched call.
+
+    Args:
+        force, length, velocity: (..., n) forces (N), musculotendon lengths (m)
+            and lengthening velocities (m/s).
+        muscles: a muscle-like object (see ``MuscleProperties``).
+
+    Returns:
+        a, broadcast shape (..., n), NaN where undefined.
+    """
+    try:
+        return np.asarray(activation_from_force(force, length, velocity, muscles), dtype=float)
+    except ValueError:
+        pass
+    # The Hill inverse is elementwise: the undefined entries are given a state that
+    # has one (zero force, fibres at their optimal length l_M = l_opt, at rest) for
+    # the batched call and blanked afterwards.
+    undefined = _undefined_activation(force, length, velocity, muscles)
+    p = _Params.of(muscles)
+    optimal = p.l_slack + p.l_opt * np.cos(p.alpha0)  # l_M cos(alpha) = l_MT - l_s
+    rest_length = np.broadcast_to(optimal, np.shape(length))
+    out = activation_from_force(
+        np.where(undefined, 0.0, force),
+        np.where(undefined, rest_length, length),
+        np.where(undefined, 0.0, velocity),
+        muscles,
+    )
+    return np.where(undefined, np.nan, np.asarray(out, dtype=float))
 
 
 def _undefined_activation(force, length, velocity, muscles) -> np.ndarray:

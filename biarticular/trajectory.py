@@ -68,7 +68,12 @@ class BendStretch:
         return 2.0 * math.pi / self.w
 
     def __call__(self, t) -> DesiredState:
-        """Desired state at time(s) ``t`` (s, any shape): arrays of shape t.shape + (2,)."""
+        """Desired state at time(s) ``t`` (s, any shape): arrays of shape t.shape + (2,).
+
+        The batched numpy form; one time at a time goes through the compiled
+        ``bend_stretch_rows`` (``sample``), since numpy's per-call cost on (2,)
+        arrays is most of a control period's budget.
+        """
         t = as_array("t", t)
         wt = self.w * t[..., None]
         half = 0.5 * self.amplitude
@@ -91,22 +96,23 @@ class BendStretch:
         return self(t).a
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(q_d, q_d', q_d'') at one scalar time, with plain math (the reference of the
-        loop's compiled ``_rows``)."""
-        wt = self.w * float(t)
-        c, s = math.cos(wt), math.sin(wt)
-        half = 0.5 * self.amplitude
-        return self.offset + half * (1.0 - c), half * (self.w * s), half * (self.w**2 * c)
+        """(q_d, q_d', q_d'') at one scalar time t (s), each (2,): ``sample_rows``' rows."""
+        q_d, v_d, a_d = self.sample_rows(float(t))
+        return q_d, v_d, a_d
 
-    def _rows(self, t: float) -> np.ndarray:
-        """(3, 2) rows q_d, q_d', q_d'' at one time (s): ``sample`` compiled, the
-        control loop's path (the same arithmetic per joint, bit-identical)."""
-        return bend_stretch_rows(float(t), self.w, self.offset, self.amplitude)
+    def sample_rows(self, t: float) -> np.ndarray:
+        """(3, 2) rows q_d, q_d', q_d'' at one time t (s, a float): the control loop's
+        path, the compiled ``bend_stretch_rows``."""
+        return bend_stretch_rows(t, self.w, self.offset, self.amplitude)
 
 
 @kernel
 def bend_stretch_rows(t: float, w: float, offset, amplitude) -> np.ndarray:
-    """(3, 2) rows q_d, q_d', q_d'' of the bend-stretch motion at time t (compiled)."""
+    """(3, 2) rows q_d, q_d', q_d'' of the bend-stretch motion at time t (compiled).
+
+    The single-time form of ``BendStretch.__call__`` (module docstring's
+    formulas), for a float t (s), w (rad/s) and (2,) float64 offset, amplitude.
+    """
     wt = w * t
     c, s = math.cos(wt), math.sin(wt)
     out = np.empty((3, 2))

@@ -154,22 +154,23 @@ def test_float_controller_is_bit_identical_to_the_public_one(switching, rng):
         for row, name in enumerate(("q_err", "v_err", "s", "v_r", "a_r")):
             np.testing.assert_array_equal(fast[row], getattr(ref, name), err_msg=name)
         ff = rng.normal(size=2)
-        np.testing.assert_array_equal(torque_one(ff, ref.s, *ctrl._kernel_args[1:]),
+        np.testing.assert_array_equal(torque_one(ff, ref.s, *ctrl.kernel_constants[1:]),
                                       ctrl.torque(ff, ref.s))  # fmt: skip
     # s exactly 0 (sgn's third value) and inside / outside the layer on each joint
     for s in ([0.0, -0.0], [0.005, -0.5], [-0.02, 0.02]):
         s = np.array(s)
-        np.testing.assert_array_equal(torque_one(np.ones(2), s, *ctrl._kernel_args[1:]),
+        np.testing.assert_array_equal(torque_one(np.ones(2), s, *ctrl.kernel_constants[1:]),
                                       ctrl.torque(np.ones(2), s))  # fmt: skip
 
 
-def test_desired_sample_is_bit_identical_to_the_trajectory(rng):
+def test_desired_sample_is_the_batched_trajectory(rng):
     from biarticular.trajectory import BendStretch
 
     traj = BendStretch(amplitude=[1.2, -0.7], w=5.0, offset=[0.1, 0.3])
     for t in rng.uniform(0.0, 20.0, 100):
-        for fast, ref in zip(traj._rows(t), traj.sample(t), strict=True):
-            np.testing.assert_array_equal(fast, ref)
+        batched = traj(t)
+        for fast, ref in zip(traj.sample_rows(t), (batched.q, batched.v, batched.a), strict=True):
+            np.testing.assert_allclose(fast, ref, rtol=1e-14, atol=1e-14)
 
 
 def test_held_torque_rk4_is_bit_identical_to_rk4_step(arm, rng):
@@ -234,7 +235,7 @@ def test_batched_segment_sums_match_a_per_segment_loop(muscles, rng):
 def test_divergence_check_sees_any_bad_estimate(estimate, match):
     """The cheap common-case test must not let a NaN or a huge estimate through."""
     from biarticular.adaptation import PAPER_LABELS
-    from biarticular.simulation import _check_divergence
+    from biarticular.simulation import check_divergence as _check_divergence
 
     with pytest.raises(SimulationDiverged, match=match):
         _check_divergence(0.5, np.zeros(2), np.zeros(2), np.array(estimate), np.zeros(2),
@@ -305,7 +306,7 @@ def test_exact_qp_solver_closes_the_loop_like_osqp():
 @pytest.mark.parametrize("law_kind", ["base", "base_gradient", "paper", "none"])
 @pytest.mark.parametrize("switching", ["sgn", "sat", "linear"])
 def test_one_call_control_step_is_the_step_by_step_path(arm, rng, law_kind, switching):
-    """``law._control_step`` (one compiled call: eq. 9-11, then the update) against the
+    """``law.control_step`` (one compiled call: eq. 9-11, then the update) against the
     public calls made one by one: ``ctrl.sliding``, the law's ``feedforward``,
     ``ctrl.torque`` and ``update`` with a ``PredictionSample``; 200 chained steps
     with and without a sample, estimates and gains compared after every step."""
@@ -337,7 +338,7 @@ def test_one_call_control_step_is_the_step_by_step_path(arm, rng, law_kind, swit
         tau = rng.normal(size=2) * 5.0
         sample = PredictionSample(q, v, a, tau) if k % 3 else None
         des = np.array([q_d, v_d, a_d])
-        command = fused._control_step(ctrl, dt, q, v, des, sample is not None, q, v, a, tau)
+        command = fused.control_step(ctrl, dt, q, v, des, sample is not None, (q, v, a, tau))
         sv = ctrl.sliding(q, v, q_d, v_d, a_d)
         want = ctrl.torque(stepwise.feedforward(q, v, sv.v_r, sv.a_r), sv.s)
         stepwise.update(dt, q, v, sv.v_r, sv.a_r, sv.s, sample)

@@ -1,0 +1,238 @@
+"""One control period of the closed loop: measure, control, adapt, distribute.
+
+``ControlLoop.step(t, q, v, plant)`` does what a controller does once per
+control period dt = 1 / control_rate (docs/control.md, "The simulation loop"):
+
+1. measurement: q, q' plus Gaussian noise (the scenario's ``noise`` and
+   ``seed``), and the prediction sample of the previous period: the
+   acceleration (exact from the plant's ABA, or the finite difference of the
+   measured velocity) and the torque the muscles actually produce, R(q)^T F,
+   not the commanded one;
+2. the desired sample and eq. (9)-(11) with the current estimates, then the
+   adaptation law's update: one compiled call (``AdaptationLaw.control_step``);
+3. the moment arms at the measured posture and the distribution of the
+   commanded torque (``MuscleDrive``): an infeasible torque is recorded and the
+   least-violation forces applied; a failed muscle makes no force.
+
+It returns the joint torque the muscles apply at the true posture, which the
+plant holds over the period. ``simulate`` owns the rest: events, the plant,
+the records. Both ``simulate`` and ``benchmarks/control_loop.py`` run this one
+step, so there is no second copy of the loop.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import dynamics
+from .adaptation import NO_SAMPLE, AdaptationLaw, BaseAdaptation, NoAdaptation, PaperAdaptation
+from .control import SlidingModeController, default_phi
+from .distribution import PseudoInverseDistributor, QPDistributor, RankDeficient
+from .errors import InfeasibleTorque
+from .scenario import Scenario
+from .trajectory import BendStretch
+
+
+def make_controller(scenario: Scenario, arm) -> SlidingModeController:
+    """The scenario's sliding-mode controller (phi from the discrete bound if unset)."""
+    phi = scenario.phi
+    if phi is None and scenario.switching != "sgn":
+        phi = default_phi(
+            arm.params, scenario.K, scenario.control_rate, arm.q_min, arm.q_max, scenario.phi_margin
+        )
+    return SlidingModeController(
+        Lambda=scenario.Lambda, K=scenario.K, switching=scenario.switching, phi=phi
+    )
+
+
+def make_adaptation(scenario: Scenario, arm) -> AdaptationLaw:
+    """The scenario's adaptation law with its initial estimates.
+
+    A scalar ``initial_estimates`` scales the true values at q = q' = 0 (the
+    paper's P, or theta for the base law); a vector is used as is.
+    """
+    p = arm.params
+    init = np.asarray(scenario.initial_estimates, dtype=float)
+    if scenario.adaptation == "paper":
+        truth = dynamics.matrix_entries(p, np.zeros(2), np.zeros(2), form="paper")
+        est = init * truth if init.ndim == 0 else init
+        return PaperAdaptation(p, est, gamma=scenario.gamma, xi=scenario.xi)
+    theta = dynamics.base_parameters(p)
+    est = init * theta if init.ndim == 0 else init
+    if scenario.adaptation == "none":
+        return NoAdaptation(p, est)
+    lower = upper = None
+    if scenario.theta_bounds is not None:
+        lower = scenario.theta_bounds[0] * theta
+        upper = scenario.theta_bounds[1] * theta
+    return BaseAdaptation(
+        p, est, gamma=scenario.gamma, xi=scenario.xi, rls=scenario.rls,
+        forgetting=scenario.forgetting, lower=lower, upper=upper,
+    )  # fmt: skip
+
+
+class MuscleDrive:
+    """The loop's muscles: moment arms, the distribution of a torque, failures.
+
+    Args:
+        scenario: its ``distribution`` ("qp" or "pinv") and ``qp_solver``.
+        muscles: the ``MuscleSet``.
+    """
+
+    def __init__(self, scenario: Scenario, muscles) -> None:
+        self.kind = scenario.distribution
+        self.muscles = muscles
+        self.names = tuple(muscles.names)
+        if self.kind == "qp":
+            self.distributor = QPDistributor(
+                muscles.f_max, solver=scenario.qp_solver, names=self.names
+            )
+        else:
+            # the paper's null-space preference k_c = [1 ... 1] N, one per muscle
+            self.distributor = PseudoInverseDistributor(np.ones(len(self.names)), names=self.names)
+        self.alive = np.ones(len(self.names), dtype=bool)
+        self.all_alive = True
+
+    def fail(self, name: str) -> None:
+        """Muscle ``name`` makes no force from now on, whatever it is asked."""
+        if name not in self.names:
+            raise ValueError(
+                f"muscle_failures names an unknown muscle {name!r}; muscles: {self.names}"
+            )
+        i = self.names.index(name)
+        self.alive[i] = False
+        self.all_alive = False
+        if self.kind == "qp":
+            self.distributor.disable(name)
+
+    def forces(self, R: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, bool]:
+        """Applied forces (n,) N for R (n, 2) m and tau (2,) N m, and infeasibility.
+
+        The distributor's unchecked path (``Distributor.forces_unchecked``); a
+        non-finite torque (a diverging run) goes through the checking ``solve``,
+        which reports it.
+        """
+        d = self.distributor
+        solve = d.forces_unchecked if math.isfinite(tau[0] + tau[1]) else self._checked
+        try:
+            F = solve(R, tau)
+            infeasible = False
+        except InfeasibleTorque as exc:
+            F = np.asarray(exc.forces, dtype=float)
+            infeasible = True
+        if self.all_alive:
+            return F, infeasible
+        return np.where(self.alive, F, 0.0), infeasible
+
+    def _checked(self, R: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        return np.asarray(self.distributor.solve(R, tau).forces, dtype=float)
+
+
+class ControlLoop:
+    """One control period of the closed loop (module docstring).
+
+    Args:
+        scenario: every knob of the run (checked by ``Scenario.validate``).
+        arm: the controller's ``Arm`` (its params and joint range).
+        muscles: the ``MuscleSet``, or None for ``distribution="none"``
+            (ideal joint actuators: the commanded torque is applied).
+
+    Attributes of the last ``step`` (what ``simulate`` records):
+        desired: (3, 2) q_d, q_d', q_d'' (rad, rad/s, rad/s^2).
+        s: (2,) sliding variable from the measured state (rad/s).
+        tau_cmd: (2,) commanded torque, eq. (11) (N m).
+        tau: (2,) applied torque R(q)^T F at the true posture (N m).
+        forces: (n,) applied muscle forces (N); zeros without muscles.
+        infeasible: the distributor could not produce ``tau_cmd``.
+        estimate_used: the estimates the command used (the law's before its update).
+    """
+
+    def __init__(self, scenario: Scenario, arm, muscles=None) -> None:
+        self.scenario = scenario
+        self.dt = 1.0 / scenario.control_rate
+        self.trajectory = BendStretch(amplitude=scenario.amplitude, w=scenario.w)
+        self.controller = make_controller(scenario, arm)
+        self.law = make_adaptation(scenario, arm)
+        self.drive = MuscleDrive(scenario, muscles) if muscles is not None else None
+        self.muscles = muscles
+        self.n_muscles = len(muscles.names) if muscles is not None else 0
+        self.rng = np.random.default_rng(scenario.seed)
+        self.sd_q, self.sd_v = scenario.noise["q"], scenario.noise["v"]
+        self.exact_acceleration = scenario.measured_acceleration == "exact"
+        self.forces = np.zeros(self.n_muscles)
+        self.infeasible = False
+        # the previous period's measurement and applied torque (None: first step)
+        self._q_prev = self._v_prev = self._tau_prev = None
+
+    def fail(self, name: str) -> None:
+        """Muscle ``name`` fails now (see ``MuscleDrive.fail``)."""
+        self.drive.fail(name)
+
+    def step(self, t: float, q: np.ndarray, v: np.ndarray, plant) -> np.ndarray:
+        """One control period at time t (s) from the true state q, v (2,) (rad, rad/s).
+
+        ``plant`` (a ``biarticular.plant.Plant``) gives the exact acceleration
+        when the scenario measures it. Returns the applied torque (2,) (N m).
+        """
+        q_m = q + self.rng.normal(0.0, self.sd_q, 2) if self.sd_q > 0 else q.copy()
+        v_m = v + self.rng.normal(0.0, self.sd_v, 2) if self.sd_v > 0 else v.copy()
+        muscles = self.muscles
+        R_true = muscles.moment_arms_unchecked(q) if muscles is not None else None
+        measured = self._tau_prev is not None
+        sample = self._prediction_sample(q, v, q_m, v_m, R_true, plant) if measured else NO_SAMPLE
+
+        des = self.trajectory.sample_rows(t)
+        law = self.law
+        self.estimate_used = law.estimate
+        tau_cmd, s = law.control_step(self.controller, self.dt, q_m, v_m, des, measured, sample)
+
+        if muscles is not None:
+            R_meas = R_true if self.sd_q == 0.0 else muscles.moment_arms_unchecked(q_m)
+            try:
+                F, self.infeasible = self.drive.forces(R_meas, tau_cmd)
+            except RankDeficient as exc:
+                raise ValueError(self._singular_message(t, q_m, exc)) from exc
+            self.forces = F
+            tau = R_true.T @ F
+        else:
+            tau = tau_cmd
+        self.desired, self.s, self.tau_cmd, self.tau = des, s, tau_cmd, tau
+        self._q_prev, self._v_prev, self._tau_prev = q_m, v_m, tau
+        return tau
+
+    def _prediction_sample(self, q, v, q_m, v_m, R_true, plant) -> tuple:
+        """(q, q', q'', tau) of the prediction-error term, from the last period's forces.
+
+        tau is what the muscles produce now, R(q)^T F (the commanded torque
+        without muscles); exact acceleration: the plant's ABA at the true state;
+        otherwise the midpoint sample of the measured velocity's difference.
+        """
+        tau_now = R_true.T @ self.forces if R_true is not None else self._tau_prev
+        if self.exact_acceleration:
+            return q_m, v_m, plant.acceleration(q, v, tau_now), tau_now
+        return (0.5 * (q_m + self._q_prev), 0.5 * (v_m + self._v_prev),
+                (v_m - self._v_prev) / self.dt, 0.5 * (tau_now + self._tau_prev))  # fmt: skip
+
+    def _singular_message(self, t: float, q_m, exc: Exception) -> str:
+        """Why the pseudo-inverse stopped the run, where, and what to do instead."""
+        sc = self.scenario
+        where = (
+            f"simulate: at t = {t:.6g} s the pseudo-inverse distribution (eq. 25-26) is "
+            f"undefined at the measured posture q = [{q_m[0]:.6g}, {q_m[1]:.6g}] rad ({exc})"
+        )
+        if sc.muscle_preset == "paper":
+            remedy = (
+                "muscle_preset='paper' is singular at q = 0 (docs/muscles.md); use the default "
+                "preset, or distribution='qp' which records infeasible steps"
+            )
+        else:
+            remedy = (
+                f"the moment arms of muscle_preset={sc.muscle_preset!r} are rank-deficient "
+                "there; use distribution='qp', which records infeasible steps"
+            )
+        return f"{where}; {remedy}"
+
+
+__all__ = ["ControlLoop", "MuscleDrive", "make_adaptation", "make_controller"]

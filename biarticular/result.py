@@ -1,0 +1,281 @@
+"""``Result``: a simulated run, its headline numbers, its self-check, and its file.
+
+A result is saved as one .npz holding every array, the scenario as TOML text
+and ``format_version`` (``RESULT_FORMAT_VERSION``); ``Result.load`` checks
+each array's shape against the record before building one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ModelError
+from .scenario import Scenario
+from .trajectory import BendStretch
+
+
+@dataclass
+class Result:
+    """A simulated run, sampled at the control rate (N samples).
+
+    Sample k is the state at t_k and what the controller did there.
+
+    Attributes:
+        t: (N,) time (s).
+        q, v: (N, 2) true joint angles (rad) and velocities (rad/s).
+        q_des, v_des: (N, 2) desired angles and velocities.
+        s: (N, 2) sliding variable from the measured state (rad/s).
+        tau_cmd: (N, 2) commanded torque, eq. (11) (N m).
+        tau: (N, 2) applied torque R(q)^T F at t_k (N m); equal to tau_cmd
+            with ``distribution="none"``.
+        forces: (N, 6) applied muscle forces (N, tension > 0); zeros without muscles.
+        activations: (N, 6) Hill activations of those forces (NaN where the
+            Hill model has none, counted in ``summary()["undefined_activations"]``).
+        estimates: (N, k) estimates used at t_k (k = 10 paper, 5 base/none).
+        true_values: (N, k) what they estimate, for the true (loaded) arm.
+        infeasible: (N,) the distributor could not produce tau_cmd.
+        limit_violation: (N,) q outside the joint limits.
+        labels: names of the k estimates.
+        muscle_names: the six muscle names (empty without muscles).
+        phi: (2,) boundary layer used (rad/s), NaN for sgn.
+        scenario: the ``Scenario`` that produced this.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    q_des: np.ndarray
+    v_des: np.ndarray
+    s: np.ndarray
+    tau_cmd: np.ndarray
+    tau: np.ndarray
+    forces: np.ndarray
+    activations: np.ndarray
+    estimates: np.ndarray
+    true_values: np.ndarray
+    infeasible: np.ndarray
+    limit_violation: np.ndarray
+    labels: tuple[str, ...]
+    muscle_names: tuple[str, ...]
+    phi: np.ndarray
+    scenario: Scenario = field(repr=False)
+
+    _ARRAYS = (
+        "t", "q", "v", "q_des", "v_des", "s", "tau_cmd", "tau", "forces", "activations",
+        "estimates", "true_values", "infeasible", "limit_violation", "phi",
+    )  # fmt: skip
+
+    @property
+    def tracking_error(self) -> np.ndarray:
+        """(N, 2) q - q_des (rad)."""
+        return self.q - self.q_des
+
+    def summary(self, settle: float | None = None) -> dict:
+        """Headline numbers (SI units); no NaN for a valid run.
+
+        Keys: ``settle`` (s, the start of the tracking-error window),
+        ``max_tracking_error`` and ``rms_tracking_error`` (rad, both joints,
+        t >= ``settle``), ``max_tracking_error_per_joint`` (2,),
+        ``peak_torque`` (2,) max |tau| (N m), ``torque_range`` ((min, max) per
+        joint), ``min_force`` (N; None without muscles),
+        ``negative_force_share`` (fraction of (sample, muscle) forces below
+        -1e-9 N), ``infeasible_steps``, ``limit_violation_steps``,
+        ``undefined_activations``, ``parameter_error`` (|est - true| / |true|
+        at the end, 2-norm) and ``parameter_error_per_estimate`` (k,).
+
+        Args:
+            settle: start of the tracking-error window (s). None: after the
+                first second, ``min(1.0, T / 2)`` for a run of T s, so that
+                a run of 2 s or less still has half its samples in it.
+
+        Raises:
+            ValueError: ``settle`` leaves no sample (after the end of the run,
+                or not a finite number).
+        """
+        end = float(self.t[-1])
+        if settle is None:
+            settle = min(1.0, 0.5 * end)
+        elif isinstance(settle, bool) or not (
+            isinstance(settle, (int, float, np.integer, np.floating)) and math.isfinite(settle)
+        ):
+            raise ValueError(f"settle must be a finite number of seconds, got {settle!r}")
+        settle = float(settle)
+        after = self.t >= settle - 1e-12
+        if not np.any(after):
+            raise ValueError(
+                f"settle = {settle:g} s leaves no sample: the run ends at t = {end:g} s"
+            )
+        err = np.abs(self.tracking_error[after])
+        end_est, end_true = self.estimates[-1], self.true_values[-1]
+        scale = np.where(np.abs(end_true) > 1e-12, np.abs(end_true), 1.0)
+        has_muscles = len(self.muscle_names) > 0
+        return {
+            "settle": settle,
+            "max_tracking_error": float(err.max()),
+            "max_tracking_error_per_joint": err.max(axis=0).tolist(),
+            "rms_tracking_error": float(np.sqrt(np.mean(err**2))),
+            "peak_torque": np.abs(self.tau).max(axis=0).tolist(),
+            "torque_range": [
+                [float(self.tau[:, j].min()), float(self.tau[:, j].max())] for j in (0, 1)
+            ],
+            "min_force": float(self.forces.min()) if has_muscles else None,
+            "negative_force_share": float(np.mean(self.forces < -1e-9)) if has_muscles else 0.0,
+            "infeasible_steps": int(self.infeasible.sum()),
+            "limit_violation_steps": int(self.limit_violation.sum()),
+            "undefined_activations": int(np.isnan(self.activations).sum()) if has_muscles else 0,
+            "parameter_error": float(
+                np.linalg.norm(end_est - end_true) / max(np.linalg.norm(end_true), 1e-12)
+            ),
+            "parameter_error_per_estimate": (np.abs(end_est - end_true) / scale).tolist(),
+        }
+
+    def check(self) -> dict:
+        """Self-consistency of the record: returns the worst deviations.
+
+        ``"desired"``: max |q_des - BendStretch(t)| (rad), the trajectory
+        re-evaluated independently; ``"sliding"``: max |s - (q~' + Lambda q~)|
+        without noise (rad/s; meaningless with noise); ``"finite"``: all
+        state arrays finite.
+        """
+        sc = self.scenario
+        traj = BendStretch(amplitude=sc.amplitude, w=sc.w)
+        des = traj(self.t)
+        lam = np.asarray(sc.Lambda)
+        e = self.tracking_error
+        s = (self.v - self.v_des) + lam * e
+        return {
+            "desired": float(np.abs(des.q - self.q_des).max()),
+            "sliding": float(np.abs(s - self.s).max()),
+            "finite": bool(
+                all(np.all(np.isfinite(getattr(self, n))) for n in ("q", "v", "tau", "estimates"))
+            ),
+        }
+
+    def save(self, path) -> Path:
+        """Write an .npz with every array, the scenario as TOML text and
+        ``format_version`` (``RESULT_FORMAT_VERSION``)."""
+        path = Path(path)
+        arrays = {name: getattr(self, name) for name in self._ARRAYS}
+        np.savez_compressed(
+            path,
+            format_version=np.array(RESULT_FORMAT_VERSION),
+            scenario_toml=np.array(self.scenario.to_toml()),
+            labels=np.array(self.labels, dtype=str),
+            muscle_names=np.array(self.muscle_names, dtype=str),
+            **arrays,
+        )
+        return path
+
+    @classmethod
+    def load(cls, path) -> Result:
+        """Read an .npz written by ``save``.
+
+        Raises:
+            ModelError: naming the file: missing, not an .npz, no or a newer
+                ``format_version``, a missing array, or an array whose shape
+                does not fit the record (leading length N = len(t), trailing
+                2 for joint arrays, the muscles for forces / activations, the
+                labels for estimates / true values).
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise ModelError(f"{path}: no such result file")
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                data = {k: z[k] for k in z.files}
+        except (OSError, ValueError) as exc:
+            raise ModelError(f"{path}: not a biarticular result (.npz): {exc}") from exc
+        missing = [
+            n for n in (*cls._ARRAYS, "scenario_toml", "labels", "muscle_names") if n not in data
+        ]
+        if missing:
+            raise ModelError(f"{path}: not a biarticular result, missing {missing}")
+        _check_format_version(path, data)
+        _check_shapes(path, data)
+        scenario = Scenario.from_toml(
+            str(data["scenario_toml"]), source=f"{path} (embedded scenario)"
+        )
+        kwargs = {n: data[n] for n in cls._ARRAYS}
+        return cls(
+            **kwargs,
+            labels=tuple(str(x) for x in data["labels"]),
+            muscle_names=tuple(str(x) for x in data["muscle_names"]),
+            scenario=scenario,
+        )
+
+
+#: Version of the .npz layout written by ``Result.save``; ``Result.load`` reads
+#: this version and refuses files without one or with a newer one.
+RESULT_FORMAT_VERSION = 1
+
+
+def _check_format_version(path: Path, data: dict) -> None:
+    if "format_version" not in data:
+        raise ModelError(
+            f"{path}: a result without format_version (written before results were "
+            f"versioned, or not by Result.save); this biarticular reads format_version "
+            f"{RESULT_FORMAT_VERSION}: run the simulation again and save it"
+        )
+    raw = data["format_version"]
+    if raw.shape != () or raw.dtype.kind not in "iu":
+        raise ModelError(
+            f"{path}: format_version must be an integer, got {raw!r} (dtype {raw.dtype})"
+        )
+    version = int(raw)
+    if version > RESULT_FORMAT_VERSION:
+        raise ModelError(
+            f"{path}: format_version {version} is newer than this biarticular reads "
+            f"({RESULT_FORMAT_VERSION}); update biarticular"
+        )
+    if version < 1:
+        raise ModelError(f"{path}: format_version {version} is not a valid version (>= 1)")
+
+
+def _check_shapes(path: Path, data: dict) -> None:
+    """Every array's shape against the record's: N = len(t), 2 joints, m muscles, k labels."""
+    for name in ("scenario_toml", "labels", "muscle_names"):
+        want_ndim = 0 if name == "scenario_toml" else 1
+        if data[name].ndim != want_ndim or data[name].dtype.kind != "U":
+            shape = "()" if want_ndim == 0 else "(count,)"
+            raise ModelError(
+                f"{path}: array {name!r} must be text of shape {shape}, got shape "
+                f"{data[name].shape} and dtype {data[name].dtype}"
+            )
+    t = data["t"]
+    if t.ndim != 1 or t.shape[0] < 1:
+        raise ModelError(f"{path}: array 't' has shape {t.shape}, expected (N,) with N >= 1")
+    n = t.shape[0]
+    m = len(data["muscle_names"]) or 6  # forces and activations are zeros (N, 6) without muscles
+    k = len(data["labels"])
+    expected = {
+        "t": ((n,), "N = len(t)"),
+        **{j: ((n, 2), "(N, 2): one column per joint")
+           for j in ("q", "v", "q_des", "v_des", "s", "tau_cmd", "tau")},
+        **{f: ((n, m), f"(N, {m}): one column per muscle")
+           for f in ("forces", "activations")},
+        **{e: ((n, k), f"(N, {k}): one column per label")
+           for e in ("estimates", "true_values")},
+        "infeasible": ((n,), "(N,)"),
+        "limit_violation": ((n,), "(N,)"),
+        "phi": ((2,), "(2,): one per joint"),
+    }
+    for name, (shape, why) in expected.items():
+        got = data[name]
+        if got.shape != shape:
+            raise ModelError(
+                f"{path}: array {name!r} has shape {got.shape}, expected {shape} "
+                f"({why}, N = {n} samples of 't')"
+            )
+        kind = "b" if name in ("infeasible", "limit_violation") else "f"
+        if got.dtype.kind != kind:
+            what = "bool" if kind == "b" else "float"
+            raise ModelError(
+                f"{path}: array {name!r} has dtype {got.dtype}, expected {what}"
+            )
+
+
+__all__ = ["RESULT_FORMAT_VERSION", "Result"]
