@@ -210,7 +210,7 @@ def to_toml(ms: MuscleSet, rho_e: float, h_e: float) -> str:
 def timing(ms: MuscleSet, repeats: int = 5000) -> None:
     """Median time of moment_arms, batched vs one posture, vs finite differences.
 
-    The baseline is ``_moment_arms_one``, the unchecked compiled single-posture
+    The baseline is ``moment_arms_unchecked``, the unchecked compiled single-posture
     path the control loop calls every step. Each case runs once untimed first
     (numba loads its cached kernel on the first call); the batch of 1000 runs
     ``repeats // 50`` times and is reported per posture.
@@ -228,7 +228,7 @@ def timing(ms: MuscleSet, repeats: int = 5000) -> None:
         )
 
     cases = {
-        "_moment_arms_one, 1 posture (control loop)": lambda: ms._moment_arms_one(q1),
+        "moment_arms_unchecked, 1 posture (control loop)": lambda: ms.moment_arms_unchecked(q1),
         "moment_arms, 1 posture (validated)": lambda: ms.moment_arms(q1),
         "lengths, 1 posture": lambda: ms.lengths(q1),
         "moment_arms, one (1, 2) array (numpy path)": lambda: ms.moment_arms(q1[None]),
@@ -244,11 +244,11 @@ def timing(ms: MuscleSet, repeats: int = 5000) -> None:
             f()
             ts.append(time.perf_counter() - t0)
         res[name] = float(np.median(ts)) / (1000 if "batch" in name else 1)
-    base = res["_moment_arms_one, 1 posture (control loop)"]
+    base = res["moment_arms_unchecked, 1 posture (control loop)"]
     print(f"\ntiming ({ms.source.name}, median of {repeats} calls)")
-    print(f"{'case':<46}{'median (us)':>12}{'ratio':>8}")
+    print(f"{'case':<50}{'median (us)':>12}{'ratio':>8}")
     for name, t in res.items():
-        print(f"{name:<46}{1e6 * t:>12.2f}{t / base:>8.2f}")
+        print(f"{name:<50}{1e6 * t:>12.2f}{t / base:>8.2f}")
 
 
 def figures(sets: dict[str, MuscleSet]) -> None:

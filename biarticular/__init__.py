@@ -4,6 +4,7 @@ muscle-driven two-link arm (Dong, Luo & Nagano 2011), verified against Pinocchio
 Layout, top-down (each module depends only on those above it):
 
     errors, model -> dynamics -> verification
+    -> muscle_file, muscle_path, muscle_kernel, muscle_check
     -> muscles (geometry), hill (muscle model) -> distribution
     -> trajectory, control, adaptation -> scenario, simulation -> reproduce
     -> viz -> cli

@@ -18,7 +18,7 @@ import biarticular
 from biarticular import _jit
 from biarticular.adaptation import base_update
 from biarticular.box_qp import _newton
-from biarticular.muscles import _one_posture
+from biarticular.muscle_kernel import one_posture_geometry
 
 PACKAGE = Path(biarticular.__file__).resolve().parent
 
@@ -42,6 +42,6 @@ def test_editing_any_module_changes_the_cache_directory(tmp_path):
 def test_kernels_are_cached_in_the_hashed_directory():
     directory = _jit.cache_dir()
     assert directory is not None and directory.name == _jit._source_tag()
-    for kernel in (base_update, _newton, _one_posture):
+    for kernel in (base_update, _newton, one_posture_geometry):
         # numba's FunctionCache keeps the locator's path (private, but the point here)
         assert Path(kernel._cache._cache_path).resolve().is_relative_to(directory.resolve())

@@ -65,6 +65,33 @@ def test_moment_arms_match_finite_differences(arm, preset, rng):
     np.testing.assert_allclose(R, fd_moment_arms(ms, q), atol=1e-8)
 
 
+@pytest.mark.parametrize("preset", ["default", "paper"])
+def test_moment_arms_unchecked_match_finite_differences(arm, preset, rng):
+    """The control loop's unchecked single-posture path is R = -dL/dq: central differences
+    of ``lengths`` on a batch (the numpy path) at random postures of the joint range."""
+    ms = biarticular.load_muscles(arm, preset)
+    q = arm.q_min + (arm.q_max - arm.q_min) * rng.random((200, 2))
+    fd = fd_moment_arms(ms, q)
+    for qk, fd_k in zip(q, fd, strict=True):
+        R = ms.moment_arms_unchecked(np.ascontiguousarray(qk, dtype=np.float64))
+        assert R.shape == (6, 2)
+        np.testing.assert_allclose(R, fd_k, rtol=0, atol=1e-8)
+
+
+@pytest.mark.parametrize("shape", [(2,), (1, 2), (5, 2), (3, 4, 2)])
+def test_lengths_and_moment_arms_equal_the_separate_calls(default, arm, rng, shape):
+    """One evaluation of both gives what ``lengths`` and ``moment_arms`` give separately
+    (which the finite-difference tests tie to R = -dL/dq), for one posture and batches."""
+    q = arm.q_min + (arm.q_max - arm.q_min) * rng.random(shape)
+    L, R = default.lengths_and_moment_arms(q)
+    assert L.shape == (*shape[:-1], 6) and R.shape == (*shape[:-1], 6, 2)
+    np.testing.assert_array_equal(L, default.lengths(q))
+    np.testing.assert_array_equal(R, default.moment_arms(q))
+    np.testing.assert_allclose(R, fd_moment_arms(default, q), rtol=0, atol=1e-8)
+    with pytest.raises(ValueError, match=r"^q "):
+        default.lengths_and_moment_arms(np.full(shape, np.nan))
+
+
 def test_wrap_transition_both_sides(default, arm):
     """The elbow extensor wraps beyond some elbow angle; R is right and continuous there."""
     q2 = np.linspace(0.0, arm.q_max[1], 3401)
@@ -389,14 +416,14 @@ def test_compiled_single_posture_kernel_matches_batched_path_and_finite_differen
         assert np.abs(_wrap_arcs(ms, lift_off[::3])).min(axis=1).max() < 1e-12
     else:
         assert len(lift_off) == 0  # the paper's set has no wraps
-    L_batch, g_batch = ms._evaluate(np.vstack([random, lift_off]))
+    L_batch, R_batch = ms.lengths_and_moment_arms(np.vstack([random, lift_off]))
     for k, q in enumerate(np.vstack([random, lift_off])):
         near_kink = k >= len(random)
         L, g = ms._evaluate_one(q[0], q[1])
         assert L.shape == (6,) and g.shape == (6, 2)
         np.testing.assert_allclose(L, L_batch[k], rtol=0, atol=1e-14)
-        np.testing.assert_allclose(g, g_batch[k], rtol=0, atol=1e-14)
-        R = ms._moment_arms_one(q)
+        np.testing.assert_allclose(-g, R_batch[k], rtol=0, atol=1e-14)
+        R = ms.moment_arms_unchecked(q)
         np.testing.assert_array_equal(R, -g)
         # L is C^1 but not C^2 at lift-off: a smaller step there (error O(eps)).
         eps = 1e-7 if near_kink else 1e-6
@@ -413,9 +440,9 @@ def test_compiled_single_posture_kernel_matches_batched_path_and_finite_differen
 
 def test_single_posture_results_are_fresh_arrays(default):
     """Callers keep R (the simulation stores it): a later call must not overwrite it."""
-    R1 = default._moment_arms_one(np.array([0.2, 0.4]))
+    R1 = default.moment_arms_unchecked(np.array([0.2, 0.4]))
     kept = R1.copy()
-    R2 = default._moment_arms_one(np.array([1.0, 2.0]))
+    R2 = default.moment_arms_unchecked(np.array([1.0, 2.0]))
     L1, g1 = default._evaluate_one(0.2, 0.4)
     L1_kept = L1.copy()
     default._evaluate_one(1.0, 2.0)

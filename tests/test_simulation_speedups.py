@@ -197,7 +197,7 @@ def test_single_posture_moment_arms_match_the_batched_path(arm, rng, preset):
     batched = muscles.moment_arms(q)  # (400, 6, 2): the vectorized numpy path
     lengths = muscles.lengths(q)
     for qk, Rk, Lk in zip(q, batched, lengths, strict=True):
-        np.testing.assert_allclose(muscles._moment_arms_one(qk), Rk, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(muscles.moment_arms_unchecked(qk), Rk, rtol=0, atol=1e-14)
         np.testing.assert_allclose(muscles._evaluate_one(*qk)[0], Lk, rtol=0, atol=1e-14)
 
 
@@ -206,7 +206,7 @@ def test_batched_segment_sums_match_a_per_segment_loop(muscles, rng):
     from biarticular import wrapping
 
     q = rng.uniform(-0.5, 2.5, size=(40, 2))
-    lengths, grads = muscles._evaluate(q)
+    lengths, R = muscles.lengths_and_moment_arms(q)
     for k, qk in enumerate(q):
         want_L, want_g = np.zeros(6), np.zeros((6, 2))
         for m, muscle in enumerate(muscles._muscles):
@@ -223,7 +223,7 @@ def test_batched_segment_sums_match_a_per_segment_loop(muscles, rng):
                 want_L[m] += L
                 want_g[m] += g
         np.testing.assert_allclose(lengths[k], want_L, rtol=0, atol=1e-14)
-        np.testing.assert_allclose(grads[k], want_g, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(-R[k], want_g, rtol=0, atol=1e-14)
 
 
 @pytest.mark.parametrize(
@@ -394,7 +394,7 @@ def _torque_sequence(muscles, rng, n=300):
     q = np.stack([0.6 + 0.5 * np.sin(2 * t), 0.9 + 0.6 * np.sin(3 * t)], axis=-1)
     tau = np.stack([8 * np.sin(5 * t), 4 * np.cos(4 * t)], axis=-1) + rng.normal(size=(n, 2))
     tau[::37] *= 200.0  # infeasible
-    return [muscles._moment_arms_one(qk) for qk in q], list(tau)
+    return [muscles.moment_arms_unchecked(qk) for qk in q], list(tau)
 
 
 def test_qp_fast_path_gives_the_forces_of_solve(muscles, rng):

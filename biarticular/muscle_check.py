@@ -1,0 +1,246 @@
+"""The range check of a muscle set: rank, positive span, roles and weakest torque.
+
+Over a grid of postures of the joint range, from the moment arms R (6, 2) and
+the wrap sweeps there (docs/muscles.md, "The check: rank, positive span,
+roles, weakest torque"):
+
+* rank: the smallest singular value sigma_min of R, singular where
+  sigma_min <= rank_tol;
+* positive span and strength: the weakest torque, the distance from 0 to the
+  boundary of the zonotope {R^T F : 0 <= F <= F_max} (``zonotope.weakest_torque``),
+  0 where some torque direction would need a pushing muscle;
+* roles: a flexor needs R > role_tol, an extensor R < -role_tol, on each
+  joint it crosses;
+* wrap clearance: the smallest distance of any wrap sweep from 0 / 2 pi,
+  where a wrapped path would jump round the joint.
+
+``MuscleSet.check`` evaluates the geometry on ``posture_grid`` and hands it to
+``assess_postures``, which returns a ``MuscleCheck``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ._validation import as_array
+from .zonotope import weakest_torque
+
+
+def posture_grid(n: int, q_min, q_max) -> tuple[np.ndarray, np.ndarray]:
+    """Grid axes (n1,), (n2,), rad: ``linspace(q_min, q_max, n)`` per joint, plus 0 if inside.
+
+    Args:
+        n: grid points per joint (>= 2).
+        q_min, q_max: (2,) the range of each joint, rad.
+
+    Raises:
+        ValueError: n < 2, q_min or q_max not a finite (2,) array, or
+            q_max <= q_min on a joint.
+    """
+    if int(n) < 2:
+        raise ValueError(f"n must be at least 2, got {n}")
+    lo = as_array("q_min", q_min, (2,))
+    hi = as_array("q_max", q_max, (2,))
+    if np.any(hi <= lo):
+        raise ValueError(f"q_max {hi} must exceed q_min {lo} on both joints")
+    axes = []
+    for j in range(2):
+        g = np.linspace(lo[j], hi[j], int(n))
+        if lo[j] <= 0.0 <= hi[j]:
+            g = np.unique(np.append(g, 0.0))
+        axes.append(g)
+    return axes[0], axes[1]
+
+
+def assess_postures(
+    q1: np.ndarray,
+    q2: np.ndarray,
+    moment_arms: np.ndarray,
+    wrap_sweeps: np.ndarray,
+    *,
+    names: tuple[str, ...],
+    f_max: np.ndarray,
+    roles: np.ndarray,
+    crosses: np.ndarray,
+    min_torque: float,
+    rank_tol: float,
+    role_tol: float,
+    source: str,
+) -> MuscleCheck:
+    """The check of moment arms on the grid ``q1 x q2``.
+
+    Args:
+        q1, q2: (n1,), (n2,) grid axes, rad.
+        moment_arms: (n1, n2, 6, 2) R on the grid, m.
+        wrap_sweeps: (n1, n2, W) sweep angle of each of the W wraps, rad in [0, 2 pi).
+        names: the six muscle names. f_max: (6,) N. roles: (6,) +1 flexor,
+            -1 extensor. crosses: (6, 2) bool.
+        min_torque: the required weakest torque, N m. rank_tol, role_tol: m.
+        source: the muscle file, for the report.
+    """
+    R = moment_arms
+    sigma_min = np.linalg.svd(R, compute_uv=False)[..., -1]
+    weakest = weakest_torque(R, f_max)
+    sign = roles[:, None] * R
+    role_bad = crosses & (sign <= role_tol)
+    clearance = np.full(R.shape[:-2], np.inf)
+    if wrap_sweeps.shape[-1]:
+        clearance = np.minimum(wrap_sweeps, 2 * math.pi - wrap_sweeps).min(axis=-1)
+    return MuscleCheck(
+        names=names,
+        q1=q1,
+        q2=q2,
+        moment_arms=R,
+        sigma_min=sigma_min,
+        weakest=weakest,
+        role_violation=role_bad,
+        crosses=crosses.copy(),
+        wrap_clearance=clearance,
+        min_torque=float(min_torque),
+        rank_tol=float(rank_tol),
+        source=source,
+    )
+
+
+@dataclass
+class MuscleCheck:
+    """Result of ``MuscleSet.check`` over a grid of postures.
+
+    Attributes:
+        names: muscle names. q1, q2: (n1,), (n2,) grid axes, rad.
+        moment_arms: (n1, n2, 6, 2) R on the grid, m.
+        sigma_min: (n1, n2) smallest singular value of R, m (0: rank lost).
+        weakest: (n1, n2) weakest producible torque over all directions, N m.
+        role_violation: (n1, n2, 6, 2) a flexor with R <= 0 (extensor R >= 0)
+            on a joint it crosses.
+        crosses: (6, 2) which joints each muscle crosses.
+        wrap_clearance: (n1, n2) smallest angular distance (rad) of any wrap
+            sweep from 0 / 2 pi, where a wrapped path would jump round the
+            joint; inf when the set has no wraps.
+        min_torque: the required weakest torque, N m. rank_tol: m.
+    """
+
+    names: tuple[str, ...]
+    q1: np.ndarray
+    q2: np.ndarray
+    moment_arms: np.ndarray
+    sigma_min: np.ndarray
+    weakest: np.ndarray
+    role_violation: np.ndarray
+    crosses: np.ndarray
+    wrap_clearance: np.ndarray
+    min_torque: float
+    rank_tol: float
+    source: str = ""
+    _postures: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self._postures = np.stack(np.meshgrid(self.q1, self.q2, indexing="ij"), axis=-1)
+
+    @property
+    def singular(self) -> np.ndarray:
+        """(n1, n2) bool: R has rank < 2."""
+        return self.sigma_min <= self.rank_tol
+
+    @property
+    def not_spanning(self) -> np.ndarray:
+        """(n1, n2) bool: some torque direction needs a pushing muscle."""
+        return self.weakest <= 0.0
+
+    @property
+    def too_weak(self) -> np.ndarray:
+        """(n1, n2) bool: the weakest torque is below ``min_torque``."""
+        return self.weakest < self.min_torque
+
+    def postures(self, mask: np.ndarray) -> np.ndarray:
+        """The grid postures (k, 2), rad, where ``mask`` (n1, n2) is True."""
+        return self._postures[np.asarray(mask, dtype=bool)]
+
+    def role_changes(self) -> list[tuple[str, int, int]]:
+        """(muscle, joint index, number of grid postures) for each role violation."""
+        counts = self.role_violation.sum(axis=(0, 1))
+        return [
+            (self.names[i], j, int(counts[i, j]))
+            for i in range(len(self.names))
+            for j in range(2)
+            if counts[i, j] > 0
+        ]
+
+    @property
+    def ok(self) -> bool:
+        """Full rank, positive span, fixed roles and min_torque everywhere."""
+        return not (
+            self.singular.any()
+            or self.not_spanning.any()
+            or self.role_violation.any()
+            or self.too_weak.any()
+        )
+
+    def table(self) -> str:
+        """A plain-text summary: one line per requirement, then per-muscle moment arms."""
+        return "\n".join(
+            [*self._requirement_lines(), "", *self._muscle_lines(),
+             f"verdict: {'OK' if self.ok else 'FAILS'}"]
+        )
+
+    def _where(self, mask) -> str:
+        """The first four postures (deg) of ``mask``, and how many there are."""
+        deg = math.degrees
+        pts = self.postures(mask)
+        if len(pts) == 0:
+            return "-"
+        head = ", ".join(f"({deg(a):.0f}, {deg(b):.0f})" for a, b in pts[:4])
+        return head + (f", ... ({len(pts)} postures)" if len(pts) > 4 else "")
+
+    def _requirement_lines(self) -> list[str]:
+        """The header, one line per requirement (failing count, where) and the extremes."""
+        n = self.sigma_min.size
+        deg = math.degrees
+        where = self._where
+        k = np.unravel_index(np.argmin(self.weakest), self.weakest.shape)
+        w_at = f"({deg(self.q1[k[0]]):.1f}, {deg(self.q2[k[1]]):.1f}) deg"
+        elbow_range = f"{deg(self.q2[0]):.0f}..{deg(self.q2[-1]):.0f}"
+        roles_bad = self.role_violation.any(axis=(-1, -2))
+        return [
+            f"muscle check of {Path(self.source).name or 'muscle set'}: "
+            f"{len(self.q1)} x {len(self.q2)} grid, shoulder "
+            f"{deg(self.q1[0]):.0f}..{deg(self.q1[-1]):.0f} deg, elbow {elbow_range} deg",
+            f"{'requirement':<44}{'failing':>9}  where (shoulder, elbow) deg",
+            f"{f'full column rank (sigma_min > {self.rank_tol:.0e} m)':<44}"
+            f"{int(self.singular.sum()):>5}/{n:<4} {where(self.singular)}",
+            f"{'positive span of the torque plane':<44}"
+            f"{int(self.not_spanning.sum()):>5}/{n:<4} {where(self.not_spanning)}",
+            f"{f'weakest torque >= {self.min_torque:.1f} N m':<44}"
+            f"{int(self.too_weak.sum()):>5}/{n:<4} {where(self.too_weak)}",
+            f"{'roles kept (flexor R > 0, extensor R < 0)':<44}"
+            f"{int(roles_bad.sum()):>5}/{n:<4} {where(roles_bad)}",
+            f"weakest torque: min {self.weakest.min():.2f} N m at {w_at}, "
+            f"max {self.weakest.max():.2f} N m; sigma_min min {self.sigma_min.min():.3g} m; "
+            f"wrap clearance min {deg(float(self.wrap_clearance.min())):.1f} deg",
+        ]
+
+    def _muscle_lines(self) -> list[str]:
+        """The per-muscle table: moment-arm ranges (cm) per joint and role changes."""
+        lines = [
+            f"{'muscle':<22}{'R shoulder (cm) min..max':>26}{'R elbow (cm) min..max':>24}"
+            "  role changes",
+        ]
+        for i, name in enumerate(self.names):
+            cells = []
+            for j in range(2):
+                if self.crosses[i, j]:
+                    r = self.moment_arms[..., i, j] * 100
+                    cells.append(f"{r.min():+7.2f} .. {r.max():+6.2f}")
+                else:
+                    cells.append("not crossed")
+            bad = [
+                f"{('shoulder', 'elbow')[j]} at {int(self.role_violation[..., i, j].sum())}"
+                for j in range(2)
+                if self.role_violation[..., i, j].any()
+            ]
+            lines.append(f"{name:<22}{cells[0]:>26}{cells[1]:>24}  {', '.join(bad) or '-'}")
+        return lines

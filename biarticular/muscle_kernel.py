@@ -1,0 +1,197 @@
+"""The compiled single-posture muscle geometry: L (6,) and dL/dq (6, 2) at one q.
+
+A control loop evaluates the moment arms of one posture every step, where
+numpy's per-call overhead would dominate; this module writes that evaluation
+once as numba kernels (``biarticular._jit``) of the same formulas as the
+batched numpy path of ``MuscleSet`` (the reference the tests compare them
+with). ``segment_tables`` lays the flat paths of ``muscle_path`` out as the
+two tables the kernels read; ``one_posture_geometry`` fills L and dL/dq;
+``one_posture_moment_arms`` returns R = -dL/dq.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._jit import kernel
+from .muscle_path import FlatPaths
+from .wrapping import DEGENERATE_LENGTH, TWO_PI
+
+# Columns of the segment tables of ``one_posture_geometry`` (built by ``segment_tables``).
+_SI_BODY_A, _SI_BODY_B, _SI_JOINT, _SI_OWNER, _SI_FIXED = range(5)
+_SR_AX, _SR_AY, _SR_BX, _SR_BY, _SR_RADIUS, _SR_SENSE, _SR_RHO, _SR_ALPHA, _SR_GAMMA = range(9)
+
+
+def segment_tables(flat: FlatPaths, elbow_sign: float, elbow0: np.ndarray) -> tuple:
+    """The arguments after (q1, q2) of the kernels: elbow_sign, elbow0_x, elbow0_y, tables.
+
+    Each segment gets its two end points inline (so one row is all the kernel
+    reads), and a shoulder wrap whose start point is on the torso gets the
+    distance, angle and tangent angle of that point about the (fixed)
+    shoulder, constants computed once here with the kernel's operations.
+
+    Args:
+        flat: the muscles' points and segments (``muscle_path.flatten_paths``).
+        elbow_sign: +1 / -1, the elbow axis relative to the shoulder's.
+        elbow0: (2,) in-plane elbow position at q = 0, m.
+
+    Returns:
+        (elbow_sign, elbow0_x, elbow0_y, seg_int (S, 5) int64, seg_real (S, 9)),
+        columns ``_SI_*`` and ``_SR_*`` as ``one_posture_geometry`` documents.
+    """
+    bodies, local = flat.point_body, flat.point_local
+    n_seg = len(flat.seg_a)
+    seg_int = np.zeros((n_seg, 5), dtype=np.int64)
+    seg_real = np.zeros((n_seg, 9))
+    for k, (a, b, j, r, sn, i) in enumerate(
+        zip(flat.seg_a, flat.seg_b, flat.seg_joint, flat.seg_radius, flat.seg_sense,
+            flat.seg_owner, strict=True)
+    ):
+        (ax, ay), (bx, by) = local[a], local[b]
+        seg_int[k, [_SI_BODY_A, _SI_BODY_B, _SI_JOINT, _SI_OWNER]] = bodies[a], bodies[b], j, i
+        seg_real[k, [_SR_AX, _SR_AY, _SR_BX, _SR_BY]] = ax, ay, bx, by
+        seg_real[k, [_SR_RADIUS, _SR_SENSE]] = r, sn
+        if j == 0 and bodies[a] == 0:
+            px, py = float(ax) - 0.0, float(ay) - 0.0
+            rp = math.hypot(px, py)
+            seg_int[k, _SI_FIXED] = 1
+            seg_real[k, [_SR_RHO, _SR_ALPHA, _SR_GAMMA]] = (
+                rp, math.atan2(py, px), math.acos(min(1.0, float(r) / rp))
+            )
+    return float(elbow_sign), float(elbow0[0]), float(elbow0[1]), seg_int, seg_real
+
+
+@kernel
+def _point_one(body, x, y, c1, s1, c2, s2, ex, ey, es):
+    """Position (x, y) and its derivatives by q1 and q2 of one path point (6 floats)."""
+    if body == 0:
+        return x, y, 0.0, 0.0, 0.0, 0.0
+    if body == 1:
+        px, py = c1 * x - s1 * y, s1 * x + c1 * y
+        return px, py, -py, px, 0.0, 0.0
+    rx, ry = c2 * x - s2 * y, s2 * x + c2 * y
+    px, py = ex + rx, ey + ry
+    return px, py, -py, px, -es * ry, es * rx
+
+
+@kernel
+def one_posture_geometry(
+    q1: float,
+    q2: float,
+    elbow_sign: float,
+    elbow0_x: float,
+    elbow0_y: float,
+    seg_int: np.ndarray,
+    seg_real: np.ndarray,
+    lengths: np.ndarray,
+    grads: np.ndarray,
+) -> None:
+    """Lengths L (6,) m and dL/dq (6, 2) m/rad of the six muscles at one posture.
+
+    The single-posture form of ``MuscleSet.lengths_and_moment_arms`` (which
+    returns R = -dL/dq): the point kinematics of ``MuscleSet._points``, then
+    per segment the wrap of ``wrapping.wrap_geometry`` (L = |Q - P| straight,
+    or the two tangents plus r theta wrapped) and the envelope-theorem
+    gradient of ``wrapping.segment``, dL = u_Q . dQ - u_P . dP + (u_P - u_Q) . dC,
+    summed per muscle in segment order. Work whose result is known is
+    skipped: torso points (fixed, zero derivatives), the constants of a torso
+    start point about the shoulder, the straight-line direction of a segment
+    that wraps.
+
+    Args:
+        q1, q2: shoulder and elbow angles, rad (finite; not checked here).
+        elbow_sign: +1 / -1, the elbow axis relative to the shoulder's.
+        elbow0_x, elbow0_y: in-plane elbow position at q = 0, m.
+        seg_int: (S, 5) int64 per segment (columns ``_SI_*``): body of the
+            start and end point (0 torso, 1 upper arm, 2 forearm), wrap joint
+            (-1 straight, 0 shoulder, 1 elbow), owning muscle 0..5, and 1 when
+            the start point's constants about the shoulder are precomputed.
+        seg_real: (S, 9) per segment (columns ``_SR_*``): start and end point
+            at q = 0 in-plane (forearm points minus the elbow), m; wrap radius,
+            m, and sense (+1 / -1); the precomputed distance (m), angle and
+            tangent angle (rad) of the start point about the shoulder.
+        lengths: (6,) output, overwritten. grads: (6, 2) output, overwritten.
+    """
+    es = elbow_sign
+    c1, s1 = math.cos(q1), math.sin(q1)
+    th2 = q1 + es * q2
+    c2, s2 = math.cos(th2), math.sin(th2)
+    ex, ey = c1 * elbow0_x - s1 * elbow0_y, s1 * elbow0_x + c1 * elbow0_y
+    lengths[:] = 0.0
+    grads[:] = 0.0
+    for k in range(seg_int.shape[0]):
+        joint, owner = seg_int[k, _SI_JOINT], seg_int[k, _SI_OWNER]
+        r, sense = seg_real[k, _SR_RADIUS], seg_real[k, _SR_SENSE]
+        ax, ay, a1x, a1y, a2x, a2y = _point_one(
+            seg_int[k, _SI_BODY_A], seg_real[k, _SR_AX], seg_real[k, _SR_AY],
+            c1, s1, c2, s2, ex, ey, es,
+        )
+        bx, by, b1x, b1y, b2x, b2y = _point_one(
+            seg_int[k, _SI_BODY_B], seg_real[k, _SR_BX], seg_real[k, _SR_BY],
+            c1, s1, c2, s2, ex, ey, es,
+        )
+        wrapped = False
+        c1x = c1y = 0.0
+        L = upx = upy = uqx = uqy = 0.0
+        if joint >= 0:
+            cx = cy = 0.0
+            if joint == 1:
+                cx, cy, c1x, c1y = ex, ey, -ey, ex
+            if seg_int[k, _SI_FIXED]:
+                rp, al_p = seg_real[k, _SR_RHO], seg_real[k, _SR_ALPHA]
+                gp = seg_real[k, _SR_GAMMA]
+            else:
+                px, py = ax - cx, ay - cy
+                rp = math.hypot(px, py)
+                al_p, gp = math.atan2(py, px), math.acos(min(1.0, r / rp))
+            qx, qy = bx - cx, by - cy
+            rq = math.hypot(qx, qy)
+            al_q = math.atan2(qy, qx)
+            sweep = (sense * (al_q - al_p)) % TWO_PI
+            gq = math.acos(min(1.0, r / rq))
+            arc = sweep - gp - gq
+            if arc > 0.0:
+                wrapped = True
+                bp, bq = al_p + sense * gp, al_q - sense * gq
+                tp, tq = math.sqrt(rp * rp - r * r), math.sqrt(rq * rq - r * r)
+                L = tp + tq + r * arc
+                upx, upy = (cx + r * math.cos(bp) - ax) / tp, (cy + r * math.sin(bp) - ay) / tp
+                uqx, uqy = (bx - cx - r * math.cos(bq)) / tq, (by - cy - r * math.sin(bq)) / tq
+        if not wrapped:
+            dx, dy = bx - ax, by - ay
+            L = math.hypot(dx, dy)
+            if L > DEGENERATE_LENGTH:
+                upx, upy = uqx, uqy = dx / L, dy / L
+            else:
+                upx = upy = uqx = uqy = 0.0
+        lengths[owner] += L
+        grads[owner, 0] += (
+            uqx * b1x + uqy * b1y - upx * a1x - upy * a1y
+            + (upx - uqx) * c1x + (upy - uqy) * c1y
+        )
+        grads[owner, 1] += uqx * b2x + uqy * b2y - upx * a2x - upy * a2y
+
+
+@kernel
+def one_posture_moment_arms(
+    q1: float,
+    q2: float,
+    elbow_sign: float,
+    elbow0_x: float,
+    elbow0_y: float,
+    seg_int: np.ndarray,
+    seg_real: np.ndarray,
+) -> np.ndarray:
+    """Moment arms R = -dL/dq (6, 2), m, at one posture: ``one_posture_geometry`` negated.
+
+    A kernel of its own so that the negation and the allocations happen in
+    compiled code (from Python each costs about as much as the geometry).
+    Arguments as ``one_posture_geometry``; returns a fresh array.
+    """
+    lengths, R = np.empty(6), np.empty((6, 2))
+    one_posture_geometry(q1, q2, elbow_sign, elbow0_x, elbow0_y, seg_int, seg_real, lengths, R)
+    for i in range(6):
+        R[i, 0], R[i, 1] = -R[i, 0], -R[i, 1]
+    return R
