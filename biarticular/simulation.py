@@ -209,8 +209,8 @@ def _activations(muscles, q, v, forces) -> np.ndarray:
     from . import hill
 
     # One batched evaluation gives both (``lengths`` and ``velocities`` would do two).
-    lengths, grads = muscles._evaluate(q)
-    velocities = -np.einsum("...mj,...j->...m", -grads, v)  # = muscles.velocities(q, v)
+    lengths, R = muscles.lengths_and_moment_arms(q)
+    velocities = -np.einsum("...mj,...j->...m", R, v)  # L' = -R q' = muscles.velocities(q, v)
     return hill.activation_or_nan(forces, lengths, velocities, muscles)
 
 
