@@ -50,10 +50,11 @@ _PREFIX = "numba-"
 
 
 def _source_tag(package: Path = _PACKAGE) -> str:
-    """numba's version and a hash of every module of ``package`` (their bytes)."""
+    """numba's version and a hash of every module of ``package`` and its subpackages
+    (their paths and bytes; ``__pycache__`` holds no sources)."""
     digest = hashlib.sha256()
-    for path in sorted(package.glob("*.py")):
-        digest.update(path.name.encode())
+    for path in sorted(package.rglob("*.py")):
+        digest.update(path.relative_to(package).as_posix().encode())
         digest.update(path.read_bytes())
     return f"{_PREFIX}{numba.__version__}-{digest.hexdigest()[:16]}"
 

@@ -29,7 +29,8 @@ def test_editing_any_module_changes_the_cache_directory(tmp_path):
     tag = _jit._source_tag(copy)
     assert tag == _jit._source_tag(PACKAGE)
     assert tag.startswith(f"numba-{_jit.numba.__version__}-")
-    for module in ("control.py", "zonotope.py", "wrapping.py"):  # called / read by other files
+    # called / read by other files; a subpackage's module too
+    for module in ("control.py", "zonotope.py", "wrapping.py", "distribution/pinv.py"):
         path = copy / module
         original = path.read_bytes()
         path.write_bytes(original + b"\n# an edit\n")
