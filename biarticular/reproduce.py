@@ -440,34 +440,17 @@ def plot_comparison(results: dict[str, Result], path: Path) -> Path:
     return _save(fig, path)
 
 
-# ---------------------------------------------------------------------- CLI
-def cli_reproduce(args) -> int:
-    """``biarticular reproduce [--out DIR]``: run, write, print the comparison."""
-    rep = reproduce(
-        args.out,
-        duration=args.duration,
-        control_rate=args.control_rate,
-        progress=not args.no_progress,
-    )
-    print(rep.table())
-    print(f"\nwrote {len(rep.figures)} figures, results and comparison.md to {rep.out}/")
-    return 0
+def __getattr__(name: str):
+    # Compatibility aliases: the handlers of `biarticular reproduce` and
+    # `biarticular simulate` moved to the CLI package, which sits above this
+    # module in the layering, so they are imported on first access instead of
+    # at module level.
+    if name == "cli_reproduce":
+        from .cli.reproduce import cli_reproduce
 
+        return cli_reproduce
+    if name == "cli_simulate":
+        from .cli.simulate import cli_simulate
 
-def cli_simulate(args) -> int:
-    """``biarticular simulate SCENARIO.toml [--out DIR]``: run and save a scenario."""
-    path = Path(args.scenario)
-    scenario = Scenario.load(path)
-    result = simulate(scenario, progress=not args.no_progress)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    saved = result.save(out / f"{path.stem}.npz")
-    summary = result.summary()
-    (out / f"{path.stem}.json").write_text(
-        json.dumps(_json_safe(summary), indent=2, allow_nan=False, default=str)
-    )
-    width = max(len(k) for k in summary)
-    for key, value in summary.items():
-        print(f"{key:<{width}}  {value}")
-    print(f"\nsaved {saved}")
-    return 0
+        return cli_simulate
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

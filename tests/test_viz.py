@@ -25,6 +25,7 @@ import biarticular.viz as viz
 from biarticular.muscles import load_muscles
 from biarticular.scenario import Scenario
 from biarticular.simulation import simulate
+from biarticular.viz.muscles import _segment_transform
 
 REPO = Path(__file__).resolve().parent.parent
 WINDOW = (800, 600)
@@ -192,7 +193,7 @@ def test_muscle_colour_is_matplotlibs_plasma():
 def test_segment_transform_maps_the_unit_cylinder_onto_the_segment(rng):
     for _ in range(50):
         a, b = rng.normal(size=3), rng.normal(size=3)
-        T, length = viz._segment_transform(a, b)
+        T, length = _segment_transform(a, b)
         R = T[:3, :3]
         assert np.allclose(R.T @ R, np.eye(3), atol=1e-12) and np.isclose(np.linalg.det(R), 1.0)
         # The cylinder's axis ends (0, +-1/2, 0), scaled by the length.
@@ -300,7 +301,7 @@ def test_replay_keys_pinocchios_placements_and_the_muscle_paths(viewer, muscles,
 
 # ----------------------------------------------------------------- browser
 # Thick (strong) mono-articular muscles under thin bi-articular ones, which
-# share much of their path: the thin are drawn over the thick (see viz).
+# share much of their path: the thin are drawn over the thick (see viz.muscles).
 LEVELS = np.array([1.0, 0.8, 0.6, 0.4, 0.2, 0.0])
 
 

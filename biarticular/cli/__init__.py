@@ -1,7 +1,11 @@
 """Command-line interface: ``biarticular verify | reproduce | simulate | view``.
 
-Each sub-command's work lives in the module that owns the concept; this module
-only parses arguments and maps errors to exit status 1 with a clear message.
+This module parses the arguments, dispatches to the sub-command's handler and
+maps errors to exit status 1 with a clear message. Each handler has its own
+file (``cli/verify.py``, ``cli/reproduce.py``, ``cli/simulate.py``,
+``cli/view.py``) and calls the library modules that own the work; a handler
+is imported only when its sub-command runs (``view`` loads meshcat, which the
+others do not need).
 """
 
 from __future__ import annotations
@@ -54,13 +58,9 @@ def _build_parser() -> argparse.ArgumentParser:
 
 
 def _verify(args: argparse.Namespace) -> int:
-    from .model import load_arm
-    from .verification import verify
+    from .verify import cli_verify
 
-    arm = load_arm(args.urdf, gravity=not args.no_gravity)
-    report = verify(arm, n=args.n, seed=args.seed)
-    print(report.to_json() if args.json else report.table())
-    return 0 if report.ok else 1
+    return cli_verify(args)
 
 
 def _reproduce(args: argparse.Namespace) -> int:
@@ -70,20 +70,20 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from .reproduce import cli_simulate
+    from .simulate import cli_simulate
 
     return cli_simulate(args)
 
 
 def _view(args: argparse.Namespace) -> int:
-    from .viz import cli_view
+    from .view import cli_view
 
     return cli_view(args)
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``biarticular`` command; returns the exit status."""
-    from .errors import InfeasibleTorque, ModelError, SimulationDiverged
+    from ..errors import InfeasibleTorque, ModelError, SimulationDiverged
 
     args = _build_parser().parse_args(argv)
     try:
@@ -91,7 +91,3 @@ def main(argv: list[str] | None = None) -> int:
     except (ModelError, InfeasibleTorque, SimulationDiverged, FileNotFoundError, ValueError) as exc:
         print(f"biarticular {args.command}: error: {exc}", file=sys.stderr)
         return 1
-
-
-if __name__ == "__main__":
-    sys.exit(main())
