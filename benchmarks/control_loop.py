@@ -4,7 +4,7 @@
     python -m benchmarks.control_loop --quick          # shorter runs, fewer repeats (~1.5 min)
     python -m benchmarks.control_loop --baseline-rev none   # no baseline tree
 
-Issue 4, item 9. Configurations: adaptation ``base`` (the default scenario,
+Configurations: adaptation ``base`` (the default scenario,
 ``Scenario()``), ``paper`` (``Scenario.paper(switching="sat")``: the ten-entry
 law; as printed, with sgn, it diverges) and ``none`` (known model: fixed
 estimates equal to the true theta) x distribution ``none`` (ideal joint
@@ -20,15 +20,19 @@ Tables (markdown, to paste into docs/control.md):
    from ABA), the desired sample, s, q_r', q_r'' and the control law
    (eq. 9-11), the adaptation step, R(q) and the distribution. Timed by
    replaying the states of a 1 s, 1 kHz run of the same configuration through
-   the same calls ``simulate`` makes (the replay must reproduce the run's
-   commanded torques exactly, else the benchmark stops); median over
-   ``3 x --repeats`` passes of 1001 steps.
+   the loop's own step object, ``biarticular.loop.ControlLoop.step``, the one
+   ``simulate`` runs (the replay must reproduce the run's commanded torques,
+   else the benchmark stops); median over ``3 x --repeats`` passes of 1001
+   steps. Beside it, in brackets, the tree before the loop had a step object
+   (``--step-baseline-rev``, ``7904bb6``), whose ``simulate`` ran the period
+   inline: replayed through the same calls its body made, interleaved pass by
+   pass in the same process.
 2. **whole runs**: wall time of ``simulate`` for the 10 s scenario at 1 kHz
    (median of ``--repeats``) and at 10 kHz (median of ``--repeats-10k``;
    1 by default, a 10 s run at 10 kHz takes 10-30 s here), including loading
    the arm and muscles and the activations after the run, with the run's max
    tracking error after the first second.
-3. **goals** of the issue, PASS / MISS: one control step with QP <= 50 us
+3. **goals**, PASS / MISS: one control step with QP <= 50 us
    (median); the 10 s default scenario at 1 kHz < 2 s; at 10 kHz with the
    base law and a boundary layer, max tracking error after the first second
    <= 6e-6 rad (the paper's number).
@@ -66,10 +70,14 @@ import numpy as np
 import pinocchio as pin
 
 import biarticular
-from biarticular import simulation as sim
+from biarticular.distribution import osqp_backend
+from biarticular.loop import ControlLoop
+from biarticular.plant import Plant, rk4_step
 
 ROOT = Path(__file__).resolve().parents[1]
 BASELINE_REV = "e5dfa22"
+#: The tree before the loop had its own step object: the step's speed is compared with it.
+STEP_BASELINE_REV = "7904bb6"
 LAWS = ("base", "paper", "none")
 DISTRIBUTIONS = ("none", "pinv", "qp", "qp-osqp")  # qp-osqp: the same QP through OSQP
 LAW_LABEL = {"base": "base", "paper": "paper (sat)", "none": "none (known model)"}
@@ -80,7 +88,7 @@ GOAL_ERROR = 6e-6  # max tracking error after 1 s at 10 kHz, base law, sat (rad)
 
 
 # ------------------------------------------------------------------ baseline
-def load_baseline(rev: str):
+def load_baseline(rev: str, name: str = "biarticular_baseline"):
     """The package at git revision ``rev``, importable beside the current one.
 
     Returns None (with a note on stderr) when the revision is not in this
@@ -101,9 +109,9 @@ def load_baseline(rev: str):
             tar.extractall(tmp, filter="data")
         except TypeError:  # Python < 3.10.12 / 3.11.4: no extraction filters (own archive)
             tar.extractall(tmp)
-    (tmp / "biarticular").rename(tmp / "biarticular_baseline")
+    (tmp / "biarticular").rename(tmp / name)
     sys.path.insert(0, str(tmp))
-    return importlib.import_module("biarticular_baseline")
+    return importlib.import_module(name)
 
 
 def load() -> str:
@@ -154,13 +162,13 @@ def markdown(header: list[str], rows: list[list[str]]) -> str:
 
 # -------------------------------------------------------------- control step
 class StepReplay:
-    """Replays the states of a recorded run through the loop's per-step calls.
+    """Replays the states of a recorded run through ``ControlLoop.step``.
 
     Everything ``simulate`` does in one control period except the plant (RK4)
-    and the records: the prediction sample of the last period, the desired
-    sample, the sliding variables, the control law, the adaptation step, R(q)
-    and the distribution. Noise-free, so the measured state is the true one
-    and R(q) is evaluated once per step, as in the loop.
+    and the records, by the loop's own step object: the prediction sample of
+    the last period, the desired sample, the sliding variables, the control
+    law, the adaptation step, R(q) and the distribution. Noise-free, so the
+    measured state is the true one.
     """
 
     def __init__(self, law: str, distribution: str, duration: float = 1.0) -> None:
@@ -168,41 +176,29 @@ class StepReplay:
         self.scenario = sc
         self.result = biarticular.simulate(sc, progress=False)
         self.arm = sc.load_arm()
-        self.model, self.data = self.arm.model, self.arm.model.createData()
-        self.muscles = sc.load_muscles(self.arm) if distribution != "none" else None
-        self.ctrl = sim.make_controller(sc, self.arm)
-        self.law0 = sim.make_adaptation(sc, self.arm)
-        self.traj = biarticular.trajectory.BendStretch(amplitude=sc.amplitude, w=sc.w)
-        self.dt = 1.0 / sc.control_rate
+        self.muscles = sc.load_muscles(self.arm) if sc.distribution != "none" else None
+        self.plant = Plant(self.arm)
 
-    def run(self) -> np.ndarray:
+    def fresh(self) -> ControlLoop:
+        """A loop in its initial state (estimates, warm starts, noise generator)."""
+        return ControlLoop(self.scenario, self.arm, self.muscles)
+
+    def run(self, loop: ControlLoop | None = None) -> np.ndarray:
         """One pass over the recorded states; returns the commanded torques (N, 2)."""
-        law = copy.deepcopy(self.law0)
-        ctrl, traj, muscles, dt = self.ctrl, self.traj, self.muscles, self.dt
-        model, data = self.model, self.data
-        dist = sim._Distributor(self.scenario, muscles) if muscles is not None else None
-        qs, vs, ts = self.result.q, self.result.v, self.result.t
+        loop = self.fresh() if loop is None else loop
+        qs, vs, ts, plant = self.result.q, self.result.v, self.result.t, self.plant
         out = np.empty((len(ts), 2))
-        no_sample = sim._NO_SAMPLE
-        F = tau_prev = None
         for k in range(len(ts)):
-            q, v = qs[k], vs[k]
-            R = muscles._moment_arms_one(q) if dist is not None else None
-            measured = k > 0
-            if measured:
-                tau_now = R.T @ F if dist is not None else tau_prev
-                a = pin.aba(model, data, q, v, tau_now)
-            else:
-                a = tau_now = no_sample
-            des = traj._rows(ts[k])
-            tau_cmd, _ = law._control_step(ctrl, dt, q, v, des, measured, q, v, a, tau_now)
-            if dist is not None:
-                F, _ = dist.forces(R, tau_cmd)
-                tau_prev = R.T @ F
-            else:
-                tau_prev = tau_cmd
-            out[k] = tau_cmd
+            loop.step(float(ts[k]), qs[k], vs[k], plant)
+            out[k] = loop.tau_cmd
         return out
+
+    def timed(self) -> float:
+        """Seconds of one pass, the loop built beforehand (its set-up is not a step)."""
+        loop = self.fresh()
+        t0 = time.perf_counter()
+        self.run(loop)
+        return time.perf_counter() - t0
 
     def check(self) -> None:
         """The replay must do what the loop did: the same commanded torques."""
@@ -211,8 +207,62 @@ class StepReplay:
         if not err <= 1e-9:
             raise SystemExit(
                 f"control-step replay ({self.scenario.adaptation}, {self.scenario.distribution}) "
-                f"differs from simulate by {err:.3g} N m: the loop changed, update StepReplay"
+                f"differs from simulate by {err:.3g} N m"
             )
+
+
+class BaselineStepReplay:
+    """The same replay for the tree before the loop had its own step object.
+
+    That tree's ``simulate`` ran the period inline; this replays it through
+    the same private calls its body made, in the same order, and is checked
+    against its own run like ``StepReplay``. Only for the speed comparison.
+    """
+
+    def __init__(self, pkg, law: str, distribution: str, duration: float = 1.0) -> None:
+        psim = importlib.import_module(pkg.__name__ + ".simulation")
+        sc = make_scenario(pkg, 1000.0, distribution, law, duration)
+        self.psim, self.scenario = psim, sc
+        self.result = pkg.simulate(sc, progress=False)
+        self.arm = sc.load_arm()
+        self.model, self.data = self.arm.model, self.arm.model.createData()
+        self.muscles = sc.load_muscles(self.arm) if sc.distribution != "none" else None
+        self.ctrl = psim.make_controller(sc, self.arm)
+        self.law0 = psim.make_adaptation(sc, self.arm)
+        ptraj = importlib.import_module(pkg.__name__ + ".trajectory")
+        self.traj = ptraj.BendStretch(amplitude=sc.amplitude, w=sc.w)
+        self.dt = 1.0 / sc.control_rate
+
+    def run(self) -> np.ndarray:
+        law, ctrl, traj, muscles, dt = copy.deepcopy(self.law0), self.ctrl, self.traj, \
+            self.muscles, self.dt
+        dist = self.psim._Distributor(self.scenario, muscles) if muscles is not None else None
+        qs, vs, ts = self.result.q, self.result.v, self.result.t
+        out, no_sample, F, tau_prev = np.empty((len(ts), 2)), self.psim._NO_SAMPLE, None, None
+        for k in range(len(ts)):
+            q, v = qs[k], vs[k]
+            R = muscles._moment_arms_one(q) if dist is not None else None
+            if k > 0:
+                tau_now = R.T @ F if dist is not None else tau_prev
+                a = pin.aba(self.model, self.data, q, v, tau_now)
+            else:
+                a = tau_now = no_sample
+            tau_cmd, _ = law._control_step(ctrl, dt, q, v, traj._rows(ts[k]), k > 0, q, v, a,
+                                           tau_now)  # fmt: skip
+            if dist is not None:
+                F, _ = dist.forces(R, tau_cmd)
+                tau_prev = R.T @ F
+            else:
+                tau_prev = tau_cmd
+            out[k] = tau_cmd
+        return out
+
+    def timed(self) -> float:
+        t0 = time.perf_counter()
+        self.run()
+        return time.perf_counter() - t0
+
+    check = StepReplay.check
 
 
 def per_call(fn, n: int, repeats: int) -> float:
@@ -225,16 +275,26 @@ def per_call(fn, n: int, repeats: int) -> float:
     return statistics.median(times) * 1e6
 
 
-def control_steps(repeats: int) -> dict[tuple[str, str], float]:
-    """Median us per control step for every law x distribution, passes interleaved."""
-    replays = {(law, d): StepReplay(law, d) for law in LAWS for d in DISTRIBUTIONS}
-    for rp in replays.values():
+def control_steps(repeats: int, baseline=None) -> tuple[dict, dict]:
+    """Median us per control step for every law x distribution, passes interleaved:
+    (this tree's ``ControlLoop.step``, the baseline tree's inline period or {})."""
+    keys = [(law, d) for law in LAWS for d in DISTRIBUTIONS]
+    replays = {key: StepReplay(*key) for key in keys}
+    old = {}
+    if baseline is not None:
+        old = {key: BaselineStepReplay(baseline, *key) for key in keys}
+    for rp in (*replays.values(), *old.values()):
         rp.check()
-    times: dict[tuple[str, str], list[float]] = {key: [] for key in replays}
+    times = {key: [] for key in keys}
+    times_old = {key: [] for key in old}
     for _ in range(repeats):
-        for key, rp in replays.items():
-            times[key].append(per_call(rp.run, len(rp.result.t), 1))
-    return {key: statistics.median(acc) for key, acc in times.items()}
+        for key in keys:
+            n = len(replays[key].result.t)
+            times[key].append(replays[key].timed() / n * 1e6)
+            if key in old:
+                times_old[key].append(old[key].timed() / n * 1e6)
+    median = {key: statistics.median(acc) for key, acc in times.items()}
+    return median, {key: statistics.median(acc) for key, acc in times_old.items()}
 
 
 # ---------------------------------------------------------------- whole runs
@@ -346,8 +406,8 @@ def control_fast(rec: Recording):
         ctrl, traj = rec.ctrl, rec.traj
         for k in range(len(rec.t)):
             q, v, smp = rec.q[k], rec.v[k], rec.samples[k]
-            des = traj._rows(rec.t[k])
-            law._control_step(ctrl, rec.dt, q, v, des, True, smp.q, smp.v, smp.a, smp.tau)
+            des = traj.sample_rows(rec.t[k])
+            law.control_step(ctrl, rec.dt, q, v, des, True, (smp.q, smp.v, smp.a, smp.tau))
 
     return run
 
@@ -367,7 +427,7 @@ def daqp_direct(rec: Recording):
         return None
     d = biarticular.QPDistributor(rec.muscles.f_max, names=rec.muscles.names)
     n = d.n
-    H = np.diag(d._cost_diagonal())
+    H = np.diag(d.weights)
     f = np.zeros(n)
     upper, lower = np.empty(n + 2), np.empty(n + 2)
     upper[:n], lower[:n] = d.f_max, 0.0
@@ -423,7 +483,7 @@ def stages(baseline, repeats: int) -> list[list[str]]:
 
     r, o = now["base"], old.get("base")
     add("moment arms R(q)",
-        lambda: [r.muscles._moment_arms_one(q) for q in r.q],
+        lambda: [r.muscles.moment_arms_unchecked(q) for q in r.q],
         lambda: [r.muscles.moment_arms(q) for q in r.q],
         (lambda: [o.muscles.moment_arms(q) for q in o.q]) if o else None)  # fmt: skip
 
@@ -431,7 +491,7 @@ def stages(baseline, repeats: int) -> list[list[str]]:
         def run():
             d = pkg_rec.pkg.QPDistributor(pkg_rec.muscles.f_max, names=pkg_rec.muscles.names,
                                           solver=solver)  # fmt: skip
-            solve = d._forces if fast else d.solve
+            solve = d.forces_unchecked if fast else d.solve
             for R, tau in zip(pkg_rec.R, pkg_rec.tau_cmd, strict=True):
                 solve(R, tau)
 
@@ -440,7 +500,7 @@ def stages(baseline, repeats: int) -> list[list[str]]:
     def pinv_loop(pkg_rec, fast: bool):
         def run():
             d = pkg_rec.pkg.PseudoInverseDistributor()
-            solve = d._forces if fast else d.solve
+            solve = d.forces_unchecked if fast else d.solve
             for R, tau in zip(pkg_rec.R, pkg_rec.tau_cmd, strict=True):
                 solve(R, tau)
 
@@ -455,10 +515,12 @@ def stages(baseline, repeats: int) -> list[list[str]]:
         # The compiled OSQP object alone: data update + solve, what any Python
         # wrapper around this solver must pay at least.
         d = biarticular.QPDistributor(r.muscles.f_max, names=r.muscles.names)
-        d._forces(r.R[0], r.tau_cmd[0])  # set-up
-        handle, ax, lb, ub = d._osqp, d._ax_buf, d._l_buf, d._u_buf
+        P, A = osqp_backend.osqp_matrices(d.weights / d.weights.max(), r.R[0])
+        n = d.n
+        ax, lb, ub = A.data.copy(), np.zeros(n + 2), np.r_[0.0, 0.0, d.f_max]
+        handle = osqp_backend.OSQPHandle(P, np.zeros(n), A, lb, ub, d.OSQP_DEFAULTS)
         for R, tau in zip(r.R, r.tau_cmd, strict=True):
-            ax.reshape(d.n, 3)[:, :2] = R
+            ax.reshape(n, 3)[:, :2] = R
             handle.update(Ax=ax)
             lb[:2] = ub[:2] = tau
             handle.update(l=lb, u=ub)
@@ -482,22 +544,27 @@ def stages(baseline, repeats: int) -> list[list[str]]:
 
     def rk4_fast():
         for q, v, tau in zip(r.q, r.v, r.tau, strict=True):
-            sim.rk4_step(r.model, r.data, q, v, r.dt, tau)
+            rk4_step(r.model, r.data, q, v, r.dt, tau)
 
     add("plant RK4 (1 substep)", rk4_fast, rk4_public(r), rk4_public(o) if o else None)
 
     def activations(pkg_rec):
-        def run():
+        def run():  # the baseline tree's own post-processing (private there)
             pkg_rec.sim._activations(pkg_rec.muscles, pkg_rec.q, pkg_rec.v, pkg_rec.forces)
 
         return run
+
+    def act_batched():
+        L, R = r.muscles.lengths_and_moment_arms(r.q)
+        V = -np.einsum("...mj,...j->...m", R, r.v)
+        biarticular.hill.activation_or_nan(r.forces, L, V, r.muscles)
 
     def act_public():
         hill = biarticular.hill
         L, V = r.muscles.lengths(r.q), r.muscles.velocities(r.q, r.v)
         hill.activation_from_force(r.forces, L, V, r.muscles)
 
-    add("activations after the run (per sample)", activations(r), act_public,
+    add("activations after the run (per sample)", act_batched, act_public,
         activations(o) if o else None)  # fmt: skip
     return rows
 
@@ -536,6 +603,8 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--baseline-rev", default=BASELINE_REV,
                     help="git revision of the baseline, or 'none'")  # fmt: skip
+    ap.add_argument("--step-baseline-rev", default=STEP_BASELINE_REV,
+                    help="git revision the control step is compared with, or 'none'")
     ap.add_argument("--repeats", type=int, default=3, help="whole runs at 1 kHz (median)")
     ap.add_argument("--repeats-10k", type=int, default=1, help="whole runs at 10 kHz (median)")
     ap.add_argument("--duration", type=float, default=10.0, help="simulated s of a whole run")
@@ -555,11 +624,24 @@ def main(argv=None) -> None:
     print(f"# benchmarks.control_loop, tree {revision()}"
           + (f", {label}" if baseline else ", no baseline") + f"; {load()} at the start")
     print("control steps ...", file=sys.stderr)
-    step_us = control_steps(step_repeats)
+    step_base = None
+    if args.step_baseline_rev != "none":
+        step_base = load_baseline(args.step_baseline_rev, "biarticular_step_baseline")
+    step_us, step_before = control_steps(step_repeats, step_base)
     print(f"\n### One control step (us, median of {step_repeats} passes over the 1001 states "
-          "of a 1 s, 1 kHz run)\n")  # fmt: skip
-    rows = [[LAW_LABEL[law]] + [f"{step_us[(law, d)]:.0f}" for d in DISTRIBUTIONS] for law in LAWS]
+          "of a 1 s, 1 kHz run" + (f"; in brackets the tree {args.step_baseline_rev}, "
+          "same process, interleaved" if step_before else "") + ")\n")  # fmt: skip
+
+    def cell(key) -> str:
+        before = f" ({step_before[key]:.0f})" if key in step_before else ""
+        return f"{step_us[key]:.0f}{before}"
+
+    rows = [[LAW_LABEL[law]] + [cell((law, d)) for d in DISTRIBUTIONS] for law in LAWS]
     print(markdown(["adaptation", *(f"distribution {d}" for d in DISTRIBUTIONS)], rows))
+    if step_before:
+        ratio = statistics.median(step_before[k] / step_us[k] for k in step_before)
+        print(f"\nmedian over the configurations of (before / now): {ratio:.2f} "
+              "(>= 1: the step object is no slower)")  # fmt: skip
 
     print("whole runs at 1 kHz ...", file=sys.stderr)
     runs_1k = whole_runs(baseline, 1000.0, args.duration, args.repeats)
@@ -573,7 +655,7 @@ def main(argv=None) -> None:
           f"{d10k:g} s at 10 kHz, median of {args.repeats_10k}; 'before' at 1 kHz only)\n")
     print(markdown(header, rows + rows_10k))
 
-    print("\n### Goals (issue 4, item 9)\n")
+    print("\n### Goals\n")
     print(markdown(["goal", "measured", "target", ""], goals(step_us, runs_1k, runs_10k)))
 
     if not args.no_stages:

@@ -174,14 +174,23 @@ class ControlLoop:
         """One control period at time t (s) from the true state q, v (2,) (rad, rad/s).
 
         ``plant`` (a ``biarticular.plant.Plant``) gives the exact acceleration
-        when the scenario measures it. Returns the applied torque (2,) (N m).
+        when the scenario measures it. q and v must be C-contiguous float64
+        (2,) arrays that the caller does not modify in place afterwards (the
+        next step's finite difference reads this step's measurement; a noise-free
+        measurement is q, v themselves). Returns the applied torque (2,) (N m).
         """
-        q_m = q + self.rng.normal(0.0, self.sd_q, 2) if self.sd_q > 0 else q.copy()
-        v_m = v + self.rng.normal(0.0, self.sd_v, 2) if self.sd_v > 0 else v.copy()
+        q_m = q + self.rng.normal(0.0, self.sd_q, 2) if self.sd_q > 0 else q
+        v_m = v + self.rng.normal(0.0, self.sd_v, 2) if self.sd_v > 0 else v
         muscles = self.muscles
         R_true = muscles.moment_arms_unchecked(q) if muscles is not None else None
         measured = self._tau_prev is not None
-        sample = self._prediction_sample(q, v, q_m, v_m, R_true, plant) if measured else NO_SAMPLE
+        if not measured:
+            sample = NO_SAMPLE
+        elif self.exact_acceleration:
+            tau_now = R_true.T @ self.forces if R_true is not None else self._tau_prev
+            sample = (q_m, v_m, plant.acceleration(q, v, tau_now), tau_now)
+        else:
+            sample = self._difference_sample(q_m, v_m, R_true)
 
         des = self.trajectory.sample_rows(t)
         law = self.law
@@ -202,16 +211,14 @@ class ControlLoop:
         self._q_prev, self._v_prev, self._tau_prev = q_m, v_m, tau
         return tau
 
-    def _prediction_sample(self, q, v, q_m, v_m, R_true, plant) -> tuple:
-        """(q, q', q'', tau) of the prediction-error term, from the last period's forces.
-
-        tau is what the muscles produce now, R(q)^T F (the commanded torque
-        without muscles); exact acceleration: the plant's ABA at the true state;
-        otherwise the midpoint sample of the measured velocity's difference.
-        """
+    def _difference_sample(self, q_m, v_m, R_true) -> tuple:
+        """(q, q', q'', tau) of the prediction-error term without a measured
+        acceleration: the midpoint of the last period, q'' the difference of the
+        measured velocities, tau the mean of the torque the muscles produced at
+        its two ends (R(q)^T F of the last period's forces; the commanded torque
+        without muscles). With an exact acceleration (``step``) the sample is
+        the measured state, the plant's ABA there and R(q)^T F."""
         tau_now = R_true.T @ self.forces if R_true is not None else self._tau_prev
-        if self.exact_acceleration:
-            return q_m, v_m, plant.acceleration(q, v, tau_now), tau_now
         return (0.5 * (q_m + self._q_prev), 0.5 * (v_m + self._v_prev),
                 (v_m - self._v_prev) / self.dt, 0.5 * (tau_now + self._tau_prev))  # fmt: skip
 

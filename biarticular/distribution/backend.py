@@ -20,7 +20,10 @@ import numpy as np
 
 
 class QPAnswer(NamedTuple):
-    """A backend's answer.
+    """A backend's answer: (forces, status, iterations, ok).
+
+    Backends return it as a plain tuple of these four fields (a NamedTuple's
+    construction costs as much as a warm solve); this class names them.
 
     Attributes:
         forces: (n,) forces (N), clipped to [0, u]; None when the backend found none.

@@ -46,14 +46,16 @@ class NewtonBackend(QPBackend):
         l0, l1, iters, code, e0, e1 = dual_newton_kernel(
             R, self.c, upper, t0, t1, self.lam0, self.lam1, self.warm,
             DEFAULT_TOL * scale, DEFAULT_MAX_ITER, forces)  # fmt: skip
-        ok = STATUSES[code] == "solved"
+        status = STATUSES[code]
+        ok = status == "solved"
         # A failed solve's multiplier can be huge (tau outside the reachable set):
         # the next step starts cold instead.
         self.warm = ok
         if ok:
             self.lam0, self.lam1 = l0, l1
-            ok = abs(e0) <= tol * scale and abs(e1) <= tol * scale
-        return QPAnswer(forces, STATUSES[code], int(iters), ok)
+            tol_abs = tol * scale
+            ok = abs(e0) <= tol_abs and abs(e1) <= tol_abs
+        return forces, status, int(iters), ok
 
     def solve_cold(self, R, tau, upper) -> QPAnswer:
         # OSQP, not Newton again: a second, independent method for the fallback.

@@ -123,7 +123,7 @@ def cold_solve(c_scaled, R, tau, upper, settings: dict) -> QPAnswer:
              "warm_starting": False, "check_termination": 25}  # fmt: skip
     with osqp_quiet():
         x, _, status, iters, ok = OSQPHandle(P, np.zeros(len(c_scaled)), A, l, u, tight).solve()
-    return QPAnswer(x, status, iters, ok and bool(np.isfinite(x).all()))
+    return (x, status, iters, ok and bool(np.isfinite(x).all()))
 
 
 class OSQPBackend(QPBackend):
@@ -174,9 +174,9 @@ class OSQPBackend(QPBackend):
         else:
             self.handle.warm_start(np.zeros(self.n), np.zeros(self.n + 2))
         if not ok:
-            return QPAnswer(None, status, iters, False)
+            return (None, status, iters, False)
         forces, ok = verified(R, tau, x, upper, tol)
-        return QPAnswer(forces, status, iters, ok)
+        return (forces, status, iters, ok)
 
     def solve_cold(self, R, tau, upper) -> QPAnswer:
         return cold_solve(self.c * self.cost_scale(), R, tau, upper, self.settings)

@@ -224,8 +224,8 @@ class QPDistributor(Distributor):
         ``InfeasibleTorque`` raised are the same.
         """
         answer = self.backend.solve(R, tau, self._f_max, self.tol)
-        if answer.ok:
-            return answer.forces
+        if answer[3]:  # ok: see QPAnswer
+            return answer[0]
         return self._finish(R, tau, answer, time.perf_counter()).forces
 
     def _finish(self, R, tau, answer, t0) -> Distribution:

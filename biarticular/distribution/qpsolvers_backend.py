@@ -33,9 +33,9 @@ class QpsolversBackend(QPBackend):
     def solve(self, R, tau, upper, tol) -> QPAnswer:
         x, status, iters, ok = self.solve_cold(R, tau, upper)
         if not ok:
-            return QPAnswer(None, status, iters, False)
+            return (None, status, iters, False)
         forces, ok = verified(R, tau, x, upper, tol)
-        return QPAnswer(forces, status, iters, ok)
+        return (forces, status, iters, ok)
 
     def solve_cold(self, R, tau, upper) -> QPAnswer:
         import qpsolvers
@@ -52,4 +52,4 @@ class QpsolversBackend(QPBackend):
             iters = int(iters)
         except (TypeError, ValueError):
             iters = -1
-        return QPAnswer(np.array(x, dtype=float), "solved" if ok else "not found", iters, ok)
+        return (np.array(x, dtype=float), "solved" if ok else "not found", iters, ok)
