@@ -3,7 +3,8 @@
     python -m benchmarks.distributions            # full run (about a minute on 2 busy cores)
     python -m benchmarks.distributions --quick    # short run (a few seconds)
 
-Issue 3 item 6. Two problem sets, both with the "default" muscle preset
+Tables and figure of docs/distribution.md ("Measured"). Two problem sets, both with
+the "default" muscle preset
 (``biarticular.load_muscles(arm)``):
 
 * **bend-stretch**: the paper's motion q_d1 = q_d2 = (pi/4)(1 - cos 2 pi t),

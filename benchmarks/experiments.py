@@ -1,4 +1,4 @@
-"""The three experiments of issue 4, item 6: payload, muscle failure, measurement noise.
+"""The three experiments of docs/experiments.md: payload, muscle failure, measurement noise.
 
     python -m benchmarks.experiments            # full runs, about 2 minutes
     python -m benchmarks.experiments --quick    # shorter runs, same comparisons

@@ -1,14 +1,15 @@
 """Compiled kernels: numba's ``njit`` with the project's settings (private).
 
-Why numba (a runtime dependency since issue 4's speed goal): once per control
-period the loop evaluates small float computations (six wrapped muscle paths,
-the 2-D dual Newton solve of the force QP, a five-parameter least-squares
-update) whose numpy or plain-Python cost is almost all interpreter overhead,
-about 100 us a step, while compiled they take about a microsecond each. numba
-ships binary wheels (no compiler at install time) and compiles a kernel on its
-first call; the machine code is cached on disk, so only the first run on a
-machine pays for the compilation (about 15 s for every kernel a simulation
-uses, on a 2-core machine; loading them from the cache takes about 0.6 s).
+Why numba (a runtime dependency since the control loop's speed targets,
+docs/control.md#speed): once per control period the loop evaluates small float
+computations (six wrapped muscle paths, the 2-D dual Newton solve of the force
+QP, a five-parameter least-squares update) whose numpy or plain-Python cost is
+almost all interpreter overhead, about 100 us a step, while compiled they take
+about a microsecond each. numba ships binary wheels (no compiler at install
+time) and compiles a kernel on its first call; the machine code is cached on
+disk, so only the first run on a machine pays for the compilation (about 15 s
+for every kernel a simulation uses, on a 2-core machine; loading them from the
+cache takes about 0.6 s).
 
 Settings, and why:
 

@@ -1,6 +1,6 @@
 """The sliding-mode tracking law, eq. (9)-(11) of the paper.
 
-With q~ = q - q_d (EQUATIONS.md §4):
+With q~ = q - q_d (docs/equations.md#sliding-mode-control):
 
     s     = q~' + Lambda q~                        sliding variable (rad/s)
     q_r'  = q_d' - Lambda q~                       reference velocity
@@ -16,9 +16,10 @@ signals and the switching term w(s):
 * ``"linear"``: w = s / phi, i.e. the Slotine-Li term -K_D s with
   K_D = K / phi (identical to ``"sat"`` inside the layer).
 
-Discrete-time limit (EQUATIONS.md §8). Inside the linear zone, with an exact
-model, H s' + C s = -(K / phi) s. Sampled with a zero-order hold of period dt,
-s_{k+1} ~ (I - dt H^-1 K / phi) s_k, which is stable only when
+Discrete-time limit (docs/equations.md#discrete-time-boundary-layer). Inside the
+linear zone, with an exact model, H s' + C s = -(K / phi) s. Sampled with a
+zero-order hold of period dt, s_{k+1} ~ (I - dt H^-1 K / phi) s_k, which is
+stable only when
 
     phi > K lambda_max(H^-1) dt / 2.                                 (*)
 
@@ -75,7 +76,8 @@ def default_phi(
 ) -> np.ndarray:
     """Boundary-layer width phi = margin K lambda_max(H^-1) dt / 2 (rad/s), shape (2,).
 
-    The discrete-stability bound (*) of the module docstring (EQUATIONS.md §8)
+    The discrete-stability bound (*) of the module docstring
+    (docs/equations.md#discrete-time-boundary-layer)
     with dt = 1 / control_rate. Per joint K_i / phi_i is then the same, so the
     bound holds for the coupled 2 x 2 loop, not only joint by joint.
     """

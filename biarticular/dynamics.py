@@ -99,7 +99,8 @@ def mass_matrix(p: ArmParams, q) -> np.ndarray:
         H12 = H21 = J2 + m2 d1 c2 cos q2
         H22 = J2
 
-    with J_i = m_i c_i^2 + I_i (the paper prints m_i d_i^2; EQUATIONS.md §2).
+    with J_i = m_i c_i^2 + I_i (the paper prints m_i d_i^2;
+    docs/equations.md#inertia-matrix).
     """
     _check_params(p)
     q = _elbow_transform(p, _joint("q", q))
@@ -221,7 +222,7 @@ def inverse_dynamics(p: ArmParams, q, v, a) -> np.ndarray:
 
 
 def matrix_entries(p: ArmParams, q, v, form: str = "paper") -> np.ndarray:
-    """The paper's "parameter" vector P, eq. (3)-(4) and (10), shape (..., 10).
+    """The paper's "parameter" vector P, eq. (3)-(4), shape (..., 10).
 
         P = [H11 H12 H21 H22 | C11 C12 C21 C22 | G1 G2]
 
@@ -279,7 +280,8 @@ def paper_regressor(v, a) -> np.ndarray:
 
 
 def base_parameters(p: ArmParams) -> np.ndarray:
-    """Constant base parameters theta, shape (5,) (EQUATIONS.md §3, eq. 5).
+    """Constant base parameters theta, shape (5,) (not in the paper;
+    docs/equations.md#base-parameters).
 
         theta = [J1 + J2 + m2 d1^2,  m2 d1 c2,  J2,  g (m1 c1 + m2 d1),  g m2 c2]
 

@@ -83,7 +83,8 @@ class ArmParams:
     def J1(self) -> float:
         """Inertia of link 1 about the shoulder, m1 c1^2 + I1 (kg m^2).
 
-        The paper prints m1 d1^2 + I1; EQUATIONS.md §2 and Pinocchio say c1.
+        The paper prints m1 d1^2 + I1; the parallel-axis theorem and Pinocchio say c1
+        (docs/equations.md#inertia-matrix).
         """
         return self.m1 * self.c1**2 + self.I1
 

@@ -1,10 +1,11 @@
 """Every knob of a closed-loop run, and its TOML form.
 
-``Scenario.paper()`` is the paper's §6 set-up (EQUATIONS.md §7) as printed: sgn
-switching, the ten-entry law with Gamma^-1 = 0.0015 I and Xi = 0.001 I, 1 kHz.
-It does not work in a sampled loop (docs/control.md). ``Scenario.recommended()``
-is the configuration that reaches the paper's tracking error: base parameters,
-RLS composite term, boundary layer just above the discrete bound, 10 kHz.
+``Scenario.paper()`` is the paper's §6 set-up as printed
+(docs/equations.md#bend-stretch-experiment): sgn switching, the ten-entry law
+with Gamma^-1 = 0.0015 I and Xi = 0.001 I, 1 kHz. It does not work in a sampled
+loop (docs/control.md). ``Scenario.recommended()`` is the configuration that
+reaches the paper's tracking error: base parameters, RLS composite term,
+boundary layer just above the discrete bound, 10 kHz.
 
 TOML: ``Scenario.load(path)`` / ``scenario.save(path)`` /
 ``Scenario.from_toml(text)`` / ``scenario.to_toml()``. Field names are the
@@ -223,7 +224,7 @@ class Scenario:
     # ----------------------------------------------------------- constructors
     @classmethod
     def paper(cls, **changes) -> Scenario:
-        """The paper's §6 settings as printed (EQUATIONS.md §7).
+        """The paper's §6 settings as printed (docs/equations.md#bend-stretch-experiment).
 
         q_d = (pi/4)(1 - cos 2 pi t) on both joints, 10 s, K = 20, sgn switching,
         the ten-entry law (eq. 18) with Gamma^-1 = 0.0015 I and Xi = 0.001 I,

@@ -1,6 +1,7 @@
 """Desired joint motions.
 
-The paper's bend-stretch movement (§6.2, EQUATIONS.md §7) is, per joint,
+The paper's bend-stretch movement (its §6.3;
+docs/equations.md#bend-stretch-experiment) is, per joint,
 
     q_d(t) = q_0 + (A / 2) (1 - cos(w t))
 

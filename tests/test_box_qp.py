@@ -439,7 +439,7 @@ def test_compiled_solver_matches_daqp_with_disabled_muscles_and_warm_starts(rng)
 
 def _trajectory_with_failure(arm, n=1001):
     """Bend-stretch R and tau at 1 kHz, F_max per step with the biarticular flexor
-    disabled for the second half (the experiment of issue 4)."""
+    disabled for the second half (the muscle-failure experiment, docs/experiments.md)."""
     muscles, R, tau = trajectory(arm, n)
     u = np.tile(muscles.f_max, (n, 1))
     u[n // 2:, 4] = 0.0

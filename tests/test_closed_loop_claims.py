@@ -3,7 +3,8 @@
 * the headline: ``Scenario.recommended()`` (10 kHz) tracks within the paper's
   6e-6 rad after the first second;
 * the discrete stability bound of the boundary layer (docs/control.md,
-  EQUATIONS.md §8), phi > K lambda_max(H^-1) dt / 2, with lambda_max computed
+  docs/equations.md#discrete-time-boundary-layer), phi > K lambda_max(H^-1) dt / 2,
+  with lambda_max computed
   here from Pinocchio's CRBA, not from ``biarticular.control``;
 * the bookkeeping of ``Result``: joint-limit violations against the Pinocchio
   model's limits applied to ``Result.q``, the negative-force share against a
@@ -42,7 +43,7 @@ def limits(arm) -> tuple[np.ndarray, np.ndarray]:
 # ------------------------------------------------------------ the headline
 def test_recommended_scenario_reaches_the_papers_tracking_error():
     """``Scenario.recommended()``, 10 kHz, QP muscles: max |q - q_d| after the
-    first second <= 6e-6 rad, the paper's number (EQUATIONS.md §7).
+    first second <= 6e-6 rad, the paper's number (docs/equations.md#bend-stretch-experiment).
 
     Slow: 13 000 control steps with the muscle geometry and a QP each, about
     4-15 s on a shared 2-core machine. 1.3 s is the shortest run with a
@@ -96,7 +97,8 @@ def _sign_flips(s: np.ndarray) -> np.ndarray:
 
 
 def test_boundary_layer_below_the_discrete_bound_chatters_above_it_is_smooth(bound_runs):
-    """phi = 0.7 x bound vs 1.3 x bound (docs/control.md, EQUATIONS.md §8).
+    """phi = 0.7 x bound vs 1.3 x bound (docs/control.md,
+    docs/equations.md#discrete-time-boundary-layer).
 
     Criterion, after a 0.1 s start-up:
 

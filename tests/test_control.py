@@ -94,7 +94,8 @@ def test_max_inverse_inertia_matches_pinocchio_grid(arm):
         H = np.triu(H) + np.triu(H, 1).T
         worst = max(worst, float(np.linalg.eigvalsh(np.linalg.inv(H)).max()))
     assert max_inverse_inertia(arm.params, arm.q_min, arm.q_max) == pytest.approx(worst, rel=1e-4)
-    # EQUATIONS.md §8: about 135 for this arm, i.e. phi bound about 1350 dt for K = 20.
+    # docs/equations.md#discrete-time-boundary-layer: 134.6 for this arm, i.e. a phi
+    # bound of about 1350 dt for K = 20.
     assert 130 < worst < 140
 
 

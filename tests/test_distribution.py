@@ -388,7 +388,8 @@ def test_real_muscle_set_along_the_bend_stretch_trajectory(arm):
 
 @pytest.mark.parametrize("solver", ["osqp", *sorted(set(qpsolvers.available_solvers) - {"osqp"})])
 def test_paper_preset_at_rest_is_rejected_clearly_by_both_methods(arm, solver):
-    """Issue 3 item 5: the paper's geometry at q = 0 has R = 0 (all points on one line)."""
+    """The paper's geometry at q = 0 has R = 0 (all points on one line;
+    docs/equations.md#muscle-geometry)."""
     muscles = biarticular.load_muscles(arm, "paper")
     R = muscles.moment_arms(np.zeros(2))
     assert np.linalg.matrix_rank(R) == 0  # numpy's SVD, not the library's rank test

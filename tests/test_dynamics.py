@@ -94,7 +94,7 @@ def test_base_parameters_equal_the_map_of_pinocchio_standard_parameters(arm):
 
 
 def test_inertia_uses_com_distance_not_segment_length():
-    # EQUATIONS.md §2: J_i = m_i c_i^2 + I_i. At q2 = pi/2 the coupling vanishes,
+    # docs/equations.md#inertia-matrix: J_i = m_i c_i^2 + I_i. At q2 = pi/2 the coupling vanishes,
     # so H22 = J2 and H11 = J1 + J2 + m2 d1^2 with Table 1's numbers typed here.
     J1 = 1.98 * 0.1626**2 + 0.011
     J2 = 1.18 * 0.1230**2 + 0.006

@@ -1,4 +1,4 @@
-"""The experiments of issue 4, item 6, on their shipped scenario files.
+"""The experiments of docs/experiments.md, on their shipped scenario files.
 
 Each test loads ``benchmarks/scenarios/<name>.toml`` with ``Scenario.load`` and
 asserts the threshold docs/experiments.md states for it. Where a run is

@@ -26,7 +26,7 @@ def test_default_arm_matches_table_1(arm):
     assert (p.m1, p.m2) == (1.98, 1.18)
     assert (p.d1, p.d2) == pytest.approx((0.2817, 0.2689), abs=1e-15)
     assert (p.c1, p.c2) == pytest.approx((0.1626, 0.1230), abs=1e-15)
-    # the flexion axis carries I33 (EQUATIONS.md §1)
+    # the flexion axis carries I33 (docs/dynamics.md, "The I33 choice")
     assert (p.I1, p.I2) == pytest.approx((0.011, 0.006), abs=1e-15)
     assert p.g == pytest.approx(9.81)
     assert p.gravity_angle == pytest.approx(0.0, abs=1e-15)

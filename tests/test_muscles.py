@@ -154,7 +154,7 @@ def test_straight_paths_match_pinocchio_jacobians(arm, paper, tmp_path, which, r
 
 # ---------------------------------------------------------------- paper preset
 def eq19(q1, q2, d1, l6_sign):
-    """The paper's eq. 19-20 typed from EQUATIONS.md §6, all a_ij = 0.1 m."""
+    """The paper's eq. 19-20 typed from the paper, all a_ij = 0.1 m (l6_sign -1 as printed)."""
     a = 0.1
     a01 = d1 * np.sin(q2) / np.sin(q1 + q2)
     a02 = d1 * np.sin(q1) / np.sin(q1 + q2)
@@ -191,7 +191,7 @@ def test_printed_l6_sign_is_wrong(paper, arm):
     with np.errstate(invalid="ignore"):
         printed = eq19(q[:, 0], q[:, 1], arm.params.d1, l6_sign=-1.0)[:, 5]
     err = np.abs(paper.lengths(q)[:, 5] - printed)
-    assert np.nanmax(err) > 0.5  # EQUATIONS.md: up to 0.94 m
+    assert np.nanmax(err) > 0.5  # docs/muscles.md: up to 0.89 m where |sin(q1 + q2)| > 0.5
     assert np.isnan(printed).any() or np.nanmax(err) > 0.9
 
 
@@ -217,7 +217,7 @@ def hull_weakest(R, f_max):
     return max(0.0, float(np.min(-hull.equations[:, -1])))
 
 
-def test_default_preset_meets_the_issue_requirements(default, arm):
+def test_default_preset_meets_its_requirements(default, arm):
     """On a 41 x 41 grid, from finite-difference moment arms and convex hulls."""
     q = grid(arm, 41)
     R = fd_moment_arms(default, q)

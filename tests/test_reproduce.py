@@ -75,8 +75,8 @@ def test_the_two_distributions_differ_where_they_must(short_reproduction):
 
 
 def test_tracking_at_1khz_is_within_the_discrete_floor(short_reproduction):
-    # EQUATIONS.md §8: at 1 kHz the floor is about 1e-4 rad; 10 kHz reaches the
-    # paper's 6e-6 (checked with a 1.3 s run of Scenario.recommended() in
+    # docs/control.md: at 1 kHz the sampled loop's floor is 1e-4 .. 2.4e-4 rad (Lambda 50 .. 20);
+    # 10 kHz reaches the paper's 6e-6 (checked with a 1.3 s run of Scenario.recommended() in
     # tests/test_closed_loop_claims.py)
     for r in short_reproduction.results.values():
         err = r.summary()["max_tracking_error"]

@@ -71,7 +71,8 @@ def test_payload_inertia_matches_closed_form(arm, rng):
 
 # ------------------------------------------------------------------ the paper
 def test_paper_law_as_printed_diverges_within_20_ms():
-    """EQUATIONS.md §8: sgn + eq. 18 over the ten entries blows up in a sampled loop."""
+    """docs/equations.md#paper-law: sgn + eq. 18 over the ten entries blows up in a
+    sampled loop."""
     with pytest.raises(SimulationDiverged) as info:
         simulate(Scenario.paper(distribution="none", duration=0.5), progress=False)
     assert info.value.time < 0.02

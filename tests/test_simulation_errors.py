@@ -115,7 +115,7 @@ def test_pinv_on_the_paper_preset_names_time_posture_and_remedy():
     msg = str(info.value)
     assert "t = 0 s" in msg
     assert "q = [0, 0] rad" in msg
-    assert "muscle_preset='paper' is singular at q = 0 (EQUATIONS.md §6)" in msg
+    assert "muscle_preset='paper' is singular at q = 0" in msg
     assert "use the default preset, or distribution='qp' which records infeasible steps" in msg
     assert "rank 0 < 2" in msg  # the distributor's own diagnosis is kept
     assert isinstance(info.value.__cause__, ValueError)
