@@ -6,7 +6,7 @@ period dt (explicit Euler of the continuous-time law, except the RLS step, which
 is the exact discrete recursive least squares).
 
 * ``PaperAdaptation`` ("paper"), eq. (12) + (17) = (18) over the ten matrix
-  entries P = [H11 H12 H21 H22 C11 C12 C21 C22 G1 G2] (EQUATIONS.md §5):
+  entries P = [H11 H12 H21 H22 C11 C12 C21 C22 G1 G2] (docs/equations.md#paper-law):
 
       P^' = -Gamma^-1 Y_r^T s - 2 Xi S^T (S P^ - tau),   Y_r = S(q_r', q_r''),
       S = S(q', q'') at the measured acceleration, tau the applied torque.
@@ -15,7 +15,7 @@ is the exact discrete recursive least squares).
   posture, so this law chases time-varying targets.
 
 * ``BaseAdaptation`` ("base"): the classical law over the five constant base
-  parameters theta (EQUATIONS.md §3) with the Slotine-Li regressor and the same
+  parameters theta (docs/equations.md#base-parameter-law) with the Slotine-Li regressor and the same
   composite prediction-error term (Slotine & Li 1989, "composite adaptive
   control"):
 
@@ -49,7 +49,7 @@ from .model import ArmParams
 
 ADAPTATIONS = ("paper", "base", "none")
 
-#: The paper's gains (§6.3): Gamma^-1 = 0.0015 I_10, Xi = 0.001 I_10.
+#: The paper's gains (its §6.2, eq. 28): Gamma^-1 = 0.0015 I_10, Xi = 0.001 I_10.
 PAPER_GAMMA = 0.0015
 PAPER_XI = 0.001
 
@@ -265,7 +265,7 @@ class BaseAdaptation(AdaptationLaw):
         rls: least-squares gain P(t) instead of the constant Gamma.
         forgetting: RLS forgetting factor per control step, in (0, 1]; 1 = none.
             Forgetting is bounded: it stops while trace(P) >= trace(Gamma), since
-            plain forgetting winds up and diverges (EQUATIONS.md §8).
+            plain forgetting winds P up (docs/equations.md#bounded-gain-forgetting).
         lower, upper: (5,) projection box for theta^ (drift protection).
     """
 
@@ -413,7 +413,7 @@ def slotine_li_kernel(sign: float, gravity_angle: float, q, v, v_r, a_r) -> np.n
 
 @kernel
 def paper_kernel(v, a) -> np.ndarray:
-    """S(q', q'') (2, 10) of eq. (6)-(8) for one state, (2,) float64 inputs (compiled)."""
+    """S(q', q'') (2, 10) of eq. (13) for one state, (2,) float64 inputs (compiled)."""
     S = np.zeros((2, 10))
     S[0, 0], S[0, 1], S[0, 4], S[0, 5], S[0, 8] = a[0], a[1], v[0], v[1], 1.0
     S[1, 2], S[1, 3], S[1, 6], S[1, 7], S[1, 9] = a[0], a[1], v[0], v[1], 1.0
@@ -530,7 +530,8 @@ def base_update(est, gain, Y_r, s, dt: float, measured: bool, sample, law):
                     P[j, i] = sym
             # Bounded-gain forgetting (Slotine & Li 1991, §8.7): forget only
             # while the gain is below its initial size, so that directions the
-            # trajectory does not excite cannot wind P up (EQUATIONS.md §8).
+            # trajectory does not excite cannot wind P up
+            # (docs/equations.md#bounded-gain-forgetting).
             if forgetting < 1.0 and trace < trace0:
                 for i in range(n):
                     for j in range(n):

@@ -231,8 +231,8 @@ class ControlLoop:
         )
         if sc.muscle_preset == "paper":
             remedy = (
-                "muscle_preset='paper' is singular at q = 0 (docs/muscles.md); use the default "
-                "preset, or distribution='qp' which records infeasible steps"
+                "muscle_preset='paper' is singular at q = 0 (docs/equations.md#muscle-geometry); "
+                "use the default preset, or distribution='qp' which records infeasible steps"
             )
         else:
             remedy = (

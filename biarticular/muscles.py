@@ -246,7 +246,7 @@ class MuscleSet:
         return one_posture_moment_arms(q[0], q[1], *self._kernel_tables)
 
     def velocities(self, q, v) -> np.ndarray:
-        """Lengthening speeds dL/dt = -R(q) v, (..., 6) in m/s (eq. 22 with R = -J_m).
+        """Lengthening speeds dL/dt = -R(q) v, (..., 6) in m/s (eq. 23 with R = -J_m).
 
         Args:
             q: (..., 2) joint angles, rad. v: (..., 2) joint velocities, rad/s.

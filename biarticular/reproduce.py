@@ -1,6 +1,6 @@
 """The paper's bend-stretch experiment end to end, and its Fig. 4.
 
-``reproduce()`` runs the experiment of §6 of the paper (EQUATIONS.md §7:
+``reproduce()`` runs the experiment of §6 of the paper (docs/equations.md#bend-stretch-experiment:
 q_d1 = q_d2 = (pi/4)(1 - cos 2 pi t), q(0) = q'(0) = 0, 10 s) twice, with the
 paper's pseudo-inverse distribution (eq. 25-26) and with the non-negative QP,
 and writes the panels of the paper's Fig. 4 ((a) shoulder angle, (b) elbow
