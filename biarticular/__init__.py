@@ -1,13 +1,14 @@
 """biarticular: dynamics, adaptive control and muscle-force distribution of a
 muscle-driven two-link arm (Dong, Luo & Nagano 2011), verified against Pinocchio.
 
-Layout, top-down (each module depends only on those above it):
+Layout, top-down (each module depends only on those above it; the full
+table with each module's concept is docs/architecture.md):
 
-    errors, model -> dynamics -> verification
+    errors, model -> dynamics -> plant, verification
     -> muscle_file, muscle_path, muscle_kernel, muscle_check
-    -> muscles (geometry), hill (muscle model) -> distribution
-    -> trajectory, control, adaptation -> scenario, simulation -> reproduce
-    -> viz -> cli
+    -> muscles (geometry), hill (muscle model) -> distribution (package)
+    -> trajectory, control, adaptation_kernels, adaptation -> scenario
+    -> result, loop, simulation -> reproduce -> viz (package) -> cli (package)
 
 Units are SI and radians everywhere.
 """
@@ -15,11 +16,18 @@ Units are SI and radians everywhere.
 from . import dynamics, hill
 from .adaptation import BaseAdaptation, NoAdaptation, PaperAdaptation
 from .control import SlidingModeController
-from .distribution import Distribution, PseudoInverseDistributor, QPDistributor, distribute
+from .distribution import (
+    Distribution,
+    Distributor,
+    PseudoInverseDistributor,
+    QPDistributor,
+    distribute,
+)
 from .errors import ConstraintViolation, InfeasibleTorque, ModelError, SimulationDiverged
 from .model import Arm, ArmParams, default_urdf, example_robot_urdf, load_arm
 from .muscles import MuscleSet, load_muscles
 from .scenario import Scenario
+from .loop import ControlLoop
 from .simulation import Result, simulate
 from .trajectory import BendStretch
 from .verification import VerificationReport, verify
@@ -32,7 +40,9 @@ __all__ = [
     "BaseAdaptation",
     "BendStretch",
     "ConstraintViolation",
+    "ControlLoop",
     "Distribution",
+    "Distributor",
     "InfeasibleTorque",
     "ModelError",
     "MuscleSet",

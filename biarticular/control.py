@@ -164,7 +164,11 @@ class SlidingModeController:
         return self.K / self.phi
 
     def sliding(self, q, v, q_d, v_d, a_d) -> SlidingVariables:
-        """s, q_r', q_r'' of eq. (9)-(10) from the measured and desired states (2,)."""
+        """s, q_r', q_r'' of eq. (9)-(10) from the measured and desired states (2,).
+
+        numpy, broadcasting over leading dimensions; ``sliding_rows`` is the same
+        formula for one state, compiled, for the loop (numpy's per-call cost).
+        """
         q_err = q - q_d
         v_err = v - v_d
         return SlidingVariables(
@@ -184,7 +188,11 @@ class SlidingModeController:
         return self.K * (s / self.phi)
 
     def torque(self, feedforward, s) -> np.ndarray:
-        """tau = feed-forward - K w(s), eq. (11) (N m)."""
+        """tau = feed-forward - K w(s), eq. (11) (N m).
+
+        numpy, any shape of s; ``torque_one`` is the same formula for one state,
+        compiled, for the loop (numpy's per-call cost).
+        """
         return feedforward - self.switching_term(s)
 
 
@@ -203,7 +211,9 @@ def sliding_rows(q, v, q_d, v_d, a_d, lam) -> np.ndarray:
     """(5, 2) rows q~, q~', s, q_r', q_r'' of eq. (9)-(10) for one state (compiled).
 
     All arguments are (2,) float64 arrays (rad, rad/s, rad/s^2; lam in 1/s).
-    Element by element, in the order of ``SlidingModeController.sliding``.
+    Element by element, in the order of ``SlidingModeController.sliding``, the
+    batched numpy form (two implementations: this one state at a time for the
+    loop, where numpy's per-call cost would dominate).
     """
     out = np.empty((5, 2))
     for j in range(2):
@@ -222,7 +232,8 @@ def torque_one(feedforward, s, K, phi, mode: int) -> np.ndarray:
     """tau = feed-forward - K w(s), eq. (11), for one state (compiled), (2,) N m.
 
     ``mode`` indexes ``SWITCHING`` (0 sgn, 1 sat, 2 linear); ``phi`` (2,) rad/s
-    is unused by sgn. Same values as ``SlidingModeController.torque``.
+    is unused by sgn. Same values as ``SlidingModeController.torque``, the numpy
+    form for any shape (this one state at a time for the loop).
     """
     out = np.empty(2)
     for j in range(2):

@@ -265,6 +265,9 @@ def paper_regressor(v, a) -> np.ndarray:
              [ 0  0 a1 a2   0  0 v1 v2  0 1]]
 
     so that S P = H a + C v + G for P = ``matrix_entries``.
+
+    Batched numpy over leading dimensions; ``adaptation_kernels.paper_kernel`` is the same
+    formula for one state, compiled, since numpy's per-call cost dominates there.
     """
     v, a = _joint("v", v), _joint("a", a)
     shape = _batch(v=v, a=a)
@@ -313,6 +316,9 @@ def slotine_li_regressor(p: ArmParams, q, v, v_r, a_r) -> np.ndarray:
 
     ``p`` is used only for the geometry (gravity_angle, elbow_sign), never for
     inertial values. With v_r = v and a_r = a this is ``base_regressor``.
+
+    Batched numpy over leading dimensions; ``adaptation_kernels.slotine_li_kernel`` is the same
+    formula for one state, compiled, since numpy's per-call cost dominates there.
     """
     _check_params(p)
     q, v = _joint("q", q), _joint("v", v)

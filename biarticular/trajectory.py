@@ -112,7 +112,8 @@ def bend_stretch_rows(t: float, w: float, offset, amplitude) -> np.ndarray:
     """(3, 2) rows q_d, q_d', q_d'' of the bend-stretch motion at time t (compiled).
 
     The single-time form of ``BendStretch.__call__`` (module docstring's
-    formulas), for a float t (s), w (rad/s) and (2,) float64 offset, amplitude.
+    formulas), for a float t (s), w (rad/s) and (2,) float64 offset, amplitude:
+    two implementations, this one for the loop, that one batched over times.
     """
     wt = w * t
     c, s = math.cos(wt), math.sin(wt)

@@ -1,0 +1,243 @@
+"""The adaptation laws' single-state arithmetic, compiled (``biarticular._jit``).
+
+One implementation, used by the laws' public methods (``biarticular.adaptation``)
+and by the control loop alike: the regressors of one state, the update of each
+law, and one control period in one call (eq. 9-11, then the update), composed
+of these and ``biarticular.control``'s kernels in the order the public calls
+make them. All inputs are float64 arrays, unchecked; the laws check theirs.
+The batched forms of the regressors are ``dynamics.slotine_li_regressor`` and
+``dynamics.paper_regressor`` (numpy over leading batch dimensions; these are
+one state at a time, where numpy's per-call cost would dominate).
+
+The laws' constants reach the kernels as one tuple each: the paper law's
+``gains`` = (Gamma^-1, Xi) diagonals (10,); the base law's ``law`` =
+((elbow sign, gravity angle), xi, rls, forgetting, trace0, lo, hi), unpacked in
+one line by ``base_update``; the controller's ``ctrl`` =
+``SlidingModeController.kernel_constants``; a prediction sample = (q, q', q'',
+tau), four (2,) arrays.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._jit import kernel
+from .control import sliding_rows, torque_one
+
+#: The prediction sample (q, q', q'', tau) of ``control_step`` when there is none.
+NO_SAMPLE = (np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2))
+
+
+@kernel
+def slotine_li_kernel(sign: float, gravity_angle: float, q, v, v_r, a_r) -> np.ndarray:
+    """Y_r(q, q', q_r', q_r'') (2, 5) of one state, (2,) float64 inputs (compiled).
+
+    ``dynamics.slotine_li_regressor`` for one state, in the arm's own joint
+    convention (``sign`` = elbow sign; gravity angle in rad). Two implementations
+    of one formula: this one state at a time for the loop, that one batched.
+    """
+    q1, q2 = q[0], sign * q[1]
+    v1, v2 = v[0], sign * v[1]
+    r1, r2 = v_r[0], sign * v_r[1]
+    b1, b2 = a_r[0], sign * a_r[1]
+    c, s = math.cos(q2), math.sin(q2)
+    g1 = math.cos(q1 + gravity_angle)
+    g12 = math.cos(q1 + q2 + gravity_angle)
+    Y = np.zeros((2, 5))
+    Y[0, 0] = b1
+    Y[0, 1] = c * (2.0 * b1 + b2) - s * (v2 * r1 + (v1 + v2) * r2)
+    Y[0, 2] = b2
+    Y[0, 3] = g1
+    Y[0, 4] = g12
+    Y[1, 1] = sign * (c * b1 + s * v1 * r1)
+    Y[1, 2] = sign * (b1 + b2)
+    Y[1, 4] = sign * g12
+    return Y
+
+
+@kernel
+def paper_kernel(v, a) -> np.ndarray:
+    """S(q', q'') (2, 10) of eq. (13) for one state, (2,) float64 inputs (compiled).
+
+    ``dynamics.paper_regressor`` for one state: this one state at a time for the
+    loop, that one batched (numpy's per-call cost would dominate here).
+    """
+    S = np.zeros((2, 10))
+    S[0, 0], S[0, 1], S[0, 4], S[0, 5], S[0, 8] = a[0], a[1], v[0], v[1], 1.0
+    S[1, 2], S[1, 3], S[1, 6], S[1, 7], S[1, 9] = a[0], a[1], v[0], v[1], 1.0
+    return S
+
+
+@kernel
+def _row_dot(M, i: int, x) -> float:
+    """M[i] . x for a row of a small matrix."""
+    acc = 0.0
+    for j in range(x.shape[0]):
+        acc += M[i, j] * x[j]
+    return acc
+
+
+@kernel
+def paper_update(est, gains, Y_r, s, dt: float, measured: bool, sample) -> np.ndarray:
+    """P^ + dt (-Gamma^-1 Y_r^T s - 2 Xi S^T (S P^ - tau)), eq. (18) (compiled), (10,).
+
+    ``gains`` = (Gamma^-1, Xi) diagonals (10,); ``sample`` = (q, q', q'', tau)
+    of the prediction sample, used if ``measured``.
+    """
+    gamma, xi = gains
+    _, v, a, tau = sample
+    n = est.shape[0]
+    rate = np.empty(n)
+    for i in range(n):
+        rate[i] = -gamma[i] * (Y_r[0, i] * s[0] + Y_r[1, i] * s[1])
+    if measured:
+        S = paper_kernel(v, a)
+        e0 = _row_dot(S, 0, est) - tau[0]
+        e1 = _row_dot(S, 1, est) - tau[1]
+        for i in range(n):
+            rate[i] -= 2.0 * xi[i] * (S[0, i] * e0 + S[1, i] * e1)
+    out = np.empty(n)
+    for i in range(n):
+        out[i] = est[i] + dt * rate[i]
+    return out
+
+
+@kernel
+def project(theta, lo, hi) -> np.ndarray:
+    """theta clipped to [lo, hi] elementwise (a NaN stays NaN: comparisons only)."""
+    out = theta.copy()
+    for i in range(out.shape[0]):
+        if out[i] < lo[i]:
+            out[i] = lo[i]
+        if out[i] > hi[i]:
+            out[i] = hi[i]
+    return out
+
+
+@kernel
+def base_update(est, gain, Y_r, s, dt: float, measured: bool, sample, law):
+    """One period of the composite base-parameter law (module docstring), compiled.
+
+    ``sample`` = (q, q', q'', tau) of the prediction sample, used if
+    ``measured``; ``law`` = ``BaseAdaptation._law_constants()``.
+
+    Returns (theta^ (5,), gain (5, 5)): the tracking step -dt Gamma Y_r^T s, the
+    prediction-error step on the sample when ``measured`` (gradient, or the
+    discrete RLS with weight 2 xi dt and bounded forgetting), then the
+    projection onto [lo, hi].
+    """
+    geometry, xi, rls, forgetting, trace0, lo, hi = law
+    sign, gravity_angle = geometry
+    q, v, a, tau = sample
+    n = est.shape[0]
+    ys = np.empty(n)
+    for j in range(n):
+        ys[j] = Y_r[0, j] * s[0] + Y_r[1, j] * s[1]
+    theta = np.empty(n)
+    for i in range(n):
+        theta[i] = est[i] - dt * _row_dot(gain, i, ys)
+    P = gain
+    if measured and xi > 0.0:
+        Y = slotine_li_kernel(sign, gravity_angle, q, v, v, a)
+        e0 = tau[0] - _row_dot(Y, 0, est)  # a priori error: explicit Euler
+        e1 = tau[1] - _row_dot(Y, 1, est)
+        if rls:
+            # Discrete RLS with measurement weight w = 2 xi dt: the exact
+            # discretisation of P' = -2 xi P Y^T Y P, unconditionally stable
+            # whatever |Y|^2 dt (unlike the explicit gradient step).
+            shift = 1.0 / (2.0 * xi * dt)
+            PYt = np.empty((n, 2))
+            for i in range(n):
+                PYt[i, 0] = _row_dot(gain, i, Y[0])
+                PYt[i, 1] = _row_dot(gain, i, Y[1])
+            m00 = m01 = m10 = m11 = 0.0
+            for j in range(n):
+                m00 += Y[0, j] * PYt[j, 0]
+                m01 += Y[0, j] * PYt[j, 1]
+                m10 += Y[1, j] * PYt[j, 0]
+                m11 += Y[1, j] * PYt[j, 1]
+            m00 += shift
+            m11 += shift
+            det = m00 * m11 - m01 * m10
+            i00, i01, i10, i11 = m11 / det, -m01 / det, -m10 / det, m00 / det
+            K = np.empty((n, 2))
+            for i in range(n):
+                K[i, 0] = PYt[i, 0] * i00 + PYt[i, 1] * i10
+                K[i, 1] = PYt[i, 0] * i01 + PYt[i, 1] * i11
+                theta[i] += K[i, 0] * e0 + K[i, 1] * e1
+            P = np.empty((n, n))
+            for i in range(n):
+                for j in range(n):
+                    P[i, j] = gain[i, j] - (K[i, 0] * PYt[j, 0] + K[i, 1] * PYt[j, 1])
+            trace = 0.0
+            for i in range(n):
+                trace += P[i, i]
+                for j in range(i):
+                    sym = 0.5 * (P[i, j] + P[j, i])
+                    P[i, j] = sym
+                    P[j, i] = sym
+            # Bounded-gain forgetting (Slotine & Li 1991, §8.7): forget only
+            # while the gain is below its initial size, so that directions the
+            # trajectory does not excite cannot wind P up
+            # (docs/equations.md#bounded-gain-forgetting).
+            if forgetting < 1.0 and trace < trace0:
+                for i in range(n):
+                    for j in range(n):
+                        P[i, j] /= forgetting
+        else:
+            ye = np.empty(n)
+            for j in range(n):
+                ye[j] = Y[0, j] * e0 + Y[1, j] * e1
+            for i in range(n):
+                theta[i] += dt * 2.0 * xi * _row_dot(gain, i, ye)
+    return project(theta, lo, hi), P
+
+
+# One control period in one compiled call: eq. (9)-(11), then the update. Each
+# composes the kernels above and control's, in the order a loop calling them one
+# by one would use (tests/test_simulation_speedups.py compares the two paths).
+
+
+@kernel
+def _command(Y_r, est, rows, ctrl, out) -> None:
+    """out[0] = Y_r est - K w(s) (eq. 11, N m), out[1] = s (rad/s) from ``rows``."""
+    ff = np.empty(2)
+    ff[0] = _row_dot(Y_r, 0, est)
+    ff[1] = _row_dot(Y_r, 1, est)
+    tau = torque_one(ff, rows[2], ctrl[1], ctrl[2], ctrl[3])
+    out[0, 0], out[0, 1] = tau[0], tau[1]
+    out[1, 0], out[1, 1] = rows[2, 0], rows[2, 1]
+
+
+@kernel
+def base_control_step(q, v, des, ctrl, est, gain, dt: float, measured: bool, sample, law, out):
+    """Base law: command into ``out`` (2, 2), returns the updated (theta^, gain).
+
+    ``ctrl`` = ``SlidingModeController.kernel_constants``, ``law`` =
+    ``BaseAdaptation._law_constants()``.
+    """
+    rows = sliding_rows(q, v, des[0], des[1], des[2], ctrl[0])
+    geometry = law[0]  # (elbow sign, gravity angle)
+    Y_r = slotine_li_kernel(geometry[0], geometry[1], q, v, rows[3], rows[4])
+    _command(Y_r, est, rows, ctrl, out)
+    return base_update(est, gain, Y_r, rows[2], dt, measured, sample, law)
+
+
+@kernel
+def paper_control_step(q, v, des, ctrl, est, gains, dt: float, measured: bool, sample, out):
+    """Paper law, eq. (18): command into ``out`` (2, 2), returns the updated P^."""
+    rows = sliding_rows(q, v, des[0], des[1], des[2], ctrl[0])
+    Y_r = paper_kernel(rows[3], rows[4])
+    _command(Y_r, est, rows, ctrl, out)
+    return paper_update(est, gains, Y_r, rows[2], dt, measured, sample)
+
+
+@kernel
+def fixed_control_step(q, v, des, ctrl, est, geometry, out) -> None:
+    """Fixed estimates: the command into ``out`` (2, 2); geometry = (elbow sign,
+    gravity angle)."""
+    rows = sliding_rows(q, v, des[0], des[1], des[2], ctrl[0])
+    Y_r = slotine_li_kernel(geometry[0], geometry[1], q, v, rows[3], rows[4])
+    _command(Y_r, est, rows, ctrl, out)
