@@ -24,10 +24,10 @@ from .distribution import (
     distribute,
 )
 from .errors import ConstraintViolation, InfeasibleTorque, ModelError, SimulationDiverged
+from .loop import ControlLoop
 from .model import Arm, ArmParams, default_urdf, example_robot_urdf, load_arm
 from .muscles import MuscleSet, load_muscles
 from .scenario import Scenario
-from .loop import ControlLoop
 from .simulation import Result, simulate
 from .trajectory import BendStretch
 from .verification import VerificationReport, verify
