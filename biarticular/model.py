@@ -25,6 +25,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from importlib import metadata, resources
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -214,6 +215,58 @@ def load_arm(urdf: str | Path | None = None, *, gravity: bool = True) -> Arm:
     if urdf is not None and not isinstance(urdf, (str, Path)):
         raise TypeError(f"urdf must be a path (str or pathlib.Path) or None, got {urdf!r}")
     path = Path(urdf) if urdf is not None else default_urdf()
+    model = _read_model(path, gravity)
+    names, axes_local = _actuated_joints(model, path)
+
+    # the plane, the link line and the centres of mass are read at q = 0
+    data = model.createData()
+    pin.forwardKinematics(model, data, np.zeros(model.nq))
+    plane = _plane_basis(data, axes_local, names, path)
+    params, hand_frame = _arm_params(model, data, axes_local, plane, path)
+    q_min, q_max, has_limits = _joint_limits(model)
+
+    return Arm(
+        model=model,
+        data=data,
+        params=params,
+        urdf_path=path.resolve(),
+        joint_names=names,
+        link_names=_link_names(model),
+        hand_frame=hand_frame,
+        q_min=q_min,
+        q_max=q_max,
+        has_limits=has_limits,
+        origin=np.asarray(data.oMi[1].translation, dtype=float).copy(),
+        normal=plane.normal,
+        e1=plane.e1,
+        e2=plane.e2,
+    )
+
+
+class _PlaneBasis(NamedTuple):
+    """The plane of motion read from the arm at q = 0 (see the module doc).
+
+    Attributes:
+        normal: (3,) unit shoulder axis in the world frame, the plane's normal.
+        e1: (3,) unit vector from the shoulder to the elbow, in the plane.
+        e2: (3,) ``normal x e1``.
+        d1: shoulder-to-elbow distance in the plane (m), > 0.
+        elbow_sign: +1.0 if the elbow axis points along ``normal``, -1.0 if against it.
+    """
+
+    normal: np.ndarray
+    e1: np.ndarray
+    e2: np.ndarray
+    d1: float
+    elbow_sign: float
+
+
+def _read_model(path: Path, gravity: bool) -> pin.Model:
+    """The Pinocchio model of the URDF at ``path``; gravity zeroed when ``gravity`` is False.
+
+    Checks that the file exists and is well-formed XML (so that the message names
+    the line) before Pinocchio parses it. Raises ``ModelError`` naming ``path``.
+    """
     if not path.is_file():
         raise ModelError(f"{path}: no such URDF file")
     try:
@@ -226,38 +279,65 @@ def load_arm(urdf: str | Path | None = None, *, gravity: bool = True) -> Arm:
         raise ModelError(f"{path}: Pinocchio cannot read this URDF: {exc}") from exc
     if not gravity:
         model.gravity.linear = np.zeros(3)
+    return model
 
+
+def _actuated_joints(model: pin.Model, path: Path) -> tuple[tuple[str, str], list[np.ndarray]]:
+    """The (shoulder, elbow) joint names and their (3,) axes in their own joint frames.
+
+    Checks, in this order, that the model has exactly two actuated joints, that
+    each is a bounded revolute joint and that the elbow is a child of the
+    shoulder (a serial chain). Raises ``ModelError`` naming ``path`` and the joint.
+    """
     names = [model.names[i] for i in range(1, model.njoints)]
     if model.njoints - 1 != 2:
         raise ModelError(
             f"{path}: needs exactly 2 actuated joints, found {model.njoints - 1}"
             + (f" ({', '.join(names)})" if names else "")
         )
-    axes_local = []
-    for jid in (1, 2):
-        joint = model.joints[jid]
-        kind = joint.shortname()
-        name = model.names[jid]
-        if kind in _REVOLUTE:
-            axes_local.append(_REVOLUTE[kind])
-        elif kind == "JointModelRevoluteUnaligned":
-            axes_local.append(np.asarray(joint.extract().axis, dtype=float).ravel())
-        elif kind in _CONTINUOUS:
-            raise ModelError(
-                f"{path}: joint {name!r} is continuous (unbounded); biarticular needs "
-                "revolute joints with limits"
-            )
-        else:
-            raise ModelError(f"{path}: joint {name!r} is not revolute (Pinocchio type {kind})")
+    axes_local = [_revolute_axis(model, jid, path) for jid in (1, 2)]
     if model.parents[2] != 1:
         raise ModelError(
             f"{path}: joint {names[1]!r} is not a child of joint {names[0]!r}; "
             "the arm must be a serial chain"
         )
+    return (names[0], names[1]), axes_local
 
-    data = model.createData()
-    q0 = np.zeros(model.nq)
-    pin.forwardKinematics(model, data, q0)
+
+def _revolute_axis(model: pin.Model, jid: int, path: Path) -> np.ndarray:
+    """The (3,) rotation axis of joint ``jid`` in its joint frame (not normalised).
+
+    Raises ``ModelError`` when the joint is continuous (unbounded) or not revolute.
+    """
+    joint = model.joints[jid]
+    kind = joint.shortname()
+    name = model.names[jid]
+    if kind in _REVOLUTE:
+        return _REVOLUTE[kind]
+    if kind == "JointModelRevoluteUnaligned":
+        return np.asarray(joint.extract().axis, dtype=float).ravel()
+    if kind in _CONTINUOUS:
+        raise ModelError(
+            f"{path}: joint {name!r} is continuous (unbounded); biarticular needs "
+            "revolute joints with limits"
+        )
+    raise ModelError(f"{path}: joint {name!r} is not revolute (Pinocchio type {kind})")
+
+
+def _in_plane(vec: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """The projection ``vec - (vec . n) n`` of a (3,) world vector on the plane of motion."""
+    return vec - (vec @ normal) * normal
+
+
+def _plane_basis(
+    data: pin.Data, axes_local: list[np.ndarray], names: tuple[str, str], path: Path
+) -> _PlaneBasis:
+    """The plane of motion from the joint placements ``data.oMi`` at q = 0.
+
+    Checks that the two joint axes are parallel within ``GEOMETRY_TOL`` (|n x a2|,
+    the sine of the angle between them) and that the elbow is off the shoulder
+    axis (d1 > ``GEOMETRY_TOL`` m). Raises ``ModelError`` naming ``path`` and the joints.
+    """
     o1, o2 = data.oMi[1], data.oMi[2]
     n = o1.rotation @ axes_local[0]
     n /= np.linalg.norm(n)
@@ -272,10 +352,7 @@ def load_arm(urdf: str | Path | None = None, *, gravity: bool = True) -> Arm:
         )
     elbow_sign = 1.0 if float(n @ a2) > 0 else -1.0
 
-    def in_plane(vec: np.ndarray) -> np.ndarray:
-        return vec - (vec @ n) * n
-
-    link = in_plane(o2.translation - o1.translation)
+    link = _in_plane(o2.translation - o1.translation, n)
     d1 = float(np.linalg.norm(link))
     if d1 <= GEOMETRY_TOL:
         raise ModelError(
@@ -283,58 +360,107 @@ def load_arm(urdf: str | Path | None = None, *, gravity: bool = True) -> Arm:
         )
     e1 = link / d1
     e2 = np.cross(n, e1)
+    return _PlaneBasis(normal=n, e1=e1, e2=e2, d1=d1, elbow_sign=elbow_sign)
 
-    def com_on_line(jid: int, joint_pos: np.ndarray) -> float:
-        inertia = model.inertias[jid]
-        com = data.oMi[jid].act(np.asarray(inertia.lever, dtype=float))
-        r = in_plane(com - joint_pos)
-        along = float(r @ e1)
-        off = float(np.linalg.norm(r - along * e1))
-        scale = max(1.0, abs(along))
-        if inertia.mass > 0 and off > GEOMETRY_TOL * scale:
-            raise ModelError(
-                f"{path}: the centre of mass of the link moved by joint {model.names[jid]!r} "
-                f"is {off:.3g} m off the link line (the line through the joints at q = 0, "
-                "continued past the elbow for the second link: a forearm bent at q = 0 is not "
-                "supported); the closed-form dynamics need it on the line"
-            )
-        return along
 
-    c1 = com_on_line(1, o1.translation)
-    c2 = com_on_line(2, o2.translation)
+def _arm_params(
+    model: pin.Model,
+    data: pin.Data,
+    axes_local: list[np.ndarray],
+    plane: _PlaneBasis,
+    path: Path,
+) -> tuple[ArmParams, str | None]:
+    """``ArmParams`` read from Pinocchio's inertias and gravity, and the hand frame's name.
 
-    def axial_inertia(jid: int, axis_local: np.ndarray) -> float:
-        a = axis_local / np.linalg.norm(axis_local)
-        return float(a @ np.asarray(model.inertias[jid].inertia) @ a)
-
-    hand_frame, d2 = _find_hand(model, data, e1, o2.translation, in_plane)
-    m2 = float(model.inertias[2].mass)
+    c1, c2 come from ``_com_along_link`` (which checks the centres of mass), d2
+    from the hand frame (``2 c2`` without one), I1, I2 from ``_axial_inertia``,
+    g and phi from ``_gravity_in_plane``. The hand frame name is None without one.
+    """
+    elbow = data.oMi[2].translation
+    c1 = _com_along_link(model, data, 1, data.oMi[1].translation, plane, path)
+    c2 = _com_along_link(model, data, 2, elbow, plane, path)
+    hand_frame, d2 = _find_hand(model, data, plane.e1, elbow, plane.normal)
     if d2 is None:
         d2 = 2.0 * c2
-
-    g_world = np.asarray(model.gravity.linear, dtype=float)
-    g_plane = in_plane(g_world)
-    g = float(np.linalg.norm(g_plane))
-    if g <= 1e-12:
-        g, phi = 0.0, 0.0
-    else:
-        up = -g_plane / g
-        phi = math.atan2(float(up @ e1), float(up @ e2))
-
+    g, phi = _gravity_in_plane(model, plane)
     params = ArmParams(
         m1=float(model.inertias[1].mass),
-        m2=m2,
+        m2=float(model.inertias[2].mass),
         c1=c1,
         c2=c2,
-        d1=d1,
+        d1=plane.d1,
         d2=float(d2),
-        I1=axial_inertia(1, axes_local[0]),
-        I2=axial_inertia(2, axes_local[1]),
+        I1=_axial_inertia(model, 1, axes_local[0]),
+        I2=_axial_inertia(model, 2, axes_local[1]),
         g=g,
         gravity_angle=phi,
-        elbow_sign=elbow_sign,
+        elbow_sign=plane.elbow_sign,
     )
+    return params, hand_frame
 
+
+def _com_along_link(
+    model: pin.Model,
+    data: pin.Data,
+    jid: int,
+    joint_pos: np.ndarray,
+    plane: _PlaneBasis,
+    path: Path,
+) -> float:
+    """Distance (m) along ``e1`` from the joint at ``joint_pos`` (3,) to the link's centre of mass.
+
+    Checks that a link with mass has its centre of mass on the link line: the
+    in-plane offset from it must be at most ``GEOMETRY_TOL * max(1, |along|)`` m
+    (an offset along the joint axis is fine). Raises ``ModelError`` with the offset.
+    """
+    inertia = model.inertias[jid]
+    com = data.oMi[jid].act(np.asarray(inertia.lever, dtype=float))
+    r = _in_plane(com - joint_pos, plane.normal)
+    along = float(r @ plane.e1)
+    off = float(np.linalg.norm(r - along * plane.e1))
+    scale = max(1.0, abs(along))
+    if inertia.mass > 0 and off > GEOMETRY_TOL * scale:
+        raise ModelError(
+            f"{path}: the centre of mass of the link moved by joint {model.names[jid]!r} "
+            f"is {off:.3g} m off the link line (the line through the joints at q = 0, "
+            "continued past the elbow for the second link: a forearm bent at q = 0 is not "
+            "supported); the closed-form dynamics need it on the line"
+        )
+    return along
+
+
+def _axial_inertia(model: pin.Model, jid: int, axis_local: np.ndarray) -> float:
+    """Moment of inertia (kg m^2) of body ``jid`` about its centre of mass, about the joint axis.
+
+    ``a^T I_c a`` with ``a`` the unit (3,) ``axis_local`` and ``I_c`` the (3, 3)
+    rotational inertia at the centre of mass, both in the joint frame.
+    """
+    a = axis_local / np.linalg.norm(axis_local)
+    return float(a @ np.asarray(model.inertias[jid].inertia) @ a)
+
+
+def _gravity_in_plane(model: pin.Model, plane: _PlaneBasis) -> tuple[float, float]:
+    """(g, phi): Pinocchio's gravity projected on the plane, in m/s^2 and rad.
+
+    g is the magnitude of the in-plane gravity and phi the angle in
+    G1 = g (m1 c1 + m2 d1) cos(q1 + phi) + ...: the in-plane "up" is
+    ``sin(phi) e1 + cos(phi) e2``. Both are 0 when the in-plane gravity is at
+    most 1e-12 m/s^2 (the horizontal-plane mode).
+    """
+    g_plane = _in_plane(np.asarray(model.gravity.linear, dtype=float), plane.normal)
+    g = float(np.linalg.norm(g_plane))
+    if g <= 1e-12:
+        return 0.0, 0.0
+    up = -g_plane / g
+    return g, math.atan2(float(up @ plane.e1), float(up @ plane.e2))
+
+
+def _joint_limits(model: pin.Model) -> tuple[np.ndarray, np.ndarray, bool]:
+    """(q_min, q_max, has_limits): the (2,) joint limits in rad from the URDF.
+
+    Empty limits (upper - lower <= 1e-12 rad, or not finite, as in
+    example-robot-data's pendulums) become -pi..pi with ``has_limits`` False.
+    """
     lo = np.asarray(model.lowerPositionLimit, dtype=float).copy()
     hi = np.asarray(model.upperPositionLimit, dtype=float).copy()
     has_limits = bool(
@@ -342,23 +468,7 @@ def load_arm(urdf: str | Path | None = None, *, gravity: bool = True) -> Arm:
     )
     if not has_limits:
         lo, hi = np.full(2, -math.pi), np.full(2, math.pi)
-
-    return Arm(
-        model=model,
-        data=data,
-        params=params,
-        urdf_path=path.resolve(),
-        joint_names=(names[0], names[1]),
-        link_names=_link_names(model),
-        hand_frame=hand_frame,
-        q_min=lo,
-        q_max=hi,
-        has_limits=has_limits,
-        origin=np.asarray(o1.translation, dtype=float).copy(),
-        normal=n,
-        e1=e1,
-        e2=e2,
-    )
+    return lo, hi, has_limits
 
 
 def _link_names(model: pin.Model) -> tuple[str, str, str]:
@@ -370,14 +480,19 @@ def _link_names(model: pin.Model) -> tuple[str, str, str]:
     return (found.get(0, "universe"), found.get(1, model.names[1]), found.get(2, model.names[2]))
 
 
-def _find_hand(model, data, e1, elbow, in_plane):
-    """The frame on link 2 farthest along the link line: (name, d2) or (None, None)."""
+def _find_hand(model, data, e1, elbow, normal):
+    """The frame on link 2 farthest along the link line: (name, d2) or (None, None).
+
+    Candidates are the body and operational frames of link 2 whose in-plane
+    offset from the line through ``elbow`` (3,) along ``e1`` (3,) is at most
+    1e-6 m and that lie past the elbow; d2 is their distance along ``e1`` (m).
+    """
     pin.updateFramePlacements(model, data)
     best_name, best_d = None, None
     for fid, frame in enumerate(model.frames):
         if frame.parentJoint != 2 or frame.type not in (pin.FrameType.BODY, pin.FrameType.OP_FRAME):
             continue
-        r = in_plane(np.asarray(data.oMf[fid].translation) - elbow)
+        r = _in_plane(np.asarray(data.oMf[fid].translation) - elbow, normal)
         along = float(r @ e1)
         if np.linalg.norm(r - along * e1) > 1e-6 or along <= GEOMETRY_TOL:
             continue

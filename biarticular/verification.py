@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from . import dynamics as dyn
-from .model import Arm
+from .model import Arm, ArmParams
 
 #: Absolute tolerance of the "closed form equals Pinocchio" rows (N m, kg m^2).
 TOLERANCE = 1e-10
@@ -187,10 +187,62 @@ def verify(arm: Arm, n: int = 1000, seed: int = 0) -> VerificationReport:
         raise TypeError(f"verify needs an Arm (biarticular.load_arm()), got {type(arm).__name__}")
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ValueError(f"n must be a positive whole number of states, got {n!r}")
-    p, model, data = arm.params, arm.model, arm.data
+    p = arm.params
     s = sample_states(arm, n, seed)
-    q, v, a, vr, ar = s["q"], s["v"], s["a"], s["v_r"], s["a_r"]
+    ref = _pinocchio_reference(arm, s)
+    q, v = s["q"], s["v"]
+    H = dyn.mass_matrix(p, q)
+    C_ch = dyn.coriolis_matrix(p, q, v, form="christoffel")
+    C_pa = dyn.coriolis_matrix(p, q, v, form="paper")
+    checks = (
+        _matrix_rows(p, s, ref, H, C_ch, C_pa)
+        + _regressor_rows(arm, s, ref)
+        + _identity_rows(p, s, ref, H, C_ch, C_pa)
+    )
+    return VerificationReport(urdf=str(arm.urdf_path), n=n, seed=seed, gravity=p.g, checks=checks)
 
+
+#: einsum of a batch of matrices (..., i, j) with a batch of vectors (..., j).
+_MATVEC = "...ij,...j->...i"
+
+
+@dataclass(frozen=True)
+class _PinocchioReference:
+    """Pinocchio's values on the sampled states, the independent side of the report.
+
+    Attributes:
+        M: (n, 2, 2) H from CRBA, symmetrised (kg m^2).
+        C: (n, 2, 2) Coriolis matrix from ``computeCoriolisMatrix`` (N m s).
+        G: (n, 2) gravity torque from ``computeGeneralizedGravity`` (N m).
+        nle: (n, 2) ``nonLinearEffects``, C(q, v) v + G(q) (N m).
+        tau: (n, 2) ``rnea(q, v, a)`` (N m).
+        tau_r: (n, 2) M a_r + C v_r + G, the Slotine-Li reference torque (N m).
+        pi: (20,) standard dynamic parameters of bodies 1 and 2
+            (``Inertia.toDynamicParameters``).
+        Y_pi: (n, 2) ``computeJointTorqueRegressor(q, v, a) @ pi`` (N m).
+        M_dot: (n, 2, 2) dH/dt along v by central differences of CRBA,
+            step 1e-6 s (kg m^2/s).
+    """
+
+    M: np.ndarray
+    C: np.ndarray
+    G: np.ndarray
+    nle: np.ndarray
+    tau: np.ndarray
+    tau_r: np.ndarray
+    pi: np.ndarray
+    Y_pi: np.ndarray
+    M_dot: np.ndarray
+
+
+def _pinocchio_reference(arm: Arm, states: dict[str, np.ndarray]) -> _PinocchioReference:
+    """Run Pinocchio's algorithms on each sampled state (``sample_states`` layout).
+
+    Uses ``arm.data`` as the workspace, one state at a time.
+    """
+    model, data = arm.model, arm.data
+    q, v, a, vr, ar = (states[k] for k in ("q", "v", "a", "v_r", "a_r"))
+    n = len(q)
     M_pin = np.empty((n, 2, 2))
     C_pin = np.empty((n, 2, 2))
     G_pin = np.empty((n, 2))
@@ -213,54 +265,91 @@ def verify(arm: Arm, n: int = 1000, seed: int = 0) -> VerificationReport:
             pinocchio_mass_matrix(arm, q[i] + eps * v[i])
             - pinocchio_mass_matrix(arm, q[i] - eps * v[i])
         ) / (2 * eps)
+    return _PinocchioReference(
+        M=M_pin,
+        C=C_pin,
+        G=G_pin,
+        nle=nle_pin,
+        tau=tau_pin,
+        tau_r=tau_r_pin,
+        pi=pi,
+        Y_pi=Ypin_pi,
+        M_dot=Mdot_fd,
+    )
 
-    def err(x, y) -> float:
-        return float(np.max(np.abs(np.asarray(x) - np.asarray(y))))
 
-    H = dyn.mass_matrix(p, q)
-    C_ch = dyn.coriolis_matrix(p, q, v, form="christoffel")
-    C_pa = dyn.coriolis_matrix(p, q, v, form="paper")
-    G = dyn.gravity_torque(p, q)
+def _max_abs_error(x, y) -> float:
+    """max |x - y| over all entries of two arrays of the same shape."""
+    return float(np.max(np.abs(np.asarray(x) - np.asarray(y))))
+
+
+def _matrix_rows(
+    p: ArmParams,
+    states: dict[str, np.ndarray],
+    ref: _PinocchioReference,
+    H: np.ndarray,
+    C_ch: np.ndarray,
+    C_pa: np.ndarray,
+) -> list[Check]:
+    """Rows H, C, C q', G and inverse dynamics: closed forms of eq. 2 vs Pinocchio.
+
+    ``H``, ``C_ch``, ``C_pa`` are the closed-form (n, 2, 2) H and the Christoffel
+    and paper C on the sampled states; the paper C is compared through C q' only.
+    """
+    q, v, a = states["q"], states["v"], states["a"]
+    err, tol = _max_abs_error, TOLERANCE
+    return [
+        Check("H (eq. 2)", err(H, ref.M), tol, reference="pinocchio.crba"),
+        Check("C christoffel", err(C_ch, ref.C), tol, reference="computeCoriolisMatrix"),
+        Check(
+            "C q' paper form",
+            err(np.einsum(_MATVEC, C_pa, v), ref.nle - ref.G),
+            tol,
+            reference="nonLinearEffects - G",
+        ),
+        Check(
+            "G (eq. 2)",
+            err(dyn.gravity_torque(p, q), ref.G),
+            tol,
+            reference="computeGeneralizedGravity",
+        ),
+        Check(
+            "inverse dynamics",
+            err(dyn.inverse_dynamics(p, q, v, a), ref.tau),
+            tol,
+            reference="pinocchio.rnea",
+        ),
+    ]
+
+
+def _regressor_rows(
+    arm: Arm, states: dict[str, np.ndarray], ref: _PinocchioReference
+) -> list[Check]:
+    """Rows of the linear-in-parameters forms (eq. 10, 13, base and Slotine-Li regressors).
+
+    Each regressor times its parameters is compared with Pinocchio's torque, and
+    the base parameters theta (5,) with those mapped from Pinocchio's standard
+    parameters by ``theta_from_dynamic_parameters``.
+    """
+    p = arm.params
+    q, v, a, vr, ar = (states[k] for k in ("q", "v", "a", "v_r", "a_r"))
+    err, tol, mv = _max_abs_error, TOLERANCE, _MATVEC
     theta = dyn.base_parameters(p)
-    theta_pin = theta_from_dynamic_parameters(arm, pi)
+    theta_pin = theta_from_dynamic_parameters(arm, ref.pi)
     P = dyn.matrix_entries(p, q, v, form="paper")
     S = dyn.paper_regressor(v, a)
     Y = dyn.base_regressor(p, q, v, a)
     Yr = dyn.slotine_li_regressor(p, q, v, vr, ar)
-    Hdot = dyn.mass_matrix_derivative(p, q, v)
-    mv = "...ij,...j->...i"
-
-    eig_min = float(np.min(np.linalg.eigvalsh(H)))
-    N_ch = Hdot - 2.0 * C_ch
-    N_pa = Hdot - 2.0 * C_pa
-    skew_ch = float(np.max(np.abs(N_ch + np.swapaxes(N_ch, -1, -2))))
-    skew_pa = float(np.max(np.abs(N_pa + np.swapaxes(N_pa, -1, -2))))
-    tol = TOLERANCE
-    checks = [
-        Check("H (eq. 2)", err(H, M_pin), tol, reference="pinocchio.crba"),
-        Check("C christoffel", err(C_ch, C_pin), tol, reference="computeCoriolisMatrix"),
+    return [
         Check(
-            "C q' paper form",
-            err(np.einsum(mv, C_pa, v), nle_pin - G_pin),
-            tol,
-            reference="nonLinearEffects - G",
-        ),
-        Check("G (eq. 2)", err(G, G_pin), tol, reference="computeGeneralizedGravity"),
-        Check(
-            "inverse dynamics",
-            err(dyn.inverse_dynamics(p, q, v, a), tau_pin),
-            tol,
-            reference="pinocchio.rnea",
+            "S P (eq. 13, 10)", err(np.einsum(mv, S, P), ref.tau), tol, reference="pinocchio.rnea"
         ),
         Check(
-            "S P (eq. 13, 10)", err(np.einsum(mv, S, P), tau_pin), tol, reference="pinocchio.rnea"
-        ),
-        Check(
-            "Y theta (base)", err(np.einsum(mv, Y, theta), tau_pin), tol, reference="pinocchio.rnea"
+            "Y theta (base)", err(np.einsum(mv, Y, theta), ref.tau), tol, reference="pinocchio.rnea"
         ),
         Check(
             "Slotine-Li Y_r theta",
-            err(np.einsum(mv, Yr, theta), tau_r_pin),
+            err(np.einsum(mv, Yr, theta), ref.tau_r),
             tol,
             reference="crba a_r + Coriolis v_r + G",
         ),
@@ -272,14 +361,39 @@ def verify(arm: Arm, n: int = 1000, seed: int = 0) -> VerificationReport:
         ),
         Check(
             "Y theta(pi) vs Y_pin pi",
-            err(np.einsum(mv, Y, theta_pin), Ypin_pi),
+            err(np.einsum(mv, Y, theta_pin), ref.Y_pi),
             tol,
             reference="computeJointTorqueRegressor",
         ),
+    ]
+
+
+def _identity_rows(
+    p: ArmParams,
+    states: dict[str, np.ndarray],
+    ref: _PinocchioReference,
+    H: np.ndarray,
+    C_ch: np.ndarray,
+    C_pa: np.ndarray,
+) -> list[Check]:
+    """Rows of the structural identities of H (n, 2, 2) and C (n, 2, 2).
+
+    H symmetric and positive definite (the row's error is -min eigenvalue,
+    kg m^2), the closed-form H' against central differences of CRBA
+    (tolerance 1e-7 kg m^2/s), and max |N + N^T| for N = H' - 2C (N m s), which
+    is 0 for the Christoffel C and not for the paper's C (a row that may fail).
+    """
+    Hdot = dyn.mass_matrix_derivative(p, states["q"], states["v"])
+    eig_min = float(np.min(np.linalg.eigvalsh(H)))
+    N_ch = Hdot - 2.0 * C_ch
+    N_pa = Hdot - 2.0 * C_pa
+    skew_ch = float(np.max(np.abs(N_ch + np.swapaxes(N_ch, -1, -2))))
+    skew_pa = float(np.max(np.abs(N_pa + np.swapaxes(N_pa, -1, -2))))
+    err, tol = _max_abs_error, TOLERANCE
+    return [
         Check("H symmetric", err(H, np.swapaxes(H, -1, -2)), 0.0, reference="identity"),
         Check("H positive definite (-min eig)", -eig_min, 0.0, reference="identity"),
-        Check("H' (closed form)", err(Hdot, Mdot_fd), 1e-7, reference="central diff. of crba"),
+        Check("H' (closed form)", err(Hdot, ref.M_dot), 1e-7, reference="central diff. of crba"),
         Check("H' - 2C skew (christoffel)", skew_ch, tol, reference="identity"),
         Check("H' - 2C skew (paper C)", skew_pa, tol, must_hold=False, reference="identity"),
     ]
-    return VerificationReport(urdf=str(arm.urdf_path), n=n, seed=seed, gravity=p.g, checks=checks)
