@@ -147,8 +147,8 @@ class AdaptationLaw:
     ``name`` and ``labels`` (k names of the estimates). Methods:
     ``feedforward(q, v, v_r, a_r)``, ``update(dt, q, v, v_r, a_r, s, sample)``,
     ``true_values(p, q, v)`` and the loop's fast path ``control_step``. A law
-    supplies ``_step`` (its update from float64 arrays) and ``_period`` (its
-    compiled control period); this base turns them into the public calls.
+    supplies ``_step`` (its update from float64 arrays), which this base turns
+    into ``update``, and its own ``control_step`` (one compiled call).
     """
 
     params: ArmParams
@@ -195,10 +195,12 @@ class AdaptationLaw:
         Returns:
             (2, 2): the commanded torque (N m) and s (rad/s); ``estimate`` is
             replaced by the updated one.
+
+        Each law implements it as one call of its compiled period
+        (``adaptation_kernels.*_control_step``), with no frame in between: it
+        runs once per control period.
         """
-        out = np.empty((2, 2))
-        self._period(out, q, v, des, ctrl.kernel_constants, float(dt), measured, sample)
-        return out
+        raise NotImplementedError
 
 
 @dataclass
@@ -249,10 +251,12 @@ class PaperAdaptation(AdaptationLaw):
         """``_update`` with the sample's (2,) float64 fields (``measured`` False: none)."""
         self.estimate = paper_update(self.estimate, self._gains(), Y_r, s, dt, measured, sample)
 
-    def _period(self, out, q, v, des, ctrl, dt: float, measured: bool, sample) -> None:
-        """The compiled period of ``AdaptationLaw.control_step`` for this law."""
-        self.estimate = paper_control_step(q, v, des, ctrl, self.estimate, self._gains(), dt,
-                                           measured, sample, out)  # fmt: skip
+    def control_step(self, ctrl, dt: float, q, v, des, measured: bool, sample) -> np.ndarray:
+        """``AdaptationLaw.control_step`` for this law: eq. (9)-(11), then eq. (18)."""
+        out = np.empty((2, 2))
+        self.estimate = paper_control_step(q, v, des, ctrl.kernel_constants, self.estimate,
+                                           self._gains(), float(dt), measured, sample, out)
+        return out
 
     def true_values(self, p: ArmParams, q, v) -> np.ndarray:
         """The quantity P^ estimates at (q, q'): the paper's P (10,) for the true arm."""
@@ -343,12 +347,14 @@ class BaseAdaptation(AdaptationLaw):
             self.estimate, self.gain, Y_r, s, dt, measured, sample, self._law_constants()
         )
 
-    def _period(self, out, q, v, des, ctrl, dt: float, measured: bool, sample) -> None:
-        """The compiled period of ``AdaptationLaw.control_step`` for this law."""
+    def control_step(self, ctrl, dt: float, q, v, des, measured: bool, sample) -> np.ndarray:
+        """``AdaptationLaw.control_step`` for this law: eq. (9)-(11), then its update."""
+        out = np.empty((2, 2))
         self.estimate, self.gain = base_control_step(
-            q, v, des, ctrl, self.estimate, self.gain, dt, measured, sample,
-            self._law_constants(), out,
+            q, v, des, ctrl.kernel_constants, self.estimate, self.gain, float(dt), measured,
+            sample, self._law_constants(), out,
         )
+        return out
 
     def true_values(self, p: ArmParams, q, v) -> np.ndarray:
         """The constant base parameters theta (5,) of the true arm ``p``."""
@@ -377,9 +383,11 @@ class NoAdaptation(AdaptationLaw):
     def _step(self, dt: float, Y_r, s, measured: bool, sample) -> None:
         """Nothing (see ``update``)."""
 
-    def _period(self, out, q, v, des, ctrl, dt: float, measured: bool, sample) -> None:
-        """The compiled period of ``AdaptationLaw.control_step`` for this law."""
-        fixed_control_step(q, v, des, ctrl, self.estimate, self._geometry(), out)
+    def control_step(self, ctrl, dt: float, q, v, des, measured: bool, sample) -> np.ndarray:
+        """``AdaptationLaw.control_step`` for this law: eq. (9)-(11) with fixed estimates."""
+        out = np.empty((2, 2))
+        fixed_control_step(q, v, des, ctrl.kernel_constants, self.estimate, self._geometry(), out)
+        return out
 
     def true_values(self, p: ArmParams, q, v) -> np.ndarray:
         """The constant base parameters theta (5,) of the true arm ``p``."""

@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pinocchio as pin
 
 from . import dynamics
 from .adaptation import NO_SAMPLE, AdaptationLaw, BaseAdaptation, NoAdaptation, PaperAdaptation
@@ -188,7 +189,8 @@ class ControlLoop:
             sample = NO_SAMPLE
         elif self.exact_acceleration:
             tau_now = R_true.T @ self.forces if R_true is not None else self._tau_prev
-            sample = (q_m, v_m, plant.acceleration(q, v, tau_now), tau_now)
+            # Plant.acceleration, without its frame (this runs every period)
+            sample = (q_m, v_m, pin.aba(plant.model, plant.data, q, v, tau_now), tau_now)
         else:
             sample = self._difference_sample(q_m, v_m, R_true)
 
