@@ -20,9 +20,18 @@ What it does:
    insertion nearly meets the upper arm, and the moment arm of the straight
    piece is rho_p rho_q sin(Delta) / |PQ|; the search keeps the candidates
    that pass every requirement and picks the one with the largest weakest torque.
-3. Sets the tendon slack length so that, with a rigid tendon, the fibre is at
-   its optimal length at the mid-range posture q_ref = (40, 85) deg, and the
-   maximum contraction velocity to 10 optimal lengths per second (Thelen 2003).
+3. Calibrates the fibres (docs/muscles.md, "Fibre calibration"): with a
+   rigid tendon the fibre length is L(q) - l_s, so each muscle's path lengths
+   along the paper's bend-stretch motion and over the joint range fix what
+   l_opt and the tendon slack length l_s can be. The design windows (the
+   targets of ``MuscleSet.check`` with a margin) are 0.55..1.25 l_opt along
+   the motion (1.25: passive force <= 0.1 F_max with either passive curve)
+   and 0.25..1.75 l_opt over the joint range. l_opt keeps the data value
+   where that leaves room for some l_s, else becomes the smallest multiple
+   of 5 mm that does; l_s puts the motion's two fibre extremes at equal active
+   force f_L (the force-length plateau in the middle), moved to the nearest
+   edge of the allowed interval where that is outside it. The maximum
+   contraction velocity is 10 optimal lengths per second (Thelen 2003).
 4. Prints the check table of both presets and a timing table.
 """
 
@@ -35,13 +44,23 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy.optimize import brentq
 
 import biarticular
+from biarticular import hill
+from biarticular.muscle_check import posture_grid
 from biarticular.muscles import MuscleSet, MuscleSpec, PathPoint, Wrap
 
 ROOT = Path(__file__).resolve().parent.parent
-Q_REF = np.radians([40.0, 85.0])
 V_MAX_PER_LOPT = 10.0
+#: Design windows of the normalised fibre length l~ = (L - l_s) / l_opt: the
+#: check's targets (0.5..1.5 along the motion with passive force <= 0.1 F_max;
+#: 0.2..1.8 over the range) with a margin. 1.25 keeps the passive force below
+#: 0.1 F_max with both passive curves: f_PE(1.25) = 0.080 (published), 0.097 (OpenSim).
+MOTION_WINDOW = (0.55, 1.25)
+RANGE_WINDOW = (0.25, 1.75)
+#: l_opt grows in steps of this size (m) where the data value leaves no room for l_s.
+L_OPT_STEP = 0.005
 
 # name: (components, F_max N, optimal fibre length m)
 STRENGTH = {
@@ -108,30 +127,85 @@ def template(arm, rho_e: float, h_e: float) -> dict[str, tuple[list[PathPoint], 
     }
 
 
-def build(arm, rho_e: float, h_e: float) -> MuscleSet:
-    """A MuscleSet from the template, tendon slack set at Q_REF."""
-    geo = template(arm, rho_e, h_e)
-
-    def specs(slack):
-        return tuple(
-            MuscleSpec(
-                name,
-                tuple(geo[name][0]),
-                tuple(geo[name][1]),
-                STRENGTH[name][1],
-                STRENGTH[name][2],
-                float(slack[i]),
-                V_MAX_PER_LOPT * STRENGTH[name][2],
-                STRENGTH[name][0],
-            )
-            for i, name in enumerate(biarticular.muscles.MUSCLE_NAMES)
+def _specs(geo, l_opt, slack) -> tuple[MuscleSpec, ...]:
+    return tuple(
+        MuscleSpec(
+            name,
+            tuple(geo[name][0]),
+            tuple(geo[name][1]),
+            STRENGTH[name][1],
+            float(l_opt[i]),
+            float(slack[i]),
+            round(V_MAX_PER_LOPT * float(l_opt[i]), 6),
+            STRENGTH[name][0],
         )
+        for i, name in enumerate(STRENGTH)
+    )
 
-    first = MuscleSet(arm, specs(np.zeros(6)), "template")
-    slack = first.lengths(Q_REF) - first.optimal_fiber_length
-    if np.any(slack <= 0):
-        raise SystemExit(f"path shorter than the optimal fibre length at q_ref: {slack}")
-    return MuscleSet(arm, specs(np.round(slack, 4)), "template")
+
+def slack_interval(motion, grid, l_opt: float) -> tuple[float, float]:
+    """The tendon slack lengths l_s (m) that keep one fibre in both design windows.
+
+    ``motion``, ``grid``: (lo, hi) path length along the motion and over the
+    joint range, m. l~ = (L - l_s) / l_opt in MOTION_WINDOW along the motion and
+    in RANGE_WINDOW over the range, l_s >= 0: an empty interval has lo > hi.
+    """
+    (m_lo, m_hi), (r_lo, r_hi) = motion, grid
+    lo = max(m_hi - MOTION_WINDOW[1] * l_opt, r_hi - RANGE_WINDOW[1] * l_opt, 0.0)
+    hi = min(m_lo - MOTION_WINDOW[0] * l_opt, r_lo - RANGE_WINDOW[0] * l_opt)
+    return lo, hi
+
+
+def plateau_slack(motion, l_opt: float) -> float:
+    """l_s (m) with f_L(l~) equal at the motion's shortest and longest fibre.
+
+    f_L(l~_min) - f_L(l~_max) rises from < 0 to > 0 as l_s goes from putting
+    the whole motion above the plateau (l~_min = 1) to below it (l~_max = 1).
+    """
+    m_lo, m_hi = motion
+
+    def gap(slack):
+        return float(hill.active_force_length((m_lo - slack) / l_opt)
+                     - hill.active_force_length((m_hi - slack) / l_opt))
+
+    return brentq(gap, m_lo - l_opt, m_hi - l_opt, xtol=1e-12)
+
+
+def calibrate(motion_lengths, grid_lengths, l_opt_data):
+    """(l_opt, l_s, changed) per muscle, m: the rule of the module docstring, item 3.
+
+    ``motion_lengths`` (k, n), ``grid_lengths`` (..., n): path lengths, m.
+    """
+    n = motion_lengths.shape[-1]
+    grid_lengths = grid_lengths.reshape(-1, n)
+    l_opt, slack = np.empty(n), np.empty(n)
+    for i in range(n):
+        motion = (motion_lengths[:, i].min(), motion_lengths[:, i].max())
+        grid = (grid_lengths[:, i].min(), grid_lengths[:, i].max())
+        length = float(l_opt_data[i])
+        while slack_interval(motion, grid, length)[0] > slack_interval(motion, grid, length)[1]:
+            length = L_OPT_STEP * (math.floor(length / L_OPT_STEP + 1e-9) + 1)
+            if length > 1.0:
+                raise SystemExit(f"muscle {i}: no optimal fibre length up to 1 m fits")
+        lo, hi = slack_interval(motion, grid, length)
+        # rounded to 0.1 mm inside [lo, hi] (the file's precision)
+        l_opt[i] = length
+        slack[i] = min(max(plateau_slack(motion, length), math.ceil(lo * 1e4) / 1e4),
+                       math.floor(hi * 1e4) / 1e4)
+    return l_opt, np.round(slack, 4), ~np.isclose(l_opt, l_opt_data)
+
+
+def build(arm, rho_e: float, h_e: float) -> MuscleSet:
+    """A MuscleSet from the template, its fibres calibrated along the motion and range."""
+    geo = template(arm, rho_e, h_e)
+    l_opt_data = np.array([STRENGTH[name][2] for name in STRENGTH])
+    first = MuscleSet(arm, _specs(geo, l_opt_data, np.zeros(len(STRENGTH))), "template")
+    postures = first.check(n=2).fibers.motion  # the check's own motion samples
+    motion_lengths = first.lengths(postures)
+    q1, q2 = posture_grid(121, arm.q_min, arm.q_max)
+    grid_lengths = first.lengths(np.stack(np.meshgrid(q1, q2, indexing="ij"), axis=-1))
+    l_opt, slack, _ = calibrate(motion_lengths, grid_lengths, l_opt_data)
+    return MuscleSet(arm, _specs(geo, l_opt, slack), "template")
 
 
 def search(arm, n: int = 31):
@@ -175,20 +249,27 @@ def to_toml(ms: MuscleSet, rho_e: float, h_e: float) -> str:
         "# Strength data: OpenSim arm26 (Holzbaur, Murray & Delp 2005) and Holzbaur 2005",
         "# Table 1 (deltoids, latissimus); see docs/muscles.md for the mapping.",
         f"# Search result: flexors' elbow attachments rho_e = {rho_e} m from the elbow,",
-        f"# h_e = {h_e} m off the bone. Tendon slack: fibre at optimal length at",
-        f"# q_ref = ({math.degrees(Q_REF[0]):.0f}, {math.degrees(Q_REF[1]):.0f}) deg, rigid tendon."
-        " Max contraction velocity: 10 l_opt/s.",
+        f"# h_e = {h_e} m off the bone. Fibres calibrated with a rigid tendon: l~ within",
+        f"# {MOTION_WINDOW[0]}..{MOTION_WINDOW[1]} l_opt along the bend-stretch motion and "
+        f"{RANGE_WINDOW[0]}..{RANGE_WINDOW[1]} over the joint range",
+        "# (l_opt the data value unless noted, l_s at the force-length plateau; docs/muscles.md,",
+        '# "Fibre calibration"). Max contraction velocity: 10 l_opt/s. Pennation 0 (arm26).',
     ]
+    data = {name: STRENGTH[name][2] for name in STRENGTH}
     for i, s in enumerate(ms.specs):
+        note = s.note
+        if not math.isclose(s.optimal_fiber_length, data[s.name]):
+            note += f"; l_opt calibrated (data {data[s.name]} m)"
         out += [
             "",
             "[[muscle]]",
             f'name = "{s.name}"',
-            f'note = "{s.note}"',
+            f'note = "{note}"',
             f"f_max = {s.f_max}",
             f"optimal_fiber_length = {s.optimal_fiber_length}",
             f"tendon_slack_length = {ms.tendon_slack_length[i]}",
             f"max_contraction_velocity = {round(s.max_contraction_velocity, 6)}",
+            f"pennation = {s.pennation}",
             "points = [",
             *[
                 f'  {{ body = "{p.body}", position = [{p.position[0]:.4f}, {p.position[1]:.1f}, '
@@ -363,9 +444,13 @@ def main(argv=None) -> int:
         print()
         print(ms.check(n=args.n).table())
     shipped = sets["default"]
-    if not np.allclose(shipped.lengths(Q_REF), designed.lengths(Q_REF), atol=1e-12):
+    q = designed.check(n=2).fibers.motion
+    if not (np.allclose(shipped.lengths(q), designed.lengths(q), atol=1e-12)
+            and np.array_equal(shipped.optimal_fiber_length, designed.optimal_fiber_length)
+            and np.array_equal(shipped.tendon_slack_length, designed.tendon_slack_length)):
         print("NOTE: urdf/muscles_default.toml differs from this design; run with --write")
-    print("\ntendon slack lengths (m):", np.round(designed.tendon_slack_length, 4).tolist())
+    print("\noptimal fibre lengths (m):", designed.optimal_fiber_length.tolist())
+    print("tendon slack lengths (m):", designed.tendon_slack_length.tolist())
     timing(shipped)
     if args.figures:
         figures(sets)

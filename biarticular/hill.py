@@ -22,10 +22,15 @@ Curves (all smooth closed forms):
 
       f_PE(l~) = (exp(kPE (l~ - 1) / e0) - 1) / (exp(kPE) - 1),  kPE = 4, e0 = 0.6
 
-  This is the published form: 0 at l~ = 1, 1 at l~ = 1.6, and slightly negative
-  below the optimal length (down to -1 / (e^4 - 1) = -0.0187 as l~ -> 0).
-  OpenSim shifts the curve to be 0 at l~ = 0.2 instead; this module keeps the
-  paper's curve.
+  This is the published form (``form="degroote2016"``, the default): 0 at
+  l~ = 1, 1 at l~ = 1.6, and slightly negative below the optimal length (down
+  to -1 / (e^4 - 1) = -0.0187 as l~ -> 0). OpenSim's ``DeGrooteFregly2016Muscle``
+  shifts the curve to be 0 at l~ = 0.2 and keeps 1 at l~ = 1.6
+  (``form="opensim"``; docs/hill.md, "Passive curve: ours and OpenSim's")::
+
+      f_PE(l~) = (exp(kPE (l~ - 1) / e0) - c) / (exp(kPE) - c),  c = exp(kPE (0.2 - 1) / e0)
+
+  A muscle set chooses its form with the attribute ``passive_form``.
 
 * force-velocity, an inverse hyperbolic sine (eq. S4)::
 
@@ -59,7 +64,9 @@ __all__ = [
     "DEFAULT_MAX_CONTRACTION_VELOCITY",
     "FORCE_VELOCITY_PARAMS",
     "MIN_ACTIVE_FORCE",
+    "OPENSIM_MIN_NORM_FIBER_LENGTH",
     "PASSIVE_E0",
+    "PASSIVE_FORMS",
     "PASSIVE_KPE",
     "MuscleProperties",
     "MuscleState",
@@ -72,6 +79,8 @@ __all__ = [
     "force_velocity",
     "force_velocity_derivative",
     "force_velocity_inverse",
+    "isometric_capacity",
+    "passive_force",
     "passive_force_length",
     "passive_force_length_derivative",
 ]
@@ -86,6 +95,12 @@ ACTIVE_FORCE_LENGTH_PARAMS: tuple[tuple[float, float, float, float], ...] = (
 #: Passive force-length stiffness kPE and strain e0 at which f_PE = 1, eq. S3.
 PASSIVE_KPE = 4.0
 PASSIVE_E0 = 0.6
+#: The passive curve's forms: "degroote2016" (eq. S3 as published, 0 at l~ = 1)
+#: and "opensim" (OpenSim's DeGrooteFregly2016Muscle, 0 at l~ = 0.2).
+PASSIVE_FORMS: tuple[str, ...] = ("degroote2016", "opensim")
+#: OpenSim's minimum normalised fibre length, where its passive curve is 0
+#: (``m_minNormFiberLength`` of DeGrooteFregly2016Muscle.h).
+OPENSIM_MIN_NORM_FIBER_LENGTH = 0.2
 #: (d1, d2, d3, d4) of the force-velocity curve, eq. S4 (d1, d4 refined by
 #: OpenSim so that f_V(0) = 1 and f_V(-1) = 0 hold exactly).
 FORCE_VELOCITY_PARAMS: tuple[float, float, float, float] = (
@@ -133,25 +148,51 @@ def active_force_length_derivative(l_norm) -> np.ndarray:
     return out
 
 
-def passive_force_length(l_norm) -> np.ndarray:
+def _passive_offset(form: str) -> float:
+    """The constant c of f_PE = (exp(kPE (l~ - 1) / e0) - c) / (exp(kPE) - c) for ``form``."""
+    if form == "degroote2016":
+        return 1.0
+    if form == "opensim":
+        return float(np.exp(PASSIVE_KPE * (OPENSIM_MIN_NORM_FIBER_LENGTH - 1.0) / PASSIVE_E0))
+    raise ValueError(
+        f"passive form must be one of {', '.join(map(repr, PASSIVE_FORMS))}, got {form!r}"
+    )
+
+
+def passive_force_length(l_norm, form: str = "degroote2016") -> np.ndarray:
     """Passive force-length multiplier f_PE(l~), eq. S3 of De Groote et al. 2016.
+
+    ``f_PE = (exp(kPE (l~ - 1) / e0) - c) / (exp(kPE) - c)`` with kPE = 4,
+    e0 = 0.6 and c = 1 (``form="degroote2016"``, the published curve) or
+    c = exp(kPE (0.2 - 1) / e0) (``form="opensim"``, OpenSim's
+    DeGrooteFregly2016Muscle). Both are 1 at l~ = 1 + e0 = 1.6.
 
     Args:
         l_norm: normalised fibre length, any shape.
+        form: "degroote2016" or "opensim" (``PASSIVE_FORMS``).
 
     Returns:
-        f_PE, same shape: 0 at l~ = 1, 1 at l~ = 1 + e0 = 1.6, slightly negative
-        below 1 (published form, see the module docstring).
+        f_PE, same shape, dimensionless. "degroote2016": 0 at l~ = 1, slightly
+        negative below (at worst -0.0187); "opensim": 0 at l~ = 0.2, 0.0182 at
+        l~ = 1, negative only below 0.2.
+
+    Raises:
+        ValueError: an unknown ``form``, or NaN / non-numeric ``l_norm``.
     """
+    c = _passive_offset(form)
     x = as_array("l_norm", l_norm)
-    return np.expm1(PASSIVE_KPE * (x - 1.0) / PASSIVE_E0) / np.expm1(PASSIVE_KPE)
+    if form == "degroote2016":  # expm1: exact near l~ = 1, where the curve crosses 0
+        return np.expm1(PASSIVE_KPE * (x - 1.0) / PASSIVE_E0) / np.expm1(PASSIVE_KPE)
+    return (np.exp(PASSIVE_KPE * (x - 1.0) / PASSIVE_E0) - c) / (np.exp(PASSIVE_KPE) - c)
 
 
-def passive_force_length_derivative(l_norm) -> np.ndarray:
-    """d f_PE / d l~ of ``passive_force_length``, same shape as ``l_norm``."""
+def passive_force_length_derivative(l_norm, form: str = "degroote2016") -> np.ndarray:
+    """d f_PE / d l~ of ``passive_force_length`` (same ``form``), same shape as ``l_norm``."""
+    c = _passive_offset(form)
     x = as_array("l_norm", l_norm)
     k = PASSIVE_KPE / PASSIVE_E0
-    return k * np.exp(k * (x - 1.0)) / np.expm1(PASSIVE_KPE)
+    denominator = np.expm1(PASSIVE_KPE) if form == "degroote2016" else np.exp(PASSIVE_KPE) - c
+    return k * np.exp(k * (x - 1.0)) / denominator
 
 
 def force_velocity(v_norm) -> np.ndarray:
@@ -197,8 +238,8 @@ class MuscleProperties:
 
     Any object with the attributes ``f_max``, ``optimal_fiber_length``,
     ``tendon_slack_length`` (and optionally ``max_contraction_velocity``,
-    ``pennation_angle``) works with this module, e.g. a ``MuscleSet``; this
-    dataclass is the minimal one.
+    ``pennation_angle``, ``passive_form``, ``names``) works with this module,
+    e.g. a ``MuscleSet``; this dataclass is the minimal one.
 
     Attributes:
         f_max: maximum isometric force F_max (N), >= 0 (0 = disabled muscle).
@@ -209,6 +250,8 @@ class MuscleProperties:
         pennation_angle: pennation at the optimal fibre length (rad), in
             [0, pi/2); None means 0 (parallel fibres).
         names: optional muscle names, used in error messages.
+        passive_form: the passive curve, "degroote2016" (published, the
+            default) or "opensim" (``passive_force_length``).
     """
 
     f_max: np.ndarray
@@ -217,6 +260,7 @@ class MuscleProperties:
     max_contraction_velocity: np.ndarray | None = None
     pennation_angle: np.ndarray | None = None
     names: tuple[str, ...] | None = field(default=None)
+    passive_form: str = "degroote2016"
 
     def __post_init__(self) -> None:
         # Validate once here so that a bad table fails at construction, naming the field.
@@ -233,6 +277,7 @@ class _Params:
     v_max: np.ndarray
     alpha0: np.ndarray
     names: tuple[str, ...]
+    passive_form: str = "degroote2016"
 
     @staticmethod
     def of(muscles) -> _Params:
@@ -263,7 +308,11 @@ class _Params:
             i = int(bad[0])
             raise ValueError(f"muscles.pennation_angle of {names[i]} is {alpha0[i]} rad; "
                              "it must be in [0, pi/2)")
-        return _Params(f_max, l_opt, l_slack, v_max, alpha0, names)
+        form = getattr(muscles, "passive_form", None) or "degroote2016"
+        if form not in PASSIVE_FORMS:
+            raise ValueError(f"muscles.passive_form must be one of "
+                             f"{', '.join(map(repr, PASSIVE_FORMS))}, got {form!r}")
+        return _Params(f_max, l_opt, l_slack, v_max, alpha0, names, form)
 
 
 def _positive(name: str, arr: np.ndarray, names, *, allow_zero: bool = False) -> None:
@@ -337,6 +386,44 @@ def _fiber_state(length, velocity, p: _Params) -> MuscleState:
     return MuscleState(l_m, v_m, l_m / p.l_opt, v_m / p.v_max, cos_a)
 
 
+def isometric_capacity(length, muscles) -> np.ndarray:
+    """The largest active force at rest, F_max f_L(l~) cos(alpha) (N), shape (..., n).
+
+    Eq. S1 at full activation a = 1 and zero fibre velocity (f_V(0) = 1),
+    without the passive term: the upper bound of the isometric torque
+    zonotope {R^T F : 0 <= F <= F_max f_L cos(alpha)} that ``MuscleSet.check``
+    measures. Fibre length and pennation as in ``fiber_state``.
+
+    Args:
+        length: musculotendon lengths l_MT (m), shape (..., n).
+        muscles: a muscle-like object (see ``MuscleProperties``).
+
+    Raises:
+        ValueError: as ``fiber_state`` (bad input, a fibre length <= 0).
+    """
+    p = _Params.of(muscles)
+    s = _fiber_state(length, np.zeros(p.f_max.shape[0]), p)
+    return p.f_max * active_force_length(s.l_norm) * s.cos_pennation
+
+
+def passive_force(length, muscles) -> np.ndarray:
+    """The passive force along the tendon, F_max f_PE(l~) cos(alpha) (N), shape (..., n).
+
+    Eq. S1 at zero activation, with the muscles' ``passive_form``; negative
+    where that form is (the published curve below l~ = 1).
+
+    Args:
+        length: musculotendon lengths l_MT (m), shape (..., n).
+        muscles: a muscle-like object (see ``MuscleProperties``).
+
+    Raises:
+        ValueError: as ``fiber_state`` (bad input, a fibre length <= 0).
+    """
+    p = _Params.of(muscles)
+    s = _fiber_state(length, np.zeros(p.f_max.shape[0]), p)
+    return p.f_max * passive_force_length(s.l_norm, p.passive_form) * s.cos_pennation
+
+
 def force_from_activation(activation, length, velocity, muscles) -> np.ndarray:
     """Musculotendon force F = F_max (a f_L f_V + f_PE) cos(alpha), eq. S1.
 
@@ -356,7 +443,7 @@ def force_from_activation(activation, length, velocity, muscles) -> np.ndarray:
     s = _fiber_state(length, velocity, p)
     f_l = active_force_length(s.l_norm)
     f_v = force_velocity(s.v_norm)
-    f_pe = passive_force_length(s.l_norm)
+    f_pe = passive_force_length(s.l_norm, p.passive_form)
     return p.f_max * (a * f_l * f_v + f_pe) * s.cos_pennation
 
 
@@ -388,7 +475,7 @@ def activation_from_force(force, length, velocity, muscles) -> np.ndarray:
     s = _fiber_state(length, velocity, p)
     f_l = active_force_length(s.l_norm)
     f_v = force_velocity(s.v_norm)
-    f_pe = passive_force_length(s.l_norm)
+    f_pe = passive_force_length(s.l_norm, p.passive_form)
     shape = np.broadcast_shapes(f.shape, s.l_norm.shape)
     f, f_l, f_v, f_pe = (np.broadcast_to(x, shape) for x in (f, f_l, f_v, f_pe))
     l_norm = np.broadcast_to(s.l_norm, shape)

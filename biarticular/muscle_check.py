@@ -14,8 +14,22 @@ roles, weakest torque"):
 * wrap clearance: the smallest distance of any wrap sweep from 0 / 2 pi,
   where a wrapped path would jump round the joint.
 
-``MuscleSet.check`` evaluates the geometry on ``posture_grid`` and hands it to
-``assess_postures``, which returns a ``MuscleCheck``.
+and, from the Hill model's rigid-tendon fibre (``hill.fiber_state``:
+l_M cos(alpha) = L - l_s, l_M sin(alpha) = l_opt sin(alpha0)), the fibre
+targets (docs/muscles.md, "Fibre targets"; ``assess_fibers``, a
+``FiberCheck``):
+
+* the normalised fibre length l~ = l_M / l_opt along a motion and over the
+  grid, each within its window;
+* the passive force along the tendon, f_PE(l~) cos(alpha) in units of F_max,
+  along the motion;
+* the isometric weakest torque along the motion: the weakest torque of the
+  zonotope {R^T F : 0 <= F <= F_max f_L(l~) cos(alpha)}
+  (``hill.isometric_capacity``).
+
+``MuscleSet.check`` evaluates the geometry on ``posture_grid`` and along the
+motion and hands it to ``assess_postures`` and ``assess_fibers``, which
+return a ``MuscleCheck`` holding a ``FiberCheck``.
 """
 
 from __future__ import annotations
@@ -26,6 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import hill
 from ._validation import as_array
 from .zonotope import weakest_torque
 
@@ -70,6 +85,7 @@ def assess_postures(
     rank_tol: float,
     role_tol: float,
     source: str,
+    fibers: FiberCheck | None = None,
 ) -> MuscleCheck:
     """The check of moment arms on the grid ``q1 x q2``.
 
@@ -81,6 +97,7 @@ def assess_postures(
             -1 extensor. crosses: (6, 2) bool.
         min_torque: the required weakest torque, N m. rank_tol, role_tol: m.
         source: the muscle file, for the report.
+        fibers: the fibre targets (``assess_fibers``), if evaluated.
     """
     R = moment_arms
     sigma_min = np.linalg.svd(R, compute_uv=False)[..., -1]
@@ -103,6 +120,7 @@ def assess_postures(
         min_torque=float(min_torque),
         rank_tol=float(rank_tol),
         source=source,
+        fibers=fibers,
     )
 
 
@@ -122,6 +140,9 @@ class MuscleCheck:
             sweep from 0 / 2 pi, where a wrapped path would jump round the
             joint; inf when the set has no wraps.
         min_torque: the required weakest torque, N m. rank_tol: m.
+        fibers: the fibre targets along a motion and over the grid
+            (``FiberCheck``), or None if not evaluated. ``ok`` is the
+            geometry's verdict; ``fibers.ok`` that of the fibre targets.
     """
 
     names: tuple[str, ...]
@@ -136,6 +157,7 @@ class MuscleCheck:
     min_torque: float
     rank_tol: float
     source: str = ""
+    fibers: FiberCheck | None = None
     _postures: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -182,10 +204,11 @@ class MuscleCheck:
 
     def table(self) -> str:
         """A plain-text summary: one line per requirement, then per-muscle moment arms."""
-        return "\n".join(
-            [*self._requirement_lines(), "", *self._muscle_lines(),
-             f"verdict: {'OK' if self.ok else 'FAILS'}"]
-        )
+        lines = [*self._requirement_lines(), "", *self._muscle_lines(),
+                 f"verdict: {'OK' if self.ok else 'FAILS'}"]
+        if self.fibers is not None:
+            lines += ["", *self.fibers.lines()]
+        return "\n".join(lines)
 
     def _where(self, mask) -> str:
         """The first four postures (deg) of ``mask``, and how many there are."""
@@ -243,4 +266,235 @@ class MuscleCheck:
                 if self.role_violation[..., i, j].any()
             ]
             lines.append(f"{name:<22}{cells[0]:>26}{cells[1]:>24}  {', '.join(bad) or '-'}")
+        return lines
+
+
+def _fiber_lengths(lengths: np.ndarray, muscles) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """l~ (..., n), passive force / F_max along the tendon (..., n), capacity (..., n) N.
+
+    ``hill.fiber_state``'s fibre (rigid tendon, constant-thickness pennation),
+    the passive curve of the muscles' ``passive_form`` and
+    ``hill.isometric_capacity``. Where the path is not longer than the tendon
+    (L <= l_s, no fibre) l~ and the passive force are NaN and the capacity 0.
+    """
+    slack = lengths - np.asarray(muscles.tendon_slack_length) <= 0.0
+    # A length with a fibre (L = l_s + l_opt) where there is none, blanked after.
+    usable = np.where(slack, muscles.tendon_slack_length + muscles.optimal_fiber_length, lengths)
+    state = hill.fiber_state(usable, np.zeros_like(usable), muscles)
+    form = getattr(muscles, "passive_form", None) or "degroote2016"
+    passive = hill.passive_force_length(state.l_norm, form) * state.cos_pennation
+    capacity = hill.isometric_capacity(usable, muscles)
+    return (np.where(slack, np.nan, state.l_norm), np.where(slack, np.nan, passive),
+            np.where(slack, 0.0, capacity))
+
+
+def assess_fibers(
+    motion: np.ndarray,
+    motion_lengths: np.ndarray,
+    motion_moment_arms: np.ndarray,
+    grid_lengths: np.ndarray,
+    muscles,
+    *,
+    motion_window: tuple[float, float],
+    range_window: tuple[float, float],
+    max_passive: float,
+    min_torque: float,
+) -> FiberCheck:
+    """The fibre targets along a motion and over a grid of postures.
+
+    Args:
+        motion: (k, 2) postures along the motion, rad.
+        motion_lengths: (k, n) path lengths there, m. motion_moment_arms:
+            (k, n, 2) R there, m.
+        grid_lengths: (n1, n2, n) path lengths on the grid, m.
+        muscles: a muscle-like object of ``hill`` (f_max, optimal_fiber_length,
+            tendon_slack_length, optionally pennation_angle, passive_form, names).
+        motion_window, range_window: (lo, hi) allowed l~ along the motion and
+            over the grid. max_passive: the largest passive force along the
+            motion, in units of F_max. min_torque: the required isometric
+            weakest torque along the motion, N m.
+
+    Raises:
+        ValueError: a window with lo >= hi, a negative max_passive or min_torque.
+    """
+    for label, (lo, hi) in (("motion_window", motion_window), ("range_window", range_window)):
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 <= lo < hi):
+            raise ValueError(f"{label} must be (lo, hi) with 0 <= lo < hi, got {(lo, hi)}")
+    if not max_passive >= 0.0:
+        raise ValueError(f"max_passive must be >= 0 (units of F_max), got {max_passive}")
+    if not min_torque >= 0.0:
+        raise ValueError(f"min_isometric_torque must be >= 0 N m, got {min_torque}")
+    l_motion, passive, capacity = _fiber_lengths(motion_lengths, muscles)
+    l_grid, _, _ = _fiber_lengths(grid_lengths, muscles)
+    names = getattr(muscles, "names", None)
+    n = l_motion.shape[-1]
+    return FiberCheck(
+        names=tuple(names) if names is not None else tuple(f"muscle {i}" for i in range(n)),
+        motion=np.asarray(motion, dtype=float),
+        motion_fiber_length=l_motion,
+        motion_passive=passive,
+        motion_weakest=weakest_torque(motion_moment_arms, capacity),
+        range_fiber_length=l_grid,
+        motion_window=(float(motion_window[0]), float(motion_window[1])),
+        range_window=(float(range_window[0]), float(range_window[1])),
+        max_passive=float(max_passive),
+        min_torque=float(min_torque),
+        passive_form=getattr(muscles, "passive_form", None) or "degroote2016",
+    )
+
+
+def _nan_range(x: np.ndarray) -> np.ndarray:
+    """(n, 2) min and max of x (..., n) over the leading axes; a NaN entry (no fibre
+    somewhere) makes both NaN, as numpy's min and max do."""
+    flat = x.reshape(-1, x.shape[-1])
+    return np.stack([flat.min(axis=0), flat.max(axis=0)], axis=-1)
+
+
+@dataclass
+class FiberCheck:
+    """The fibre targets of a muscle set (``assess_fibers``), n muscles.
+
+    Attributes:
+        names: muscle names.
+        motion: (k, 2) postures along the motion, rad.
+        motion_fiber_length: (k, n) normalised fibre length l~ = l_M / l_opt
+            there (NaN where the path is not longer than the tendon).
+        motion_passive: (k, n) passive force along the tendon, units of F_max
+            (f_PE(l~) cos(alpha); NaN where there is no fibre).
+        motion_weakest: (k,) isometric weakest torque, N m: of the zonotope
+            {R^T F : 0 <= F <= F_max f_L(l~) cos(alpha)}.
+        range_fiber_length: (n1, n2, n) l~ on the grid of the joint range.
+        motion_window, range_window: the allowed (lo, hi) of l~.
+        max_passive: the largest allowed passive force along the motion, F_max.
+        min_torque: the required isometric weakest torque, N m.
+        passive_form: the passive curve used (``hill.PASSIVE_FORMS``).
+    """
+
+    names: tuple[str, ...]
+    motion: np.ndarray
+    motion_fiber_length: np.ndarray
+    motion_passive: np.ndarray
+    motion_weakest: np.ndarray
+    range_fiber_length: np.ndarray
+    motion_window: tuple[float, float]
+    range_window: tuple[float, float]
+    max_passive: float
+    min_torque: float
+    passive_form: str = "degroote2016"
+
+    @property
+    def motion_fiber_range(self) -> np.ndarray:
+        """(n, 2) smallest and largest l~ along the motion (NaN: no fibre somewhere)."""
+        return _nan_range(self.motion_fiber_length)
+
+    @property
+    def range_fiber_range(self) -> np.ndarray:
+        """(n, 2) smallest and largest l~ over the grid (NaN: no fibre somewhere)."""
+        return _nan_range(self.range_fiber_length)
+
+    @property
+    def peak_passive(self) -> np.ndarray:
+        """(n,) largest passive force along the motion, units of F_max (NaN: no fibre)."""
+        return self.motion_passive.max(axis=0)
+
+    @property
+    def weakest_isometric(self) -> float:
+        """The smallest isometric weakest torque along the motion, N m."""
+        return float(self.motion_weakest.min())
+
+    @staticmethod
+    def _outside(ranges: np.ndarray, window: tuple[float, float]) -> np.ndarray:
+        lo, hi = window
+        with np.errstate(invalid="ignore"):
+            return ~((ranges[:, 0] >= lo) & (ranges[:, 1] <= hi))  # NaN: outside
+
+    @property
+    def outside_motion_window(self) -> np.ndarray:
+        """(n,) bool: the fibre leaves ``motion_window`` somewhere along the motion."""
+        return self._outside(self.motion_fiber_range, self.motion_window)
+
+    @property
+    def outside_range_window(self) -> np.ndarray:
+        """(n,) bool: the fibre leaves ``range_window`` somewhere on the grid."""
+        return self._outside(self.range_fiber_range, self.range_window)
+
+    @property
+    def too_passive(self) -> np.ndarray:
+        """(n,) bool: the passive force exceeds ``max_passive`` F_max along the motion."""
+        with np.errstate(invalid="ignore"):
+            return ~(self.peak_passive <= self.max_passive)
+
+    @property
+    def too_weak(self) -> np.ndarray:
+        """(k,) bool: postures of the motion below ``min_torque`` isometric weakest torque."""
+        return self.motion_weakest < self.min_torque
+
+    @property
+    def ok(self) -> bool:
+        """Every fibre in its windows, passive force and isometric strength within target."""
+        return not (self.outside_motion_window.any() or self.outside_range_window.any()
+                    or self.too_passive.any() or self.too_weak.any())
+
+    def lines(self) -> list[str]:
+        """The fibre part of ``MuscleCheck.table``: one line per target, then per muscle."""
+        deg = math.degrees
+        n, k = len(self.names), len(self.motion)
+
+        def failing(mask: np.ndarray) -> str:
+            bad = [self.names[i] for i in np.flatnonzero(mask)]
+            return f"{len(bad):>5}/{n:<4} {', '.join(bad) or '-'}"
+
+        (m_lo, m_hi), (r_lo, r_hi) = self.motion_window, self.range_window
+        j = int(np.argmin(self.motion_weakest))
+        weak = self.too_weak
+        shown: list[str] = []  # the first distinct failing postures, in degrees
+        for a, b in self.motion[weak]:
+            label = f"({deg(a):.0f}, {deg(b):.0f})"
+            if label not in shown and len(shown) < 4:
+                shown.append(label)
+        where = ", ".join(shown)
+        lo, hi = np.degrees(self.motion.min(axis=0)), np.degrees(self.motion.max(axis=0))
+        lines = [
+            f"fibre targets: rigid tendon, passive curve {self.passive_form!r}, {k} postures "
+            f"along the motion (shoulder {lo[0]:.0f}..{hi[0]:.0f} deg, elbow {lo[1]:.0f}.."
+            f"{hi[1]:.0f} deg) and the grid",
+            f"{'target':<50}{'failing':>9}  which",
+            f"{f'fibre within {m_lo:g}..{m_hi:g} l_opt along the motion':<50}"
+            f"{failing(self.outside_motion_window)}",
+            f"{f'passive force <= {self.max_passive:g} F_max along the motion':<50}"
+            f"{failing(self.too_passive)}",
+            f"{f'fibre within {r_lo:g}..{r_hi:g} l_opt over the joint range':<50}"
+            f"{failing(self.outside_range_window)}",
+            f"{f'isometric weakest torque >= {self.min_torque:.1f} N m along the motion':<50}"
+            f"{int(weak.sum()):>5}/{k:<4} {where or '-'}"
+            + (f", ... ({int(weak.sum())} postures)" if weak.sum() > 4 else ""),
+            f"isometric weakest torque along the motion: min {self.weakest_isometric:.2f} N m at "
+            f"({deg(self.motion[j, 0]):.1f}, {deg(self.motion[j, 1]):.1f}) deg, "
+            f"max {float(self.motion_weakest.max()):.2f} N m",
+            "",
+            f"{'muscle':<22}{'l~ along motion':>17}{'l~ over range':>17}"
+            f"{'peak passive (F_max)':>22}",
+        ]
+
+        def defined(x: np.ndarray, i: int) -> tuple[np.ndarray, str]:
+            """The finite entries of muscle i in x (..., n), and '*' if some are NaN."""
+            flat = x.reshape(-1, x.shape[-1])[:, i]
+            finite = flat[np.isfinite(flat)]
+            return finite, ("*" if finite.size < flat.size else " ")
+
+        slack = False
+        for i, name in enumerate(self.names):
+            row = f"{name:<22}"
+            for x in (self.motion_fiber_length, self.range_fiber_length):
+                values, mark = defined(x, i)
+                row += (f"{values.min():>8.3f} ..{values.max():>6.3f}{mark}" if values.size
+                        else f"{'no fibre':>16}*")
+                slack |= mark == "*"
+            values, mark = defined(self.motion_passive, i)
+            row += f"{values.max():>21.4g}{mark}" if values.size else f"{'no fibre':>21}*"
+            lines.append(row.rstrip())
+        if slack:
+            lines.append("* or no fibre: at some postures the path is not longer than the tendon "
+                         "(no fibre with a rigid tendon)")
+        lines.append(f"fibre targets: {'met' if self.ok else 'NOT met'}")
         return lines

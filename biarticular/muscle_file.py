@@ -39,7 +39,7 @@ PRESETS: dict[str, str] = {"default": "muscles_default.toml", "paper": "muscles_
 _SIDES = ("flexion", "extension")
 _FIELDS = {
     "name", "f_max", "optimal_fiber_length", "tendon_slack_length",
-    "max_contraction_velocity", "points", "wraps", "note",
+    "max_contraction_velocity", "points", "wraps", "note", "pennation",
 }
 _WRAP_FIELDS = {"segment", "joint", "radius", "side"}
 
@@ -74,7 +74,11 @@ class Wrap:
 
 @dataclass(frozen=True)
 class MuscleSpec:
-    """One muscle as read from a muscle file (SI units)."""
+    """One muscle as read from a muscle file (SI units).
+
+    ``pennation`` is the pennation angle at the optimal fibre length (rad,
+    in [0, pi/2); optional in the file, 0 for parallel fibres).
+    """
 
     name: str
     points: tuple[PathPoint, ...]
@@ -84,6 +88,7 @@ class MuscleSpec:
     tendon_slack_length: float
     max_contraction_velocity: float
     note: str = ""
+    pennation: float = 0.0
 
 
 def muscle_file_path(preset: str | Path) -> Path:
@@ -159,10 +164,28 @@ def _parse_muscle(path: Path, name: str, entry: dict, arm: Arm) -> MuscleSpec:
     l_opt = _number(path, name, entry, "optimal_fiber_length", positive=True)
     l_slack = _number(path, name, entry, "tendon_slack_length", nonneg=True)
     v_max = _number(path, name, entry, "max_contraction_velocity", positive=True)
+    pennation = _pennation(path, name, entry)
     points = _parse_points(path, name, entry.get("points"), arm)
     wraps = _parse_wraps(path, name, entry.get("wraps", []), len(points), arm)
     note = entry.get("note", "")
-    return MuscleSpec(name, points, wraps, f_max, l_opt, l_slack, v_max, str(note))
+    return MuscleSpec(name, points, wraps, f_max, l_opt, l_slack, v_max, str(note), pennation)
+
+
+def _pennation(path: Path, name: str, entry: dict) -> float:
+    """Optional field ``pennation``: the pennation angle at optimal fibre length, rad.
+
+    0 when absent; it must lie in [0, pi/2) (at pi/2 the fibres would pull
+    across the tendon, with no force along it).
+    """
+    if "pennation" not in entry:
+        return 0.0
+    alpha = _number(path, name, entry, "pennation")
+    if not 0.0 <= alpha < math.pi / 2:
+        raise ModelError(
+            f"{path}: muscle {name!r}: field 'pennation' must be in [0, pi/2) rad "
+            f"(0 <= alpha < {math.pi / 2:.6f}), got {alpha!r}"
+        )
+    return alpha
 
 
 def _is_number(value) -> bool:

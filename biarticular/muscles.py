@@ -29,8 +29,9 @@ from pathlib import Path
 import numpy as np
 
 from ._validation import as_array, batch_shape
+from .hill import PASSIVE_FORMS
 from .model import Arm
-from .muscle_check import MuscleCheck, assess_postures, posture_grid
+from .muscle_check import FiberCheck, MuscleCheck, assess_fibers, assess_postures, posture_grid
 from .muscle_file import (
     MUSCLE_NAMES,
     PRESETS,
@@ -42,6 +43,7 @@ from .muscle_file import (
 )
 from .muscle_kernel import one_posture_geometry, one_posture_moment_arms, segment_tables
 from .muscle_path import PLANE_TOL, MusclePath, compile_path, flatten_paths, plane_position
+from .trajectory import BendStretch
 from .wrapping import perp, sample_wrap, segment
 from .zonotope import weakest_torque
 
@@ -49,6 +51,7 @@ __all__ = [
     "MUSCLE_NAMES",
     "PLANE_TOL",
     "PRESETS",
+    "FiberCheck",
     "MuscleCheck",
     "MuscleSet",
     "MuscleSpec",
@@ -71,12 +74,27 @@ class MuscleSet:
         optimal_fiber_length: (6,) m.
         tendon_slack_length: (6,) m.
         max_contraction_velocity: (6,) m/s (shortening speed at zero force).
+        pennation_angle: (6,) rad, at the optimal fibre length (the file's
+            optional ``pennation``, 0 by default); read by ``biarticular.hill``.
+        passive_form: the Hill passive curve, "degroote2016" (published) or
+            "opensim" (``hill.passive_force_length``).
         crosses: (6, 2) bool: does muscle i cross joint j.
         roles: (6,) +1 flexor, -1 extensor (from the name).
         source: the muscle file.
     """
 
-    def __init__(self, arm: Arm, specs: tuple[MuscleSpec, ...], source: Path | str) -> None:
+    def __init__(
+        self,
+        arm: Arm,
+        specs: tuple[MuscleSpec, ...],
+        source: Path | str,
+        *,
+        passive_form: str = "degroote2016",
+    ) -> None:
+        if passive_form not in PASSIVE_FORMS:
+            raise ValueError(f"passive_form must be one of {', '.join(map(repr, PASSIVE_FORMS))}"
+                             f", got {passive_form!r}")
+        self.passive_form = passive_form
         self.arm = arm
         self.specs = specs
         self.source = Path(source)
@@ -85,6 +103,7 @@ class MuscleSet:
         self.optimal_fiber_length = np.array([s.optimal_fiber_length for s in specs])
         self.tendon_slack_length = np.array([s.tendon_slack_length for s in specs])
         self.max_contraction_velocity = np.array([s.max_contraction_velocity for s in specs])
+        self.pennation_angle = np.array([s.pennation for s in specs], dtype=float)
         self.roles = np.array([1.0 if n.endswith("_flexor") else -1.0 for n in self.names])
         self._elbow_sign = float(arm.params.elbow_sign)
         self._elbow0 = plane_position(arm, arm.model.getJointId(arm.joint_names[1]))
@@ -316,12 +335,24 @@ class MuscleSet:
         q_max=None,
         rank_tol: float = 1e-6,
         role_tol: float = 0.0,
+        motion=None,
+        motion_samples: int = 1001,
+        fiber_window: tuple[float, float] = (0.5, 1.5),
+        range_fiber_window: tuple[float, float] = (0.2, 1.8),
+        max_passive: float = 0.1,
+        min_isometric_torque: float = 20.0,
     ) -> MuscleCheck:
-        """Check the set over an n x n grid of the joint range.
+        """Check the set over an n x n grid of the joint range and along a motion.
 
         The grid is ``linspace(q_min, q_max, n)`` per joint, plus 0 when 0 lies
         in the range (the paper's start posture). Defaults: the arm's limits
-        (shoulder -20..100 deg, elbow 0..170 deg).
+        (shoulder -20..100 deg, elbow 0..170 deg). The geometry (rank, span,
+        roles, weakest torque with 0 <= F <= F_max) is checked on the grid; the
+        fibre targets (``MuscleCheck.fibers``, a ``FiberCheck``; rigid tendon,
+        fibre l~ = l_M / l_opt with the pennation of ``hill.fiber_state``) are
+        the fibre's range along the motion and over the grid, the peak passive
+        force along the motion and the isometric weakest torque along it, of
+        {R^T F : 0 <= F <= F_max f_L(l~) cos(alpha)}.
 
         Args:
             n: grid points per joint (>= 2).
@@ -331,12 +362,26 @@ class MuscleSet:
             role_tol: a flexor needs R > role_tol (m) on each joint it crosses,
                 an extensor R < -role_tol.
             q_min, q_max: (2,) the grid's range, rad (None: the arm's limits).
+            motion: the motion of the fibre targets: a trajectory with
+                ``position(t)`` (rad) and ``period`` (s), sampled at
+                ``motion_samples`` times over one period, or an array (k, 2) of
+                postures, rad. None: the paper's bend-stretch motion
+                ``BendStretch()`` (both joints 0 -> 90 deg -> 0).
+            motion_samples: samples of one period of a trajectory (>= 2).
+            fiber_window: (lo, hi) allowed l~ along the motion.
+            range_fiber_window: (lo, hi) allowed l~ over the grid.
+            max_passive: the largest passive force along the motion, F_max.
+            min_isometric_torque: the required isometric weakest torque along
+                the motion, N m.
 
         Returns:
-            the ``MuscleCheck`` of ``muscle_check.assess_postures``.
+            the ``MuscleCheck`` of ``muscle_check.assess_postures``, its
+            ``fibers`` from ``muscle_check.assess_fibers``.
 
         Raises:
-            ValueError: n < 2, a bad q_min / q_max, or q_max <= q_min.
+            ValueError: n < 2, a bad q_min / q_max, or q_max <= q_min; a motion
+                that is neither a trajectory nor a finite (k, 2) array; a bad
+                window, max_passive or min_isometric_torque.
         """
         q1, q2 = posture_grid(
             n,
@@ -344,15 +389,44 @@ class MuscleSet:
             self.arm.q_max if q_max is None else q_max,
         )
         Q = np.stack(np.meshgrid(q1, q2, indexing="ij"), axis=-1)
-        _, grads, sweeps = self._lengths_and_gradients(Q, sweeps=True)
+        grid_lengths, grads, sweeps = self._lengths_and_gradients(Q, sweeps=True)
+        postures = self._motion_postures(motion, motion_samples)
+        motion_lengths, motion_grads = self._lengths_and_gradients(postures)
+        fibers = assess_fibers(
+            postures, motion_lengths, -motion_grads, grid_lengths, self,
+            motion_window=fiber_window, range_window=range_fiber_window,
+            max_passive=max_passive, min_torque=min_isometric_torque,
+        )
         return assess_postures(
             q1, q2, -grads, sweeps,
             names=self.names, f_max=self.f_max, roles=self.roles, crosses=self.crosses,
             min_torque=min_torque, rank_tol=rank_tol, role_tol=role_tol, source=str(self.source),
+            fibers=fibers,
         )
 
+    @staticmethod
+    def _motion_postures(motion, samples: int) -> np.ndarray:
+        """(k, 2) postures, rad, of ``check``'s motion (a trajectory or an array)."""
+        if motion is None:
+            motion = BendStretch()
+        if hasattr(motion, "position") and hasattr(motion, "period"):
+            if int(samples) < 2:
+                raise ValueError(f"motion_samples must be at least 2, got {samples}")
+            t = np.linspace(0.0, float(motion.period), int(samples))
+            postures = np.asarray(motion.position(t), dtype=float)
+        else:
+            postures = as_array("motion", motion, (2,))
+        if postures.ndim != 2 or postures.shape[0] < 1:
+            raise ValueError(
+                "motion must be a trajectory (position(t), period) or postures of shape "
+                f"(k, 2), got shape {postures.shape}"
+            )
+        return postures
 
-def load_muscles(arm: Arm, preset: str | Path = "default") -> MuscleSet:
+
+def load_muscles(
+    arm: Arm, preset: str | Path = "default", *, passive_form: str = "degroote2016"
+) -> MuscleSet:
     """Load the six muscles onto ``arm``.
 
     Args:
@@ -360,11 +434,14 @@ def load_muscles(arm: Arm, preset: str | Path = "default") -> MuscleSet:
         preset: "default" (off-bone points with wrapping; docs/muscles.md),
             "paper" (the paper's eq. 19 geometry, a_ij = 0.1 m) or the path of
             a muscle TOML file.
+        passive_form: the Hill passive curve of the set, "degroote2016" (the
+            published eq. S3) or "opensim" (OpenSim's DeGrooteFregly2016Muscle,
+            for a model that must agree with an exported one; docs/hill.md).
 
     Raises:
         ModelError: naming the file, the muscle and the field at fault.
-        ValueError: an unknown preset name.
+        ValueError: an unknown preset name or passive form.
     """
     path = muscle_file_path(preset)
     specs = read_muscle_file(path, arm)
-    return MuscleSet(arm, specs, path)
+    return MuscleSet(arm, specs, path, passive_form=passive_form)
