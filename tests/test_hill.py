@@ -259,3 +259,154 @@ def test_real_muscle_set_round_trip(arm):
     # Zero activation leaves only the passive force, which is >= -1.9 % of F_max.
     passive = hill.force_from_activation(np.zeros(6), length, velocity, muscles)
     assert np.all(passive >= -0.0187 * muscles.f_max)
+
+
+# --------------------------------------------------------------------------- OpenSim's form
+
+
+def opensim_f_pe(x, e0=0.6, k_pe=4.0, l_min=0.2):
+    """OpenSim's passive curve written out (DeGrooteFregly2016Muscle.h,
+    calcPassiveForceMultiplier): (exp(kPE (x - 1) / e0) - c) / (exp(kPE) - c),
+    c = exp(kPE (l_min - 1) / e0), l_min = 0.2."""
+    c = np.exp(k_pe * (l_min - 1.0) / e0)
+    return (np.exp(k_pe * (x - 1.0) / e0) - c) / (np.exp(k_pe) - c)
+
+
+def test_opensim_passive_form_is_the_written_out_formula_and_its_anchors():
+    x = np.linspace(0.0, 2.0, 401)
+    np.testing.assert_allclose(hill.passive_force_length(x, form="opensim"), opensim_f_pe(x),
+                               rtol=1e-14, atol=1e-16)
+    assert abs(float(hill.passive_force_length(0.2, form="opensim"))) < 1e-16
+    np.testing.assert_allclose(hill.passive_force_length(1.6, form="opensim"), 1.0, rtol=1e-14)
+    # (exp - 1)/(e^4 - 1) against (exp - c)/(e^4 - c): OpenSim's curve lies about 0.018 above
+    # the published one up to the optimal length, crosses it at l~ = 1.6 (both 1) and is
+    # below it beyond
+    published = (np.exp(4.0 * (x - 1.0) / 0.6) - 1.0) / (np.exp(4.0) - 1.0)
+    np.testing.assert_allclose(hill.passive_force_length(x), published, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(hill.passive_force_length(x, form="degroote2016"), published,
+                               rtol=1e-12, atol=1e-15)
+    gap = opensim_f_pe(x) - published
+    short = (x >= 0.2) & (x <= 1.0)
+    assert np.all((gap[short] > 0.0182) & (gap[short] < 0.0186))
+    assert np.all(gap[x < 1.6 - 1e-9] > 0) and np.all(gap[x > 1.6 + 1e-9] < 0)
+    h = 1e-6
+    fd = (opensim_f_pe(x + h) - opensim_f_pe(x - h)) / (2 * h)
+    np.testing.assert_allclose(hill.passive_force_length_derivative(x, form="opensim"), fd,
+                               rtol=1e-7)
+    with pytest.raises(ValueError, match="passive form must be one of 'degroote2016', 'opensim'"):
+        hill.passive_force_length(1.0, form="thelen")
+
+
+def test_force_with_pennation_is_eq_s1_written_out(rng):
+    """F = a F_max f_L f_V cos(alpha) + F_max f_PE cos(alpha), with the constant-thickness
+    fibre typed here: width w = l_opt sin(alpha0), l_M = hypot(L - l_s, w),
+    cos(alpha) = (L - l_s) / l_M, v_M = v_MT cos(alpha); both passive forms."""
+    alpha0 = np.deg2rad([0.0, 7.0, 12.0, 20.0, 30.0, 45.0])
+    n = 300
+    for form in hill.PASSIVE_FORMS:
+        base = six(alpha0)
+        m = MuscleProperties(base.f_max, base.optimal_fiber_length, base.tendon_slack_length,
+                             pennation_angle=alpha0, names=base.names, passive_form=form)
+        along = rng.uniform(0.4, 1.6, (n, 6)) * m.optimal_fiber_length
+        length, velocity = m.tendon_slack_length + along, rng.uniform(-0.5, 0.5, (n, 6))
+        a = rng.uniform(0.0, 1.0, (n, 6))
+        width = m.optimal_fiber_length * np.sin(alpha0)
+        l_m = np.hypot(along, width)
+        cos_a = along / l_m
+        l_norm, v_norm = l_m / m.optimal_fiber_length, velocity * cos_a / (
+            10.0 * m.optimal_fiber_length)
+        f_pe = opensim_f_pe(l_norm) if form == "opensim" else (
+            np.exp(4.0 * (l_norm - 1.0) / 0.6) - 1.0) / (np.exp(4.0) - 1.0)
+        want = (a * m.f_max * printed_f_l(l_norm) * printed_f_v(v_norm) * cos_a
+                + m.f_max * f_pe * cos_a)
+        got = hill.force_from_activation(a, length, velocity, m)
+        # the printed 3-4 digit constants: f_L to 2e-3, f_V to 1.5e-2 (test above)
+        np.testing.assert_allclose(got, want, rtol=0, atol=0.02 * m.f_max.max())
+        exact = (a * m.f_max * hill.active_force_length(l_norm) * hill.force_velocity(v_norm)
+                 * cos_a + m.f_max * hill.passive_force_length(l_norm, form) * cos_a)
+        np.testing.assert_allclose(got, exact, rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(hill.isometric_capacity(length, m),
+                                   m.f_max * hill.active_force_length(l_norm) * cos_a, rtol=1e-13)
+        np.testing.assert_allclose(hill.passive_force(length, m),
+                                   m.f_max * f_pe * cos_a, rtol=1e-10, atol=1e-9)
+        back = hill.activation_from_force(got, length, velocity, m)
+        np.testing.assert_allclose(back, a, atol=1e-11)
+
+
+def test_passive_form_of_a_muscle_set_is_checked():
+    base = six()
+    with pytest.raises(ValueError, match="passive_form must be one of"):
+        MuscleProperties(base.f_max, base.optimal_fiber_length, base.tendon_slack_length,
+                         passive_form="published")
+
+
+def test_muscle_set_passive_form_follows_load_muscles(arm):
+    import biarticular
+
+    ours = biarticular.load_muscles(arm)
+    theirs = biarticular.load_muscles(arm, passive_form="opensim")
+    assert ours.passive_form == "degroote2016" and theirs.passive_form == "opensim"
+    q = np.radians([[10.0, 20.0], [60.0, 120.0]])
+    length = ours.lengths(q)
+    l_norm = (length - ours.tendon_slack_length) / ours.optimal_fiber_length
+    gap = hill.passive_force(length, theirs) - hill.passive_force(length, ours)
+    want = ours.f_max * (opensim_f_pe(l_norm) - hill.passive_force_length(l_norm))
+    np.testing.assert_allclose(gap, want, rtol=1e-10)
+    with pytest.raises(ValueError, match="passive_form must be one of"):
+        biarticular.load_muscles(arm, passive_form="Opensim")
+
+
+# --------------------------------------------------------------------------- OpenSim itself
+
+
+def test_curves_and_force_agree_with_opensim():
+    """Against OpenSim's own DeGrooteFregly2016Muscle (skipped without the opensim package):
+    its curves, and the tendon force of a rigid-tendon, pennated muscle on a slider,
+    whose path length is the slider's coordinate."""
+    osim = pytest.importorskip("opensim")
+    dgf = osim.DeGrooteFregly2016Muscle()
+    x = np.linspace(0.2, 1.8, 33)
+    v = np.linspace(-1.0, 1.0, 21)
+    np.testing.assert_allclose([dgf.calcPassiveForceMultiplier(float(k)) for k in x],
+                               hill.passive_force_length(x, form="opensim"), rtol=1e-13,
+                               atol=1e-15)
+    np.testing.assert_allclose([dgf.calcActiveForceLengthMultiplier(float(k)) for k in x],
+                               hill.active_force_length(x), rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose([dgf.calcForceVelocityMultiplier(float(k)) for k in v],
+                               hill.force_velocity(v), rtol=1e-13, atol=1e-15)
+
+    model = osim.Model()
+    body = osim.Body("block", 1.0, osim.Vec3(0), osim.Inertia(1))
+    model.addBody(body)
+    slider = osim.SliderJoint("slider", model.getGround(), body)
+    model.addJoint(slider)
+    muscle = osim.DeGrooteFregly2016Muscle()
+    muscle.setName("muscle")
+    muscle.set_max_isometric_force(800.0)
+    muscle.set_optimal_fiber_length(0.1)
+    muscle.set_tendon_slack_length(0.2)
+    muscle.set_pennation_angle_at_optimal(0.3)
+    muscle.set_max_contraction_velocity(10.0)  # optimal fibre lengths per second
+    muscle.set_ignore_tendon_compliance(True)
+    muscle.addNewPathPoint("origin", model.getGround(), osim.Vec3(0))
+    muscle.addNewPathPoint("insertion", body, osim.Vec3(0))
+    model.addForce(muscle)
+    state = model.initSystem()
+    ours = MuscleProperties(np.array([800.0]), np.array([0.1]), np.array([0.2]),
+                            max_contraction_velocity=np.array([1.0]),
+                            pennation_angle=np.array([0.3]), passive_form="opensim")
+    coordinate = slider.getCoordinate()
+    for length, velocity, a in [(0.29, 0.1, 0.4), (0.33, -0.3, 0.9), (0.27, 0.0, 0.05),
+                                (0.35, 0.6, 1.0)]:
+        coordinate.setValue(state, length)
+        coordinate.setSpeedValue(state, velocity)
+        muscle.setActivation(state, a)
+        model.realizeDynamics(state)
+        assert muscle.getLength(state) == pytest.approx(length, abs=1e-15)
+        got = hill.force_from_activation(np.array([a]), np.array([length]), np.array([velocity]),
+                                         ours)
+        np.testing.assert_allclose(got, muscle.getTendonForce(state), rtol=1e-12)
+        s = hill.fiber_state(np.array([length]), np.array([velocity]), ours)
+        np.testing.assert_allclose(s.fiber_length, muscle.getFiberLength(state), rtol=1e-13)
+        np.testing.assert_allclose(s.cos_pennation, muscle.getCosPennationAngle(state),
+                                   rtol=1e-13)

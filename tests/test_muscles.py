@@ -267,6 +267,150 @@ def test_default_preset_meets_its_requirements(default, arm):
     assert report.weakest.min() >= 20.0
 
 
+def bend_stretch_postures(k):
+    """The paper's motion typed here: q_j(t) = (pi/4)(1 - cos(2 pi t)), t in [0, 1] s."""
+    t = np.linspace(0.0, 1.0, k)
+    q = math.pi / 4 * (1.0 - np.cos(2 * math.pi * t))
+    return np.stack([q, q], axis=-1)
+
+
+def published_f_pe(x):
+    """eq. S3 of De Groote et al. 2016 typed here, kPE = 4, e0 = 0.6."""
+    return (np.exp(4.0 * (x - 1.0) / 0.6) - 1.0) / (np.exp(4.0) - 1.0)
+
+
+def test_default_preset_meets_the_fibre_targets(default, arm):
+    """Fibre l~ = (L - l_s) / l_opt (rigid tendon, no pennation) along the bend-stretch
+    motion (0.5..1.5, passive force <= 0.1 F_max with the published and with OpenSim's
+    curve) and over the joint range (0.2..1.8); the isometric weakest torque along the
+    motion (F_max f_L(l~)) >= 20 N m from convex hulls of the 64 corners; and the figures
+    ``check`` reports are these."""
+    from biarticular import hill
+
+    q = bend_stretch_postures(201)
+    l_motion = (default.lengths(q) - default.tendon_slack_length) / default.optimal_fiber_length
+    assert l_motion.min() >= 0.5 and l_motion.max() <= 1.5
+    assert published_f_pe(l_motion).max() <= 0.1
+    c = math.exp(4.0 * (0.2 - 1.0) / 0.6)  # OpenSim's offset: its curve is 0 at l~ = 0.2
+    assert ((np.exp(4.0 * (l_motion - 1.0) / 0.6) - c) / (math.exp(4.0) - c)).max() <= 0.1
+    l_range = (default.lengths(grid(arm, 121)) - default.tendon_slack_length
+               ) / default.optimal_fiber_length
+    assert l_range.min() >= 0.2 and l_range.max() <= 1.8
+    R = fd_moment_arms(default, q)
+    capacity = default.f_max * hill.active_force_length(l_motion)
+    weakest = np.array([hull_weakest(r, u) for r, u in zip(R, capacity, strict=True)])
+    assert weakest.min() >= 20.0
+
+    report = default.check(n=121)
+    fib = report.fibers
+    assert report.ok and fib.ok, report.table()
+    assert not (fib.outside_motion_window.any() or fib.outside_range_window.any()
+                or fib.too_passive.any() or fib.too_weak.any())
+    # the check samples the same motion (1001 samples of one period) and the same grid
+    np.testing.assert_allclose(fib.motion[::5], q, atol=1e-12)
+    np.testing.assert_allclose(fib.motion_fiber_range, np.stack(
+        [l_motion.min(0), l_motion.max(0)], -1), atol=2e-5)  # denser samples in the check
+    np.testing.assert_allclose(fib.range_fiber_range, np.stack(
+        [l_range.reshape(-1, 6).min(0), l_range.reshape(-1, 6).max(0)], -1), atol=1e-12)
+    np.testing.assert_allclose(fib.peak_passive, published_f_pe(l_motion).max(0), atol=1e-4)
+    np.testing.assert_allclose(fib.motion_weakest[::5], weakest, atol=1e-6)
+    assert fib.weakest_isometric == pytest.approx(float(fib.motion_weakest.min()))
+    table = report.table()
+    for line in ("fibre within 0.5..1.5 l_opt along the motion", "passive force <= 0.1 F_max",
+                 "fibre within 0.2..1.8 l_opt over the joint range",
+                 "isometric weakest torque >= 20.0 N m", "fibre targets: met"):
+        assert line in table
+    assert f"min {fib.weakest_isometric:.2f} N m" in table
+
+
+def test_old_default_preset_failed_the_fibre_targets(default):
+    """The preset before the fibre calibration (same paths, arm26's l_opt, tendon slack at
+    the fibre's optimal length at q = (40, 85) deg): the check sees what was wrong with it."""
+    import dataclasses
+
+    l_opt = (0.0976, 0.1367, 0.0858, 0.1138, 0.1225, 0.134)
+    slack = (0.0292, 0.0318, 0.0775, 0.0382, 0.1929, 0.2151)
+    specs = tuple(
+        dataclasses.replace(s, optimal_fiber_length=lo, tendon_slack_length=ls,
+                            max_contraction_velocity=10 * lo)
+        for s, lo, ls in zip(default.specs, l_opt, slack, strict=True)
+    )
+    old = biarticular.muscles.MuscleSet(default.arm, specs, "old.toml")
+    fib = old.check(n=31).fibers
+    assert not fib.ok and "fibre targets: NOT met" in old.check(n=31).table()
+    bi = old.names.index("biarticular_flexor")
+    assert fib.outside_motion_window[bi] and fib.too_passive[bi] and fib.outside_range_window[bi]
+    assert fib.weakest_isometric < 20.0
+
+
+def test_pennation_from_the_file_reaches_fibres_and_capacity(arm, tmp_path):
+    """A pennated muscle: the check's l~ is hypot(L - l_s, l_opt sin alpha0) / l_opt and its
+    capacity F_max f_L(l~) cos(alpha), cos(alpha) = (L - l_s) / l_M (typed here)."""
+    from biarticular import hill
+
+    alpha0 = 0.35
+    path = _edited(tmp_path, "pennation = 0.0", f"pennation = {alpha0}")
+    ms = biarticular.load_muscles(arm, path)
+    np.testing.assert_array_equal(ms.pennation_angle, [alpha0, 0, 0, 0, 0, 0])
+    q = bend_stretch_postures(41)
+    fib = ms.check(n=5, motion=q).fibers
+    along = ms.lengths(q) - ms.tendon_slack_length
+    width = ms.optimal_fiber_length * np.sin(ms.pennation_angle)
+    l_m = np.hypot(along, width)
+    np.testing.assert_allclose(fib.motion_fiber_length, l_m / ms.optimal_fiber_length,
+                               rtol=1e-13)
+    np.testing.assert_allclose(fib.motion_passive, published_f_pe(l_m / ms.optimal_fiber_length)
+                               * along / l_m, rtol=1e-10, atol=1e-13)
+    capacity = ms.f_max * hill.active_force_length(l_m / ms.optimal_fiber_length) * along / l_m
+    R = ms.moment_arms(q)
+    weakest = np.array([hull_weakest(r, u) for r, u in zip(R, capacity, strict=True)])
+    np.testing.assert_allclose(fib.motion_weakest, weakest, atol=1e-6)
+    # and the Hill model of the set sees the same fibre
+    state = hill.fiber_state(ms.lengths(q), np.zeros((41, 6)), ms)
+    np.testing.assert_allclose(state.cos_pennation, along / l_m, rtol=1e-13)
+
+
+def test_fibre_check_of_any_number_of_muscles():
+    """assess_fibers on three made-up muscles (nothing assumes six), one of them slack."""
+    from biarticular import hill
+    from biarticular.muscle_check import assess_fibers
+
+    m = hill.MuscleProperties(f_max=np.array([500.0, 300.0, 400.0]),
+                              optimal_fiber_length=np.array([0.1, 0.1, 0.2]),
+                              tendon_slack_length=np.array([0.1, 0.3, 0.1]),
+                              names=("a", "b", "c"))
+    motion = np.zeros((4, 2))
+    lengths = np.array([[0.2, 0.4, 0.3], [0.21, 0.39, 0.31], [0.19, 0.41, 0.29],
+                        [0.2, 0.28, 0.3]])  # b is slack in the last posture
+    R = np.tile(np.array([[0.03, 0.0], [0.0, 0.02], [-0.02, -0.03]]), (4, 1, 1))
+    fib = assess_fibers(motion, lengths, R, lengths.reshape(2, 2, 3), m,
+                        motion_window=(0.5, 1.5), range_window=(0.2, 1.8), max_passive=0.1,
+                        min_torque=1.0)
+    np.testing.assert_allclose(fib.motion_fiber_length[:3, 0], [1.0, 1.1, 0.9])
+    assert np.isnan(fib.motion_fiber_length[3, 1])
+    np.testing.assert_array_equal(fib.outside_motion_window, [False, True, False])
+    np.testing.assert_array_equal(fib.outside_range_window, [False, True, False])
+    # the three pull in directions that span the plane, except where b is slack (no capacity)
+    np.testing.assert_array_equal(fib.too_weak, [False, False, False, True])
+    assert not fib.ok
+    assert "no fibre" in "\n".join(fib.lines()) and fib.names == ("a", "b", "c")
+    with pytest.raises(ValueError, match="motion_window must be"):
+        assess_fibers(motion, lengths, R, lengths, m, motion_window=(1.5, 0.5),
+                      range_window=(0.2, 1.8), max_passive=0.1, min_torque=1.0)
+
+
+def test_check_motion_argument(default):
+    from biarticular.trajectory import BendStretch
+
+    slow = BendStretch(amplitude=[0.5, 1.0], w=1.0)
+    fib = default.check(n=3, motion=slow, motion_samples=11).fibers
+    np.testing.assert_allclose(fib.motion, slow.position(np.linspace(0, slow.period, 11)))
+    with pytest.raises(ValueError, match="motion"):
+        default.check(n=3, motion=np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="motion_samples"):
+        default.check(n=3, motion_samples=1)
+
+
 def test_weakest_torque_closed_form_matches_convex_hull(default, paper, arm, rng):
     q = arm.q_min + (arm.q_max - arm.q_min) * rng.random((60, 2))
     for ms in (default, paper, default.with_disabled("elbow_flexor", "biarticular_flexor")):
@@ -468,10 +612,11 @@ def test_attributes(default):
         value = getattr(default, attr)
         assert value.shape == (6,) and np.all(value >= 0), attr
     assert np.all(default.f_max >= 700) and np.all(default.f_max <= 1500)
-    # rigid tendon: fibre at its optimal length at the design posture (40, 85) deg
-    L = default.lengths(np.array([40 * DEG, 85 * DEG]))
-    np.testing.assert_allclose(L - default.tendon_slack_length, default.optimal_fiber_length,
-                               atol=1e-4)
+    np.testing.assert_array_equal(default.pennation_angle, np.zeros(6))
+    assert default.passive_form == "degroote2016"
+    # 10 optimal fibre lengths per second (Thelen 2003)
+    np.testing.assert_allclose(default.max_contraction_velocity,
+                               10 * default.optimal_fiber_length, rtol=1e-12)
 
 
 # ---------------------------------------------------------------- bad input
@@ -528,6 +673,12 @@ def _edited(tmp_path, old, new, count=1):
         ('name = "shoulder_extensor"', 'name = "shoulder_flexor"',
          r"'shoulder_flexor': defined twice"),
         ("[[muscle]]", "[[muscle]\n", r"not valid TOML"),
+        ("pennation = 0.0", "pennation = -0.1",
+         r"'shoulder_flexor': field 'pennation' must be in \[0, pi/2\) rad"),
+        ("pennation = 0.0", "pennation = 1.5707963267948966",
+         r"'shoulder_flexor': field 'pennation' must be in \[0, pi/2\) rad"),
+        ("pennation = 0.0", 'pennation = "20 deg"',
+         r"'shoulder_flexor': field 'pennation' must be a finite number"),
     ],
 )
 def test_bad_muscle_files_name_file_muscle_and_field(arm, tmp_path, old, new, message):
