@@ -22,6 +22,12 @@ Two kinds of checks:
 
 Regenerate the references (only when a change of results is intended) with the
 old code on the path: ``PYTHONPATH=<old tree> python tests/test_simulation_speedups.py``.
+A change of the muscles' Hill parameters alone (optimal fibre and tendon slack
+lengths, pennation: not the paths or F_max, so not the loop) moves only the
+``activations``, which ``simulate`` computes after the run from the recorded
+forces: ``PYTHONPATH=. python tests/test_simulation_speedups.py --activations``
+rewrites those and keeps every other stored array as written (done when the
+default preset's fibres were calibrated, docs/muscles.md "Fibre calibration").
 """
 
 from __future__ import annotations
@@ -99,6 +105,32 @@ def _run(scenario: Scenario) -> dict[str, np.ndarray]:
     return {name: np.asarray(getattr(r, name)) for name in Result._ARRAYS}
 
 
+def rewrite_activations(directory: Path = REFERENCE_DIR) -> None:
+    """Replace the stored ``activations`` by a new run's; every other array stays.
+
+    Refused where a new run's other arrays leave the reference tolerance: then the
+    loop itself changed, and the whole reference needs the old code's rewrite.
+    """
+    for name, sc in reference_scenarios().items():
+        path = directory / f"{name}.npz"
+        with np.load(path) as z:
+            ref = {k: z[k] for k in z.files}
+        if "activations" not in ref:
+            continue
+        new = _run(sc)
+        for key, want in ref.items():
+            if key == "activations" or want.dtype == bool:
+                continue
+            finite = np.isfinite(want)
+            scale = max(1.0, float(np.abs(want[finite]).max())) if finite.any() else 1.0
+            worst = float(np.abs(new[key][finite] - want[finite]).max()) if finite.any() else 0.0
+            if worst > RTOL * scale:
+                raise SystemExit(f"{name}: {key} moved by {worst:.3g}: the loop changed")
+        ref["activations"] = new["activations"]
+        np.savez_compressed(path, **ref)
+        print("rewrote the activations of", path)
+
+
 def write_references(directory: Path = REFERENCE_DIR) -> None:
     directory.mkdir(parents=True, exist_ok=True)
     for name, sc in reference_scenarios().items():
@@ -128,6 +160,28 @@ def test_simulate_matches_the_reference_run(name):
         worst = float(np.abs(got[finite] - want[finite]).max())
         assert worst <= RTOL * scale, f"{name}: {key} differs by {worst:.3g} (scale {scale:.3g})"
 
+
+
+@pytest.mark.parametrize("name", [n for n, sc in reference_scenarios().items()
+                                  if sc.distribution != "none"])
+def test_reference_activations_are_the_hill_inverse_of_the_reference_forces(name, arm):
+    """The stored activations against eq. S1 typed here (rigid tendon, no pennation, the
+    published curves): a F_max f_L f_V + F_max f_PE = F with the stored forces, states and
+    the scenario's muscle file; every stored activation defined (finite)."""
+    from biarticular import hill
+
+    with np.load(REFERENCE_DIR / f"{name}.npz") as z:
+        q, v, forces, act = z["q"], z["v"], z["forces"], z["activations"]
+    muscles = reference_scenarios()[name].load_muscles(arm)
+    assert np.isfinite(act).all()
+    l_norm = (muscles.lengths(q) - muscles.tendon_slack_length) / muscles.optimal_fiber_length
+    v_norm = muscles.velocities(q, v) / muscles.max_contraction_velocity
+    f_pe = (np.exp(4.0 * (l_norm - 1.0) / 0.6) - 1.0) / (np.exp(4.0) - 1.0)
+    rebuilt = muscles.f_max * (act * hill.active_force_length(l_norm)
+                               * hill.force_velocity(v_norm) + f_pe)
+    np.testing.assert_allclose(rebuilt, forces, rtol=1e-9, atol=1e-7)
+    # the recalibrated preset: fibres within 0.5..1.5 l_opt, as along the paper's motion
+    assert 0.5 <= l_norm.min() and l_norm.max() <= 1.5
 
 
 # ------------------------------------------------------------ the fast paths
@@ -466,4 +520,9 @@ def test_undefined_activation_mask_matches_what_the_public_function_refuses(rng)
 
 
 if __name__ == "__main__":
-    write_references(Path(sys.argv[1]) if len(sys.argv) > 1 else REFERENCE_DIR)
+    args = [a for a in sys.argv[1:] if a != "--activations"]
+    target = Path(args[0]) if args else REFERENCE_DIR
+    if "--activations" in sys.argv[1:]:
+        rewrite_activations(target)
+    else:
+        write_references(target)
