@@ -1,9 +1,9 @@
-"""Command-line interface: ``biarticular verify | reproduce | simulate | view``.
+"""Command-line interface: ``biarticular verify | reproduce | simulate | view | export``.
 
 This module parses the arguments, dispatches to the sub-command's handler and
 maps errors to exit status 1 with a clear message. Each handler has its own
 file (``cli/verify.py``, ``cli/reproduce.py``, ``cli/simulate.py``,
-``cli/view.py``) and calls the library modules that own the work; a handler
+``cli/view.py``, ``cli/export.py``) and calls the library modules that own the work; a handler
 is imported only when its sub-command runs (``view`` loads meshcat, which the
 others do not need).
 """
@@ -54,6 +54,20 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--port", type=int, default=None, help="port for a new meshcat server")
     p.add_argument("--url", default=None, help="zmq URL of an existing meshcat server")
     p.set_defaults(handler=_view)
+
+    p = sub.add_parser("export", help="write the arm and its muscles as an OpenSim or MuJoCo model")
+    p.add_argument("out", help="the file to write: NAME.osim (OpenSim) or NAME.xml (MuJoCo MJCF)")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument(
+        "--preset", default="default", help="muscle preset: default or paper (default: default)"
+    )
+    which.add_argument("--muscles", default=None, help="a muscle TOML file instead of a preset")
+    p.add_argument("--urdf", default=None, help="URDF of a planar two-link arm (default: ours)")
+    p.add_argument(
+        "--reserves", type=float, nargs="?", const=1.0, default=None, metavar="N",
+        help="OpenSim only: a CoordinateActuator per joint, optimal force N N m (default 1)",
+    )
+    p.set_defaults(handler=_export)
     return parser
 
 
@@ -79,6 +93,12 @@ def _view(args: argparse.Namespace) -> int:
     from .view import cli_view
 
     return cli_view(args)
+
+
+def _export(args: argparse.Namespace) -> int:
+    from .export import cli_export
+
+    return cli_export(args)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -79,16 +79,9 @@ def check_osim(model: ExportModel) -> None:
     """Refuse what a DeGrooteFregly2016Muscle cannot express, naming the muscle and why.
 
     Raises:
-        ModelError: F_max <= 0 (a disabled muscle: OpenSim needs a positive
-            max_isometric_force), a pennation angle outside [0, pi/2).
+        ModelError: a pennation angle outside [0, pi/2) (OpenSim's bound).
     """
     for m in model.muscles:
-        if not m.f_max > 0:
-            raise ModelError(
-                f"muscle {m.name!r}: F_max = {m.f_max} N cannot be exported to OpenSim: a "
-                "DeGrooteFregly2016Muscle needs max_isometric_force > 0 (a disabled muscle has "
-                "no OpenSim equivalent; leave it out of the muscle file instead)"
-            )
         if not 0.0 <= m.pennation < _MAX_PENNATION:
             raise ModelError(
                 f"muscle {m.name!r}: pennation {m.pennation} rad cannot be exported to OpenSim: "
@@ -116,7 +109,7 @@ def osim_text(model: ExportModel, *, reserves: float | None = None) -> str:
     # choose every quadrant first, so that a refused wrap raises before anything is built
     sides = {
         (k, c.segment): choose_direction(model, k, c, opensim_quadrant_length,
-                                         "WrapCylinder quadrant")
+                                         "OpenSim WrapCylinder quadrant")
         for k, m in enumerate(model.muscles)
         for c in m.cylinders
     }

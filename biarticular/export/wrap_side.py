@@ -112,10 +112,12 @@ def choose_direction(
         m = model.muscles[muscle]
         joint = model.bodies[cyl.joint].joint
         lo, hi = np.degrees(model.arm.q_min[cyl.joint]), np.degrees(model.arm.q_max[cyl.joint])
+        body = model.base if cyl.joint == 0 else model.bodies[cyl.joint - 1].name
         raise ModelError(
-            f"muscle {m.name!r}: its wrap about the {joint} (segment {cyl.segment}) cannot be "
-            f"expressed with a {what}: under no direction does the engine's rule keep the path "
-            f"on our side of the cylinder over the {joint}'s range {lo:.4g}..{hi:.4g} deg"
+            f"muscle {m.name!r}: its wrap about the {joint} (segment {cyl.segment}, radius "
+            f"{cyl.radius:g} m) cannot be exported: with the {what} on {body!r}, no direction "
+            f"keeps the engine's path on our side of the cylinder over the {joint}'s range "
+            f"{lo:.4g}..{hi:.4g} deg"
         )
     start, width = _widest_run(valid)
     centre = angles[start] + math.radians(STEP_DEG) * (width - 1) / 2.0
