@@ -90,7 +90,9 @@ def opensim_quadrant_length(p: np.ndarray, q: np.ndarray, r: float) -> np.ndarra
         np.where(
             only_a,
             True,
-            np.where(only_b, False, np.where(on["2a"], False, np.where(on["2b"], True, alpha_gt_beta))),
+            np.where(
+                only_b, False, np.where(on["2a"], False, np.where(on["2b"], True, alpha_gt_beta))
+            ),
         ),
     )
     r1 = _pick(ccw, r1a, r1b)

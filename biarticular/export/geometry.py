@@ -167,7 +167,9 @@ def describe(arm: Arm, muscles: MuscleSet) -> ExportModel:
         ValueError: ``muscles`` was loaded on another arm.
     """
     if muscles.arm is not arm:
-        raise ValueError("muscles must be loaded on the arm being exported (muscles.arm is not arm)")
+        raise ValueError(
+            "muscles must be loaded on the arm being exported (muscles.arm is not arm)"
+        )
     model = arm.model
     data = model.createData()
     q0 = np.zeros(model.nq)
