@@ -46,6 +46,11 @@ SIDE_SITE_RADII = 2.0
 #: Half-length of a wrap cylinder geom, in radii (drawing only: MuJoCo's
 #: wrapping treats the cylinder as infinite).
 CYLINDER_HALF_LENGTH_RADII = 2.0
+#: Largest wrap arc exported (rad): MuJoCo 4.1 takes the short way round a
+#: cylinder where our path wraps more than half a turn (measured in
+#: tests/test_export_mjcf.py), although its side-site rule as written in the
+#: 3.x source (``engine_wraps.mujoco_side_length``) would follow it.
+MAX_ARC = math.pi
 #: Grid per joint for the tendon length range.
 LENGTH_RANGE_GRID = 61
 
@@ -109,14 +114,17 @@ def mjcf_text(model: ExportModel) -> str:
     """The MJCF document of ``model`` (see the module doc) as a string.
 
     Raises:
-        ModelError: ``check_mjcf`` refuses a muscle, or no side direction
-            reproduces one of its wraps (``wrap_side.choose_direction``).
+        ModelError: ``check_mjcf`` refuses a muscle, one of its wraps goes
+            more than ``MAX_ARC`` round its cylinder, or no side direction
+            reproduces it (``wrap_side.choose_direction``).
     """
     from .wrap_side import choose_direction
 
     check_mjcf(model)
     sides = {
-        (k, c.segment): choose_direction(model, k, c, mujoco_side_length, "MuJoCo side site")
+        (k, c.segment): choose_direction(
+            model, k, c, mujoco_side_length, "MuJoCo side site", max_arc=MAX_ARC
+        )
         for k, m in enumerate(model.muscles)
         for c in m.cylinders
     }

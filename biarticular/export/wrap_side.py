@@ -83,6 +83,8 @@ def choose_direction(
     cyl: Cylinder,
     engine_length: Callable[[np.ndarray, np.ndarray, float], np.ndarray],
     what: str,
+    *,
+    max_arc: float | None = None,
 ) -> np.ndarray:
     """The in-plane unit direction (2,) along (e1, e2) at q = 0 to give the engine.
 
@@ -94,12 +96,27 @@ def choose_direction(
             ``engine_wraps.mujoco_side_length``.
         what: the engine's name for the direction, for the error message
             (e.g. "OpenSim WrapCylinder quadrant").
+        max_arc: refuse a wrap whose arc (rad) exceeds this anywhere in the
+            range (None: no limit).
 
     Raises:
-        ModelError: no direction reproduces our path over the joint range.
+        ModelError: no direction reproduces our path over the joint range, or
+            the arc exceeds ``max_arc``.
     """
-    _, p, q = joint_sweep(model, muscle, cyl)
+    theta, p, q = joint_sweep(model, muscle, cyl)
     ours = our_length(p, q, cyl)
+    if max_arc is not None:
+        arc = wrap_geometry(p, q, np.zeros_like(p), cyl.radius, cyl.sense)["arc"]
+        if arc.max() > max_arc:
+            k = int(np.argmax(arc))
+            joint = model.bodies[cyl.joint].joint
+            raise ModelError(
+                f"muscle {model.muscles[muscle].name!r}: its wrap about the {joint} (segment "
+                f"{cyl.segment}) cannot be exported to {what.split()[0]}: it wraps "
+                f"{math.degrees(arc[k]):.4g} deg round the cylinder at {joint} "
+                f"{math.degrees(theta[k]):.4g} deg, more than {math.degrees(max_arc):.4g} deg, "
+                "where the engine takes the short way round"
+            )
     angles = np.radians(np.arange(0.0, 360.0, STEP_DEG))
     c, s = np.cos(angles)[:, None], np.sin(angles)[:, None]
 
