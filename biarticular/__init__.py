@@ -8,7 +8,8 @@ table with each module's concept is docs/architecture.md):
     -> muscle_file, muscle_path, muscle_kernel, muscle_check
     -> muscles (geometry), hill (muscle model) -> distribution (package)
     -> trajectory, control, adaptation_kernels, adaptation -> scenario
-    -> result, loop, simulation -> reproduce -> viz (package) -> cli (package)
+    -> result, loop, simulation -> reproduce -> viz (package) -> export (package)
+    -> cli (package)
 
 Units are SI and radians everywhere.
 """
@@ -24,6 +25,7 @@ from .distribution import (
     distribute,
 )
 from .errors import ConstraintViolation, InfeasibleTorque, ModelError, SimulationDiverged
+from .export import export_mjcf, export_model, export_osim
 from .loop import ControlLoop
 from .model import Arm, ArmParams, default_urdf, example_robot_urdf, load_arm
 from .muscles import MuscleSet, load_muscles
@@ -60,6 +62,9 @@ __all__ = [
     "distribute",
     "dynamics",
     "example_robot_urdf",
+    "export_mjcf",
+    "export_model",
+    "export_osim",
     "hill",
     "load_arm",
     "load_muscles",

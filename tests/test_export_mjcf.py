@@ -66,7 +66,8 @@ def test_joints_and_limits(mjcf_file, arm):
     model = mujoco.MjModel.from_xml_path(str(mjcf_file))
     for j, name in enumerate(arm.joint_names):
         jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-        assert model.jnt_limited[jid] and tuple(model.jnt_range[jid]) == (arm.q_min[j], arm.q_max[j])
+        assert model.jnt_limited[jid]
+        assert tuple(model.jnt_range[jid]) == (arm.q_min[j], arm.q_max[j])
 
 
 def test_mass_matrix_and_gravity_equal_pinocchio(mjcf_file, arm):
@@ -127,7 +128,7 @@ def test_a_wrap_of_more_than_half_a_turn_is_refused_and_why(arm, tmp_path, monke
     path = tmp_path / "long_way.toml"
     path.write_text(text.replace(flexion, flexion.replace("flexion", "extension")))
     muscles = biarticular.load_muscles(arm, path)
-    with pytest.raises(biarticular.ModelError, match="elbow_flexor.*MuJoCo.*more than 180"):
+    with pytest.raises(biarticular.ModelError, match=r"elbow_flexor.*MuJoCo.*more than 180"):
         export_mjcf(arm, muscles, tmp_path / "long.xml")
     assert not (tmp_path / "long.xml").exists()
     monkeypatch.setattr(mjcf, "MAX_ARC", None)

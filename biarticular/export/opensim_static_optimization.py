@@ -62,7 +62,8 @@ def read_storage(path: Path) -> tuple[np.ndarray, list[str], np.ndarray]:
     except StopIteration:
         raise ModelError(f"{path}: not an OpenSim storage file (no 'endheader' line)") from None
     labels = text[start + 1].split("\t")
-    rows = np.array([[float(x) for x in line.split()] for line in text[start + 2 :] if line.strip()])
+    body = [line for line in text[start + 2 :] if line.strip()]
+    rows = np.array([[float(x) for x in line.split()] for line in body])
     return rows[:, 0], [s.strip() for s in labels[1:]], rows[:, 1:]
 
 
