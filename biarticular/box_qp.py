@@ -59,6 +59,21 @@ only when all g_i are parallel and Z is a segment). tau outside Z by more than
 the tolerance gives status "infeasible"; a "solved" status always carries the
 residual it was accepted with, so it is never wrong.
 
+**Lower bounds.** ``bounded_dual_newton_kernel`` (and ``solve_box_qp(...,
+lower=l)``) solves the same problem over l <= F <= u: the Lagrangian still
+separates, its minimiser per coordinate is ``clip((r_i . lambda) / (2 w_i),
+l_i, u_i)`` and phi_i(z) = w_i l_i^2 - z l_i below the lower kink; the Newton
+step, the line search (kinks at both bounds) and the convergence argument are
+unchanged. Bounds may be infinite (a free variable, e.g. a reserve actuator's
+activation: no kink on that side), and the reachability test is that of the
+shifted zonotope {R^T F : l <= F <= u} = R^T l + {R^T F' : 0 <= F' <= u - l}
+(``zonotope.interval_excess``, infinite bounds included). A linear cost term
+needs no extension: ``sum c_i (F_i + s_i)^2`` is a shift of the variable and
+its bounds, F'_i = F_i + s_i, and the equality's right-hand side moves by
+R^T s. With l = 0 and a finite u, ``dual_newton_kernel`` is that kernel with
+its lower-bound terms skipped: bit for bit the arithmetic it had before lower
+bounds existed.
+
 The core loop (``dual_newton_kernel`` and the functions it calls) is compiled with numba
 (``biarticular._jit.kernel``) and works on float64 arrays, element by element:
 with m = 6, numpy's per-call overhead (about a microsecond per operation)
@@ -80,9 +95,17 @@ import numpy as np
 
 from ._jit import kernel
 from ._validation import as_array, as_vector
+from .zonotope import interval_excess
 from .zonotope import zonotope_excess as _zonotope_excess
 
-__all__ = ["BoxQPResult", "dual_newton_kernel", "in_zonotope", "kkt_terms", "solve_box_qp"]
+__all__ = [
+    "BoxQPResult",
+    "bounded_dual_newton_kernel",
+    "dual_newton_kernel",
+    "in_zonotope",
+    "kkt_terms",
+    "solve_box_qp",
+]
 
 #: Statuses of ``BoxQPResult.status``, indexed by the kernel's integer status code.
 STATUSES = ("solved", "infeasible", "max_iter")
@@ -116,6 +139,7 @@ class BoxQPResult:
             "max_iter".
         residual: (2,) tau - R^T F (N m).
         R, tau, weights, upper: the problem, (m, 2) m, (2,) N m, (m,) 1/N^2, (m,) N.
+        lower: (m,) lower bounds (N), None for 0 (the box 0 <= F <= u).
     """
 
     forces: np.ndarray
@@ -127,6 +151,7 @@ class BoxQPResult:
     tau: np.ndarray
     weights: np.ndarray
     upper: np.ndarray
+    lower: np.ndarray | None = None
 
     @property
     def solved(self) -> bool:
@@ -134,7 +159,8 @@ class BoxQPResult:
 
     def kkt_terms(self) -> dict[str, float]:
         """The four KKT violations of (forces, lam); see ``kkt_terms`` (the function)."""
-        return kkt_terms(self.R, self.tau, self.weights, self.upper, self.forces, self.lam)
+        return kkt_terms(self.R, self.tau, self.weights, self.upper, self.forces, self.lam,
+                         lower=self.lower)
 
     def kkt_residual(self) -> float:
         """Largest KKT violation (N and N m mixed, both absolute); 0 at an exact optimum.
@@ -144,8 +170,8 @@ class BoxQPResult:
         return float(np.max(np.array(list(self.kkt_terms().values()), dtype=float)))
 
 
-def kkt_terms(R, tau, weights, upper, forces, lam) -> dict[str, float]:
-    """KKT violations of ``min sum w F^2, R^T F = tau, 0 <= F <= u`` at (forces, lam).
+def kkt_terms(R, tau, weights, upper, forces, lam, *, lower=None) -> dict[str, float]:
+    """KKT violations of ``min sum w F^2, R^T F = tau, l <= F <= u`` at (forces, lam).
 
     With the Lagrangian ``sum w F^2 - lam . (R^T F - tau) - mu_lo . F + mu_up . (F - u)``,
     stationarity reads ``2 w_i F_i - r_i . lam = mu_lo,i - mu_up,i``; its left side
@@ -154,9 +180,10 @@ def kkt_terms(R, tau, weights, upper, forces, lam) -> dict[str, float]:
     computed from the arguments alone:
 
     * ``"equality"``: max_j |(R^T F - tau)_j| (N m);
-    * ``"bounds"``: max_i max(0, -F_i, F_i - u_i) (N);
+    * ``"bounds"``: max_i max(0, l_i - F_i, F_i - u_i) (N);
     * ``"complementarity"``: max_i of min(mu_lo,i / (2 w_i), |F_i|) and
-      min(mu_up,i / (2 w_i), |u_i - F_i|) (N): a multiplier pushing a force
+      min(mu_up,i / (2 w_i), |u_i - F_i|) (N), with |F_i - l_i| for |F_i| when
+      lower bounds are given: a multiplier pushing a force
       off a bound it is not on. Dividing by 2 w_i expresses it as a force: it
       is how far F_i is from the Lagrangian's unconstrained minimiser
       (r_i . lam) / (2 w_i);
@@ -165,7 +192,8 @@ def kkt_terms(R, tau, weights, upper, forces, lam) -> dict[str, float]:
       four.
 
     Args: R (m, 2) m, tau (2,) N m, weights (m,) 1/N^2, upper (m,) N,
-    forces (m,) N, lam (2,) 1/(N m).
+    forces (m,) N, lam (2,) 1/(N m); lower (m,) N, None for 0. Infinite bounds
+    are allowed (a free variable: its multiplier must be 0).
     """
     R = np.asarray(R, dtype=float)
     tau = np.asarray(tau, dtype=float)
@@ -173,16 +201,19 @@ def kkt_terms(R, tau, weights, upper, forces, lam) -> dict[str, float]:
     u = np.asarray(upper, dtype=float)
     F = np.asarray(forces, dtype=float)
     lam = np.asarray(lam, dtype=float)
+    lo = np.zeros_like(F) if lower is None else np.asarray(lower, dtype=float)
     s = 2.0 * w * F - R @ lam
     mu_lo, mu_up = np.maximum(s, 0.0), np.maximum(-s, 0.0)
     two_w = 2.0 * w
-    return {
-        "equality": float(np.max(np.abs(R.T @ F - tau))),
-        "bounds": float(max(0.0, np.max(-F), np.max(F - u))),
-        "complementarity": float(max(np.max(np.minimum(mu_lo / two_w, np.abs(F))),
-                                     np.max(np.minimum(mu_up / two_w, np.abs(u - F))))),
-        "stationarity": float(np.max(np.abs(s - (mu_lo - mu_up)) / two_w)),
-    }
+    # |F - bound| is inf for an infinite bound: min() then keeps the multiplier itself
+    with np.errstate(invalid="ignore"):
+        return {
+            "equality": float(np.max(np.abs(R.T @ F - tau))),
+            "bounds": float(max(0.0, np.max(lo - F), np.max(F - u))),
+            "complementarity": float(max(np.max(np.minimum(mu_lo / two_w, np.abs(F - lo))),
+                                         np.max(np.minimum(mu_up / two_w, np.abs(u - F))))),
+            "stationarity": float(np.max(np.abs(s - (mu_lo - mu_up)) / two_w)),
+        }
 
 
 # --------------------------------------------------------------------------- feasibility
@@ -207,10 +238,11 @@ def in_zonotope(R, tau, upper, tol: float = 0.0) -> bool:
 
 
 @kernel
-def _evaluate(R, c, w, u, l0: float, l1: float, t0: float, t1: float, F):
+def _evaluate(R, c, w, lo, u, l0: float, l1: float, t0: float, t1: float, F):
     """F(lambda) into ``F`` (m,), and grad g, H (free set), g and a magnitude scale of g.
 
-    c_i = 1 / (2 w_i). Returns (gr0, gr1, h00, h01, h11, n_free, g, g_scale).
+    c_i = 1 / (2 w_i); F_i = clip(c_i r_i . lambda, lo_i, u_i). Returns (gr0, gr1,
+    h00, h01, h11, n_free, g, g_scale).
     """
     s0 = 0.0
     s1 = 0.0
@@ -225,12 +257,21 @@ def _evaluate(R, c, w, u, l0: float, l1: float, t0: float, t1: float, F):
         b = R[i, 1]
         z = a * l0 + b * l1
         f = z * c[i]
-        if f <= 0.0:
-            F[i] = 0.0  # slack: F = 0, phi = 0
+        li = lo[i]
+        if f <= li:
+            F[i] = li  # at the lower bound: phi = w l^2 - z l
+            if li != 0.0:
+                # (skipped for l = 0, where every term is 0: the arithmetic of the
+                # box 0 <= F <= u stays exactly what it was before lower bounds)
+                phi = (w[i] * li - z) * li
+                s0 += a * li
+                s1 += b * li
+                g += phi
+                g_scale += abs(phi)
             continue
         ui = u[i]
         if f >= ui:
-            f = ui  # saturated (or disabled, u = 0: F is then exactly 0.0)
+            f = ui  # saturated (or disabled, u = l: F is then exactly l)
             phi = (w[i] * ui - z) * ui
         else:
             phi = -0.5 * z * f
@@ -250,7 +291,12 @@ def _evaluate(R, c, w, u, l0: float, l1: float, t0: float, t1: float, F):
 @kernel
 def dual_newton_kernel(R, w, u, t0: float, t1: float, l0: float, l1: float, warm: bool,
                        tol_abs: float, max_iter: int, F):
-    """The semismooth Newton iteration (module docstring), compiled.
+    """The semismooth Newton iteration (module docstring) for 0 <= F <= u, compiled.
+
+    ``bounded_dual_newton_kernel`` with lower bounds 0: the same arithmetic,
+    bit for bit, as before lower bounds existed (the lower-bound terms are
+    skipped where l = 0, and reachability is the zonotope test of
+    ``biarticular.zonotope``).
 
     Args:
         R: (m, 2) float64 moment arms (m); w: (m,) float64 weights > 0 (1/N^2);
@@ -266,6 +312,33 @@ def dual_newton_kernel(R, w, u, t0: float, t1: float, l0: float, l1: float, warm
         with (e0, e1) = tau - R^T F (N m). The caller allocates F: a numba-made
         array costs more to hand back to Python than the whole warm solve.
     """
+    return bounded_dual_newton_kernel(R, w, np.zeros(u.shape[0]), u, t0, t1, l0, l1, warm,
+                                      tol_abs, max_iter, F)
+
+
+@kernel
+def bounded_dual_newton_kernel(R, w, lo, u, t0: float, t1: float, l0: float, l1: float,
+                               warm: bool, tol_abs: float, max_iter: int, F):
+    """The semismooth Newton iteration for lo <= F <= u (module docstring), compiled.
+
+    ``min sum_i w_i F_i^2  s.t.  R^T F = tau,  lo_i <= F_i <= u_i``: the
+    Lagrangian's minimiser per coordinate is ``clip((r_i . lambda) / (2 w_i),
+    lo_i, u_i)``, everything else is the box 0 <= F <= u's method. Bounds may
+    be infinite (lo_i = -inf, u_i = +inf: a free variable, e.g. a reserve
+    actuator); a variable with lo_i = u_i is fixed. Reachability, when the
+    iteration stalls, is the closed-form test of the interval zonotope
+    {R^T F : lo <= F <= u} (``zonotope.interval_excess``); with lo = 0 and a
+    finite u the test of ``zonotope.zonotope_excess``, as before.
+
+    Args:
+        R: (m, 2) float64 rows r_i (m, or N m per unit of the variable);
+            w: (m,) float64 weights > 0; lo, u: (m,) float64 bounds,
+            lo_i <= u_i, lo_i < inf, u_i > -inf; tau = (t0, t1) (N m).
+        l0, l1, warm, tol_abs, max_iter, F: as ``dual_newton_kernel``.
+
+    Returns:
+        as ``dual_newton_kernel``.
+    """
     m = u.shape[0]
     c = np.empty(m)
     for i in range(m):
@@ -277,20 +350,30 @@ def dual_newton_kernel(R, w, u, t0: float, t1: float, l0: float, l1: float, warm
     a00 = 0.0
     a01 = 0.0
     a11 = 0.0
+    # Whether a bound is not 0 or infinite: then reachability is the interval test.
+    shifted = False
     for i in range(m):
-        if u[i] > 0.0:
+        if lo[i] != 0.0 or u[i] == math.inf:
+            shifted = True
+        if u[i] > lo[i]:
             a00 += R[i, 0] * R[i, 0] * c[i]
             a01 += R[i, 0] * R[i, 1] * c[i]
             a11 += R[i, 1] * R[i, 1] * c[i]
     trace = a00 + a11
     if trace == 0.0:
-        # No muscle can make torque: F = 0. Any multiplier is then optimal; 0 keeps
+        # No muscle can make torque: F = 0 (or its bound). Any multiplier is then optimal; 0 keeps
         # the warm start of the next solve finite.
         if not warm:
             l0 = 0.0
             l1 = 0.0
-        code = _SOLVED if max(abs(t0), abs(t1)) <= tol_abs else _INFEASIBLE
-        return l0, l1, 0, code, t0, t1
+        e0 = t0
+        e1 = t1
+        if shifted:
+            # Fixed variables at their bound (lo = u), free ones with a zero row at
+            # clip(0, lo, u): the box minimiser of the Lagrangian at lambda = 0.
+            e0, e1, _, _, _, _, _, _ = _evaluate(R, c, w, lo, u, 0.0, 0.0, t0, t1, F)
+        code = _SOLVED if max(abs(e0), abs(e1)) <= tol_abs else _INFEASIBLE
+        return l0, l1, 0, code, e0, e1
     shift = _SHIFT * trace
     if not warm:
         # Cold start: the multiplier of the problem without bounds (weighted least
@@ -301,7 +384,7 @@ def dual_newton_kernel(R, w, u, t0: float, t1: float, l0: float, l1: float, warm
         else:
             l0 = 0.0
             l1 = 0.0
-    gr0, gr1, h00, h01, h11, _, g, g_scale = _evaluate(R, c, w, u, l0, l1, t0, t1, F)
+    gr0, gr1, h00, h01, h11, _, g, g_scale = _evaluate(R, c, w, lo, u, l0, l1, t0, t1, F)
     if max(abs(gr0), abs(gr1)) <= tol_abs:
         return l0, l1, 0, _SOLVED, gr0, gr1
     # Whether tau is outside the reachable set does not depend on lambda: the
@@ -334,7 +417,7 @@ def dual_newton_kernel(R, w, u, t0: float, t1: float, l0: float, l1: float, warm
             n0 = l0 + d0
             n1 = l1 + d1
             if singular_run == 0:
-                ev = _evaluate(R, c, w, u, n0, n1, t0, t1, trial)
+                ev = _evaluate(R, c, w, lo, u, n0, n1, t0, t1, trial)
                 # Armijo on g for the full Newton step, with a round-off allowance:
                 # near the optimum the gain (~ slope / 2) is below the last bits of g.
                 accepted = not ev[6] < g + 1e-4 * slope - 1e-13 * (g_scale + ev[7])
@@ -344,11 +427,11 @@ def dual_newton_kernel(R, w, u, t0: float, t1: float, l0: float, l1: float, warm
                 # a monotone piecewise-affine derivative). Along a direction where H
                 # sees nothing, g is linear up to the next kink, which no fixed step
                 # length finds quickly.
-                t = _exact_step(R, c, u, l0, l1, d0, d1, t0, t1)
+                t = _exact_step(R, c, lo, u, l0, l1, d0, d1, t0, t1)
                 if 0.0 < t < math.inf:
                     n0 = l0 + t * d0
                     n1 = l1 + t * d1
-                    ev = _evaluate(R, c, w, u, n0, n1, t0, t1, trial)
+                    ev = _evaluate(R, c, w, lo, u, n0, n1, t0, t1, trial)
                     accepted = True
                 else:
                     # Unbounded along d (tau outside the reachable set, or so in
@@ -363,7 +446,10 @@ def dual_newton_kernel(R, w, u, t0: float, t1: float, l0: float, l1: float, warm
                     return l0, l1, k, _SOLVED, gr0, gr1
         if stop or (math.isnan(excess) and (k >= _CHECK_AFTER or singular_run >= 3)):
             if math.isnan(excess):
-                excess = _zonotope_excess(R, u, t0, t1)
+                if shifted:
+                    excess = interval_excess(R, lo, u, t0, t1)
+                else:
+                    excess = _zonotope_excess(R, u, t0, t1)
             if excess > tol_abs:
                 return l0, l1, k, _INFEASIBLE, gr0, gr1
             if stop:
@@ -372,7 +458,7 @@ def dual_newton_kernel(R, w, u, t0: float, t1: float, l0: float, l1: float, warm
 
 
 @kernel
-def _slope(z, dz, c, u, p: float, t: float):
+def _slope(z, dz, c, lo, u, p: float, t: float):
     """(g'(t), -g''(t) on the piece to the right of t, round-off scale of g') along d.
 
     z_i = r_i . lambda, dz_i = r_i . d, p = d . tau; see ``_exact_step``.
@@ -386,9 +472,13 @@ def _slope(z, dz, c, u, p: float, t: float):
             continue
         f = (z[i] + t * dzi) * c[i]
         # A muscle exactly at a kink counts as free on the right if it moves inwards.
-        if f <= 0.0:
-            if dzi > 0.0 and f == 0.0 and u[i] > 0.0:
+        li = lo[i]
+        if f <= li:
+            if dzi > 0.0 and f == li and u[i] > li:
                 curv += dzi * dzi * c[i]
+            if li != 0.0:  # (the force at the bound, 0 before lower bounds existed)
+                s -= dzi * li
+                scale += abs(dzi * li)
             continue
         if f >= u[i]:
             if dzi < 0.0 and f == u[i]:
@@ -402,7 +492,7 @@ def _slope(z, dz, c, u, p: float, t: float):
 
 
 @kernel
-def _exact_step(R, c, u, l0: float, l1: float, d0: float, d1: float, t0: float,
+def _exact_step(R, c, lo, u, l0: float, l1: float, d0: float, d1: float, t0: float,
                 t1: float) -> float:
     """argmax_{t >= 0} g(lambda + t d), or inf if g grows without bound along d.
 
@@ -421,14 +511,17 @@ def _exact_step(R, c, u, l0: float, l1: float, d0: float, d1: float, t0: float,
     n_kinks = 0
     for i in range(m):
         if dz[i] != 0.0:
-            t = (0.0 - z[i]) / dz[i]
-            if t > 0.0:
-                kinks[n_kinks] = t
-                n_kinks += 1
-            t = (u[i] / c[i] - z[i]) / dz[i]
-            if t > 0.0:
-                kinks[n_kinks] = t
-                n_kinks += 1
+            # an infinite bound has no kink
+            if lo[i] > -math.inf:
+                t = (lo[i] / c[i] - z[i]) / dz[i]
+                if t > 0.0:
+                    kinks[n_kinks] = t
+                    n_kinks += 1
+            if u[i] < math.inf:
+                t = (u[i] / c[i] - z[i]) / dz[i]
+                if t > 0.0:
+                    kinks[n_kinks] = t
+                    n_kinks += 1
     # Insertion sort: at most 2 m kinks (12 for six muscles); numba's np.sort would
     # add seconds to the first compilation for no gain at this size.
     for i in range(1, n_kinks):
@@ -445,7 +538,7 @@ def _exact_step(R, c, u, l0: float, l1: float, d0: float, d1: float, t0: float,
         t_b = 0.0 if n < 0 else kinks[n]
         if n >= 0 and t_b <= t_a:
             continue
-        s_b, curv_b, eps = _slope(z, dz, c, u, p, t_b)
+        s_b, curv_b, eps = _slope(z, dz, c, lo, u, p, t_b)
         if s_b <= eps:
             if n < 0:
                 return 0.0  # no ascent along d at all
@@ -461,12 +554,12 @@ def _exact_step(R, c, u, l0: float, l1: float, d0: float, d1: float, t0: float,
 # --------------------------------------------------------------------------- public
 
 
-def solve_box_qp(R, tau, weights, upper, *, lam0=None, tol: float = DEFAULT_TOL,
+def solve_box_qp(R, tau, weights, upper, *, lower=None, lam0=None, tol: float = DEFAULT_TOL,
                  max_iter: int = DEFAULT_MAX_ITER) -> BoxQPResult:
-    """Solve ``min sum_i w_i F_i^2  s.t.  R^T F = tau, 0 <= F <= u`` exactly.
+    """Solve ``min sum_i w_i F_i^2  s.t.  R^T F = tau, l <= F <= u`` exactly (l = 0 by default).
 
     Semismooth Newton on the 2-D dual (module docstring): F_i(lambda) =
-    clip((r_i . lambda) / (2 w_i), 0, u_i), lambda updated by
+    clip((r_i . lambda) / (2 w_i), l_i, u_i), lambda updated by
     ``lambda += t (H + mu I)^-1 (tau - R^T F(lambda))`` with
     ``H = sum_{free i} r_i r_i^T / (2 w_i)``; t = 1 if it passes an Armijo test
     on the dual g, else the exact maximiser of g along the step.
@@ -477,6 +570,11 @@ def solve_box_qp(R, tau, weights, upper, *, lam0=None, tol: float = DEFAULT_TOL,
         weights: (m,) cost weights w_i > 0 (1/N^2), e.g. 1 / F_max^2.
         upper: (m,) upper bounds u_i >= 0 (N); 0 disables a muscle (its force
             is then exactly 0.0).
+        lower: (m,) lower bounds l_i <= u_i (N), or None for 0 (the muscle-force
+            box 0 <= F <= u, solved exactly as before lower bounds existed).
+            With ``lower`` given, l_i may be -inf and u_i +inf (a free
+            variable, e.g. a reserve actuator's activation) and u_i may be
+            negative; l_i = u_i fixes F_i.
         lam0: (2,) start multiplier (1/(N m)), e.g. the previous control step's
             ``result.lam``; None starts from the multiplier of the problem
             without bounds, lambda = (R^T W^-1 R / 2)^-1 tau over the enabled
@@ -490,9 +588,11 @@ def solve_box_qp(R, tau, weights, upper, *, lam0=None, tol: float = DEFAULT_TOL,
 
     Raises:
         ValueError: naming the argument: wrong shape, NaN/inf, weights <= 0,
-            upper < 0, tol <= 0, max_iter < 1.
+            upper < 0 (without ``lower``), lower > upper, tol <= 0, max_iter < 1.
     """
-    if not _valid_arrays(R, tau, weights, upper):
+    if lower is not None:
+        R, tau, weights, lower, upper = _checked_bounds(R, tau, weights, lower, upper)
+    elif not _valid_arrays(R, tau, weights, upper):
         R, tau, weights, upper = _checked(R, tau, weights, upper)
     if lam0 is None:
         warm, l0, l1 = False, 0.0, 0.0
@@ -509,11 +609,15 @@ def solve_box_qp(R, tau, weights, upper, *, lam0=None, tol: float = DEFAULT_TOL,
     t0, t1 = tau.tolist()
     tol_abs = float(tol) * max(1.0, abs(t0), abs(t1))
     F = np.empty(R.shape[0])
-    l0, l1, k, code, e0, e1 = dual_newton_kernel(R, weights, upper, t0, t1, l0, l1, warm, tol_abs,
-                                      int(max_iter), F)
+    if lower is None:
+        l0, l1, k, code, e0, e1 = dual_newton_kernel(R, weights, upper, t0, t1, l0, l1, warm,
+                                                     tol_abs, int(max_iter), F)
+    else:
+        l0, l1, k, code, e0, e1 = bounded_dual_newton_kernel(
+            R, weights, lower, upper, t0, t1, l0, l1, warm, tol_abs, int(max_iter), F)
     return BoxQPResult(
         forces=F, lam=np.array([l0, l1]), iterations=int(k), status=STATUSES[code],
-        residual=np.array([e0, e1]), R=R, tau=tau, weights=weights, upper=upper,
+        residual=np.array([e0, e1]), R=R, tau=tau, weights=weights, upper=upper, lower=lower,
     )
 
 
@@ -554,18 +658,51 @@ def _valid_values(R, tau, w, u) -> bool:
 
 def _checked(R, tau, weights, upper):
     """Float arrays of the four inputs, or a ValueError naming the first bad argument."""
+    R, tau, w = _checked_problem(R, tau, weights)
+    u = as_vector("upper", upper, R.shape[0])
+    bad = np.flatnonzero(u < 0.0)
+    if bad.size:
+        raise ValueError(f"upper[{bad[0]}] is {u[bad[0]]} N; upper bounds must be >= 0")
+    return R, tau, w, np.ascontiguousarray(u)
+
+
+def _checked_problem(R, tau, weights):
+    """C-contiguous float R (m, 2), tau (2,), weights (m,) > 0, or a ValueError naming one."""
     R = as_array("R", R, (2,))
     if R.ndim != 2 or R.shape[0] == 0:
         raise ValueError(f"R must have shape (m, 2) with m >= 1, got shape {R.shape}")
     m = R.shape[0]
     tau = as_vector("tau", tau, 2)
     w = as_vector("weights", weights, m)
-    u = as_vector("upper", upper, m)
     bad = np.flatnonzero(w <= 0.0)
     if bad.size:
         raise ValueError(f"weights[{bad[0]}] is {w[bad[0]]}; weights must be > 0")
-    bad = np.flatnonzero(u < 0.0)
-    if bad.size:
-        raise ValueError(f"upper[{bad[0]}] is {u[bad[0]]} N; upper bounds must be >= 0")
     contiguous = np.ascontiguousarray
-    return contiguous(R), contiguous(tau), contiguous(w), contiguous(u)
+    return contiguous(R), contiguous(tau), contiguous(w)
+
+
+def _checked_bounds(R, tau, weights, lower, upper):
+    """``_checked`` for general bounds: lower and upper (m,) with lower <= upper, each
+    finite or infinite on its open side only (lower < inf, upper > -inf, no NaN)."""
+    R, tau, w = _checked_problem(R, tau, weights)
+    m = R.shape[0]
+    bounds = []
+    for name, value, wrong in (("lower", lower, math.inf), ("upper", upper, -math.inf)):
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{name} must be a numeric array, got {value!r}") from exc
+        if arr.shape != (m,):
+            raise ValueError(f"{name} must have shape ({m},), got shape {arr.shape}")
+        bad = np.flatnonzero(np.isnan(arr) | (arr == wrong))
+        if bad.size:
+            raise ValueError(f"{name}[{bad[0]}] is {arr[bad[0]]}; {name} bounds must be numbers "
+                             f"({'-inf' if name == 'lower' else 'inf'} allowed, not "
+                             f"{'inf' if name == 'lower' else '-inf'} or NaN)")
+        bounds.append(np.ascontiguousarray(arr))
+    lo, u = bounds
+    bad = np.flatnonzero(lo > u)
+    if bad.size:
+        i = bad[0]
+        raise ValueError(f"lower[{i}] = {lo[i]} exceeds upper[{i}] = {u[i]}; need lower <= upper")
+    return R, tau, w, lo, u

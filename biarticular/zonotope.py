@@ -27,7 +27,8 @@ import numpy as np
 from ._jit import kernel
 from ._validation import as_array, first_index
 
-# zonotope_excess is an unchecked kernel; box_qp.in_zonotope is its validated form.
+# zonotope_excess and interval_excess are unchecked kernels; box_qp.in_zonotope is
+# the validated form of the first.
 __all__ = ["weakest_torque"]
 
 
@@ -66,6 +67,67 @@ def zonotope_excess(R, u, t0: float, t1: float) -> float:
         excess = max(excess, _edge_excess(R, u, -g1 / norm, g0 / norm, t0, t1))
         excess = max(excess, _edge_excess(R, u, g0 / norm, g1 / norm, t0, t1))
     return excess if any_gen else math.hypot(t0, t1)
+
+
+@kernel
+def _interval_edge_excess(R, lo, u, n0: float, n1: float, t0: float, t1: float) -> float:
+    """max(n . tau - h(n), -n . tau - h(-n)) for the interval zonotope, one unit normal n.
+
+    h(n) = sum_j max(lo_j d_j, u_j d_j) with d_j = n . r_j; a term with d_j = 0
+    is 0 (also for an infinite bound), one with an infinite bound makes h infinite.
+    """
+    hp = 0.0  # h(n)
+    hm = 0.0  # h(-n)
+    for j in range(u.shape[0]):
+        d = n0 * R[j, 0] + n1 * R[j, 1]
+        if d == 0.0:
+            continue
+        a = lo[j] * d
+        b = u[j] * d
+        hp += max(a, b)
+        hm -= min(a, b)
+    nt = n0 * t0 + n1 * t1
+    return max(nt - hp, -nt - hm)
+
+
+@kernel
+def interval_excess(R, lo, u, t0: float, t1: float) -> float:
+    """max over edge normals n of n . tau - h(n) for Z = {R^T x : lo <= x <= u}, compiled.
+
+    The interval zonotope Z = sum_i [lo_i r_i, u_i r_i] (N m): <= 0 iff tau is
+    in Z. Its edges are parallel to the rows r_i of the variables that are not
+    fixed (lo_i < u_i), so the normals are +-perp(r_i) / |r_i| (and
+    +-r_i / |r_i|, which close the list when those rows are parallel). Bounds
+    may be infinite (lo_i = -inf or u_i = inf: Z is then unbounded along r_i,
+    and every normal with n . r_i != 0 gives h(n) = inf, no constraint); -inf
+    when no normal constrains tau (Z is the plane). With no free variable Z
+    is the point R^T lo and the excess is |tau - R^T lo|.
+
+    Args: R (m, 2) float64, lo, u (m,) float64 with lo <= u, lo < inf, u > -inf;
+    tau = (t0, t1) N m.
+    """
+    excess = -math.inf
+    any_gen = False
+    for i in range(u.shape[0]):
+        if not lo[i] < u[i]:
+            continue
+        g0 = R[i, 0]
+        g1 = R[i, 1]
+        norm = math.hypot(g0, g1)
+        if norm == 0.0:
+            continue
+        any_gen = True
+        excess = max(excess, _interval_edge_excess(R, lo, u, -g1 / norm, g0 / norm, t0, t1))
+        excess = max(excess, _interval_edge_excess(R, lo, u, g0 / norm, g1 / norm, t0, t1))
+    if any_gen:
+        return excess
+    e0 = t0
+    e1 = t1
+    for i in range(u.shape[0]):
+        if R[i, 0] != 0.0 or R[i, 1] != 0.0:
+            e0 -= R[i, 0] * lo[i]
+            e1 -= R[i, 1] * lo[i]
+    return math.hypot(e0, e1)
 
 
 @kernel
