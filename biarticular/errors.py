@@ -24,15 +24,26 @@ class InfeasibleTorque(ValueError):
 
     Attributes:
         forces: (6,) least-violation muscle forces in N (within the bounds).
-        shortfall: (2,) tau - R^T forces in N m, per joint.
+        shortfall: (2,) tau - R^T forces in N m, per joint (minus the reserve
+            torques, for a static optimization with reserves).
         tau: (2,) the requested torque in N m.
+        activations: (6,) the activations of those forces, within [0, 1], from
+            a static optimization (``biarticular.StaticOptimization``); None
+            from a force distribution.
+        reserve_torques: (k,) N m, the torques of the reserve actuators in the
+            least-violation solution of a static optimization with reserves;
+            None otherwise.
     """
 
-    def __init__(self, message: str, *, forces, shortfall, tau) -> None:
+    def __init__(self, message: str, *, forces, shortfall, tau, activations=None,
+                 reserve_torques=None) -> None:
         super().__init__(message)
         self.forces = np.asarray(forces, dtype=float)
         self.shortfall = np.asarray(shortfall, dtype=float)
         self.tau = np.asarray(tau, dtype=float)
+        self.activations = None if activations is None else np.asarray(activations, dtype=float)
+        self.reserve_torques = (None if reserve_torques is None
+                                else np.asarray(reserve_torques, dtype=float))
 
 
 class ConstraintViolation(ValueError):

@@ -95,6 +95,19 @@ class MuscleSet:
     def __repr__(self) -> str:
         return f"MuscleSet({self.source.name}, f_max={np.round(self.f_max, 1).tolist()})"
 
+    @property
+    def kernel_tables(self) -> tuple:
+        """The compiled single-posture geometry's tables, for kernels that evaluate it.
+
+        ``(elbow_sign, elbow0_x, elbow0_y, seg_int, seg_real)``: the arguments
+        of ``muscle_kernel.one_posture_geometry`` after (q1, q2), as
+        ``moment_arms_unchecked`` passes them (read-only: floats and two
+        arrays the kernels do not modify). The static optimization's fused
+        kernel evaluates lengths and moment arms with them inside its own
+        compiled call (docs/architecture.md, "Fast paths").
+        """
+        return self._kernel_tables
+
     # ------------------------------------------------------------------ kinematics
     def _body_frames(self, q: np.ndarray):
         """Rotation (cos, sin) of each body and the elbow position, batched."""
