@@ -7,6 +7,7 @@ table with each module's concept is docs/architecture.md):
     errors, model -> dynamics -> plant, verification
     -> muscle_file, muscle_path, muscle_kernel, muscle_check
     -> muscles (geometry), hill (muscle model) -> distribution (package)
+    -> static_optimization (package)
     -> trajectory, control, adaptation_kernels, adaptation -> scenario
     -> result, loop, simulation -> reproduce -> viz (package) -> cli (package)
 
@@ -29,6 +30,7 @@ from .model import Arm, ArmParams, default_urdf, example_robot_urdf, load_arm
 from .muscles import MuscleSet, load_muscles
 from .scenario import Scenario
 from .simulation import Result, simulate
+from .static_optimization import StaticOptimization
 from .trajectory import BendStretch
 from .verification import VerificationReport, verify
 
@@ -54,6 +56,7 @@ __all__ = [
     "Scenario",
     "SimulationDiverged",
     "SlidingModeController",
+    "StaticOptimization",
     "VerificationReport",
     "__version__",
     "default_urdf",

@@ -12,7 +12,10 @@ control period dt = 1 / control_rate (docs/control.md, "The simulation loop"):
    adaptation law's update: one compiled call (``AdaptationLaw.control_step``);
 3. the moment arms at the measured posture and the distribution of the
    commanded torque (``MuscleDrive``): an infeasible torque is recorded and the
-   least-violation forces applied; a failed muscle makes no force.
+   least-violation forces applied; a failed muscle makes no force. With
+   ``distribution="so"`` the static optimization (``StaticOptimization``) at
+   the measured state (q, q') gives the forces, the activations and the
+   torques of any reserve actuators, which are applied with the muscles'.
 
 It returns the joint torque the muscles apply at the true posture, which the
 plant holds over the period. ``simulate`` owns the rest: events, the plant,
@@ -32,6 +35,7 @@ from .control import SlidingModeController, default_phi
 from .distribution import PseudoInverseDistributor, QPDistributor, RankDeficient
 from .errors import InfeasibleTorque
 from .scenario import Scenario
+from .static_optimization import StaticOptimization
 from .trajectory import BendStretch
 
 
@@ -77,7 +81,8 @@ class MuscleDrive:
     """The loop's muscles: moment arms, the distribution of a torque, failures.
 
     Args:
-        scenario: its ``distribution`` ("qp" or "pinv") and ``qp_solver``.
+        scenario: its ``distribution`` ("qp", "pinv" or "so"), ``qp_solver``,
+            ``criterion`` and ``reserves``.
         muscles: the ``MuscleSet``.
     """
 
@@ -88,6 +93,10 @@ class MuscleDrive:
         if self.kind == "qp":
             self.distributor = QPDistributor(
                 muscles.f_max, solver=scenario.qp_solver, names=self.names
+            )
+        elif self.kind == "so":
+            self.distributor = StaticOptimization(
+                muscles, scenario.criterion, reserves=scenario.reserves or None
             )
         else:
             # the paper's null-space preference k_c = [1 ... 1] N, one per muscle
@@ -104,7 +113,7 @@ class MuscleDrive:
         i = self.names.index(name)
         self.alive[i] = False
         self.all_alive = False
-        if self.kind == "qp":
+        if self.kind in ("qp", "so"):
             self.distributor.disable(name)
 
     def forces(self, R: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, bool]:
@@ -129,6 +138,28 @@ class MuscleDrive:
     def _checked(self, R: np.ndarray, tau: np.ndarray) -> np.ndarray:
         return np.asarray(self.distributor.solve(R, tau).forces, dtype=float)
 
+    def optimize(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray):
+        """The static optimization at the measured state: (forces (n,) N, activations
+        (n,), reserve torques (2,) N m, infeasible).
+
+        ``StaticOptimization.solve_unchecked`` (q, v, tau C-contiguous float64
+        (2,)); a non-finite torque goes through the checking ``solve``, which
+        reports it. An unreachable torque gives the least-violation solution.
+        """
+        so = self.distributor
+        try:
+            if math.isfinite(tau[0] + tau[1]):
+                F, a, reserve = so.solve_unchecked(q, v, tau)
+            else:
+                r = so.solve(q, v, tau)
+                F, a, reserve = r.forces, r.activations, r.reserve_torques
+            infeasible = False
+        except InfeasibleTorque as exc:
+            F, a, reserve, infeasible = exc.forces, exc.activations, exc.reserve_torques, True
+        if not self.all_alive:
+            F, a = np.where(self.alive, F, 0.0), np.where(self.alive, a, 0.0)
+        return F, a, reserve, infeasible
+
 
 class ControlLoop:
     """One control period of the closed loop (module docstring).
@@ -145,6 +176,10 @@ class ControlLoop:
         tau_cmd: (2,) commanded torque, eq. (11) (N m).
         tau: (2,) applied torque R(q)^T F at the true posture (N m).
         forces: (n,) applied muscle forces (N); zeros without muscles.
+        activations: (n,) the static optimization's activations
+            (``distribution="so"``; zeros otherwise).
+        reserve_torque: (2,) the reserve actuators' torque (N m; zeros
+            without reserves).
         infeasible: the distributor could not produce ``tau_cmd``.
         estimate_used: the estimates the command used (the law's before its update).
     """
@@ -162,6 +197,10 @@ class ControlLoop:
         self.sd_q, self.sd_v = scenario.noise["q"], scenario.noise["v"]
         self.exact_acceleration = scenario.measured_acceleration == "exact"
         self.forces = np.zeros(self.n_muscles)
+        self.activations = np.zeros(self.n_muscles)
+        self.reserve_torque = np.zeros(2)
+        self.optimizing = self.drive is not None and self.drive.kind == "so"
+        self._reserves = self.optimizing and bool(scenario.reserves)
         self.infeasible = False
         # the previous period's measurement and applied torque (None: first step)
         self._q_prev = self._v_prev = self._tau_prev = None
@@ -188,6 +227,8 @@ class ControlLoop:
             sample = NO_SAMPLE
         elif self.exact_acceleration:
             tau_now = R_true.T @ self.forces if R_true is not None else self._tau_prev
+            if self._reserves:
+                tau_now = tau_now + self.reserve_torque
             sample = (q_m, v_m, plant.acceleration(q, v, tau_now), tau_now)
         else:
             sample = self._difference_sample(q_m, v_m, R_true)
@@ -197,7 +238,14 @@ class ControlLoop:
         self.estimate_used = law.estimate
         tau_cmd, s = law.control_step(self.controller, self.dt, q_m, v_m, des, measured, sample)
 
-        if muscles is not None:
+        if self.optimizing:
+            F, self.activations, reserve, self.infeasible = self.drive.optimize(q_m, v_m, tau_cmd)
+            self.forces = F
+            tau = R_true.T @ F
+            if self._reserves:
+                self.reserve_torque = reserve
+                tau = tau + reserve
+        elif muscles is not None:
             R_meas = R_true if self.sd_q == 0.0 else muscles.moment_arms_unchecked(q_m)
             try:
                 F, self.infeasible = self.drive.forces(R_meas, tau_cmd)
@@ -219,6 +267,8 @@ class ControlLoop:
         without muscles). With an exact acceleration (``step``) the sample is
         the measured state, the plant's ABA there and R(q)^T F."""
         tau_now = R_true.T @ self.forces if R_true is not None else self._tau_prev
+        if self._reserves:
+            tau_now = tau_now + self.reserve_torque
         return (0.5 * (q_m + self._q_prev), 0.5 * (v_m + self._v_prev),
                 (v_m - self._v_prev) / self.dt, 0.5 * (tau_now + self._tau_prev))  # fmt: skip
 

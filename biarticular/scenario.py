@@ -33,13 +33,14 @@ from .adaptation import ADAPTATIONS, PAPER_GAMMA, PAPER_XI
 from .control import DEFAULT_K, DEFAULT_LAMBDA, DEFAULT_PHI_MARGIN, SWITCHING
 from .errors import ModelError
 from .muscles import MUSCLE_NAMES, PRESETS
+from .static_optimization import CRITERIA
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - exercised on 3.10 only
     import tomli as tomllib
 
-DISTRIBUTIONS = ("pinv", "qp", "none")
+DISTRIBUTIONS = ("pinv", "qp", "so", "none")
 MEASURED_ACCELERATION = ("exact", "difference")
 
 
@@ -80,14 +81,22 @@ class Scenario:
             5 for "base" / "none").
         measured_acceleration: ``"exact"`` (the plant's, from ABA) or
             ``"difference"`` (finite difference of measured velocity).
-        distribution: ``"pinv"`` (eq. 25-26) | ``"qp"`` | ``"none"`` (ideal
-            joint-torque actuators, no muscles).
+        distribution: ``"pinv"`` (eq. 25-26) | ``"qp"`` | ``"so"`` (static
+            optimization of the activations with the Hill model,
+            ``biarticular.StaticOptimization``, at the measured state) |
+            ``"none"`` (ideal joint-torque actuators, no muscles).
         qp_solver: solver of the QP distributor: ``"newton"`` (default: the
             exact, compiled dual Newton solver of ``biarticular.box_qp``, a few
             us a step), ``"osqp"`` (the reused OSQP problem, ~60 us a step,
             ``QPDistributor``'s own default) or a qpsolvers backend name. The
             problem is the same; docs/control.md says why the loop defaults
             to the exact solver.
+        criterion: the static optimization's criterion with
+            ``distribution="so"``: ``"activation2"`` (sum a^2, OpenSim's),
+            ``"force2"``, ``"volume2"``, ``"activation3"`` or ``"minmax"``.
+        reserves: {joint name: optimal torque N m} of reserve actuators with
+            ``distribution="so"`` (an ideal torque a T on that joint, a in the
+            criterion like a muscle's activation); {} for none.
         payload: list of (time s, mass kg), time >= 0, mass >= 0, one per
             time (kept sorted): from that time on a point mass at the hand (0
             drops it). The controller is not told.
@@ -125,6 +134,8 @@ class Scenario:
     measured_acceleration: str = "exact"
     distribution: str = "qp"
     qp_solver: str = "newton"
+    criterion: str = "activation2"
+    reserves: dict[str, float] = field(default_factory=dict)
     payload: list[tuple[float, float]] = field(default_factory=list)
     muscle_failures: dict[str, float] = field(default_factory=dict)
     noise: dict[str, float] = field(default_factory=lambda: {"q": 0.0, "v": 0.0})
@@ -181,12 +192,19 @@ class Scenario:
             raise ValueError(
                 f"Scenario.qp_solver must be a qpsolvers solver name (str), got {self.qp_solver!r}"
             )
+        _choice("criterion", self.criterion, CRITERIA)
+        self.reserves = _reserves(self.reserves)
+        if self.reserves and self.distribution != "so":
+            raise ValueError(
+                f"Scenario.reserves {self.reserves!r} are reserve actuators of the static "
+                f"optimization: they need distribution='so', got {self.distribution!r}"
+            )
         self.payload = _payload(self.payload)
         self.muscle_failures = _muscle_failures(self.muscle_failures)
         if self.muscle_failures and self.distribution == "none":
             raise ValueError(
                 f"Scenario.muscle_failures {self.muscle_failures!r} needs muscles "
-                "(distribution 'pinv' or 'qp'), got distribution='none'"
+                "(distribution 'pinv', 'qp' or 'so'), got distribution='none'"
             )
         self.noise = _noise(self.noise)
         self.seed = _integer("seed", self.seed, minimum=0)
@@ -557,6 +575,23 @@ def _muscle_failures(value) -> dict[str, float]:
             )
         failures[name] = float(t)
     return failures
+
+
+def _reserves(value) -> dict[str, float]:
+    what = ("a {joint name: optimal torque N m} mapping, torques > 0 (the joint names are "
+            "checked against the arm when the run starts)")
+    if not isinstance(value, Mapping):
+        raise ValueError(f"Scenario.reserves must be {what}, got {value!r}")
+    reserves = {}
+    for joint, torque in value.items():
+        if not (isinstance(joint, str) and joint):
+            raise ValueError(f"Scenario.reserves must be {what}, got the key {joint!r}")
+        if not (_is_real(torque) and math.isfinite(torque) and torque > 0):
+            raise ValueError(
+                f"Scenario.reserves[{joint!r}] must be an optimal torque > 0 (N m), got {torque!r}"
+            )
+        reserves[joint] = float(torque)
+    return reserves
 
 
 def _noise(value) -> dict[str, float]:

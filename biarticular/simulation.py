@@ -81,6 +81,9 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
     plant_segments = [(0, plant.params)]  # (first sample, true ArmParams) for the true values
 
     out = {"forces": np.zeros((n, n_m)), "estimates": np.empty((n, law.estimate.shape[0]))}
+    # the static optimization's own activations, recorded per step; the other
+    # distributions' are the Hill inverse of their forces, computed after the run
+    activations = np.zeros((n, n_m))
     # The joint-vector records, 14 raw doubles per step made arrays after the
     # run: cheaper than seven (2,) row assignments per step, and compact.
     joint_rows = array.array("d")
@@ -114,6 +117,8 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
             if muscles is not None:
                 out["forces"][k] = loop.forces
                 infeasible[k] = loop.infeasible
+                if loop.optimizing:
+                    activations[k] = loop.activations
             limit_violation[k] = q1 < qmin1 or q2 < qmin2 or q1 > qmax1 or q2 > qmax2
             check_divergence(t, q, v, law.estimate, tau_cmd, law.labels)
             if k == n - 1:
@@ -128,8 +133,7 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
     for i, name in enumerate(JOINT_RECORDS):
         out[name] = rows[:, i].copy()
     out["true_values"] = _true_values(law, plant_segments, out["q"], out["v"])
-    activations = np.zeros((n, n_m))
-    if muscles is not None:
+    if muscles is not None and not loop.optimizing:
         activations = _activations(muscles, out["q"], out["v"], out["forces"])
     phi = loop.controller.phi
     return Result(

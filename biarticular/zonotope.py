@@ -74,13 +74,19 @@ def _interval_edge_excess(R, lo, u, n0: float, n1: float, t0: float, t1: float) 
     """max(n . tau - h(n), -n . tau - h(-n)) for the interval zonotope, one unit normal n.
 
     h(n) = sum_j max(lo_j d_j, u_j d_j) with d_j = n . r_j; a term with d_j = 0
-    is 0 (also for an infinite bound), one with an infinite bound makes h infinite.
+    is 0 (also for an infinite bound, where |d_j| <= 1e-12 |r_j|_1 counts as 0),
+    one with an infinite bound makes h infinite.
     """
     hp = 0.0  # h(n)
     hm = 0.0  # h(-n)
     for j in range(u.shape[0]):
         d = n0 * R[j, 0] + n1 * R[j, 1]
         if d == 0.0:
+            continue
+        if (lo[j] == -math.inf or u[j] == math.inf) and \
+                abs(d) <= 1e-12 * (abs(R[j, 0]) + abs(R[j, 1])):
+            # n is perpendicular to an unbounded variable's row up to the rounding
+            # of the unit normal (its own perp(r_j) / |r_j|): no term, not inf * 1e-17.
             continue
         a = lo[j] * d
         b = u[j] * d
