@@ -1,9 +1,11 @@
 """Compare distributions: pinv and the QP over the bend-stretch trajectory and a torque grid.
 
-    python -m benchmarks.distributions            # full run (about a minute on 2 busy cores)
+    python -m benchmarks.distributions            # full run (a few minutes on 2 busy cores)
     python -m benchmarks.distributions --quick    # short run (a few seconds)
+    python -m benchmarks.distributions --criteria # only the static-optimization comparison
 
-Tables and figure of docs/distribution.md ("Measured"). Two problem sets, both with
+Tables and figures of docs/distribution.md ("Measured" and "Static optimization:
+the criteria compared"). Two problem sets, both with
 the "default" muscle preset
 (``biarticular.load_muscles(arm)``):
 
@@ -39,6 +41,20 @@ interleaved so that load from other jobs hits them alike:
   built from scratch each call; ``one-shot osqp`` (same tolerances and
   polishing as ``QPDistributor``) is the baseline of the speed-up column.
 
+**Static optimization** (``criteria_comparison``): on the bend-stretch motion,
+the pseudo-inverse and the force QP (their activations the Hill inverse of their
+forces, ``hill.activation_or_nan``, unclipped) against ``StaticOptimization``
+with every criterion, at the state (q, q') of each sample, with reserves of
+1 N m on both joints (so that every sample is solved and reserve use is a
+column): peak and mean activation, co-contraction (the share of the muscles'
+joint torque that cancels, (sum_i |F_i R_ij| - |tau_j|) / sum_i |F_i R_ij|,
+mean over joints and samples), mean sum of squared activations, passive share
+(sum |p_i| / sum |F_i|), reserve use (mean and peak |torque|, share of samples
+above 0.01 N m), and the median solve time of the loop's path
+(``solve_unchecked``), against the one-shot ``qpsolvers.solve_qp`` call
+(osqp, the baseline, and daqp) on the same "activation2" problem, set up
+outside the timing.
+
 Columns, over the reachable samples (those with tau inside Z): share of samples
 with a negative force (F_i < -1e-6 N: a push; solver round-off is not), the most
 negative and the peak force, the share above some F_max, the sum of squared
@@ -51,6 +67,8 @@ from __future__ import annotations
 
 import argparse
 import gc
+import itertools
+import os
 import time
 import warnings
 from collections.abc import Callable
@@ -66,11 +84,21 @@ import qpsolvers
 import scipy.sparse as sp
 
 import biarticular
-from biarticular import InfeasibleTorque, PseudoInverseDistributor, QPDistributor
+from biarticular import (
+    InfeasibleTorque,
+    PseudoInverseDistributor,
+    QPDistributor,
+    StaticOptimization,
+    hill,
+)
 from biarticular.dynamics import inverse_dynamics
+from biarticular.static_optimization import CRITERIA, hill_terms
 
 ROOT = Path(__file__).resolve().parent.parent
 FIGURE = ROOT / "docs" / "figures" / "distributions.png"
+CRITERIA_FIGURE = ROOT / "docs" / "figures" / "static_optimization.png"
+#: Reserve actuators of the criteria comparison: 1 N m on each joint (dear to use).
+RESERVES = {"shoulder": 1.0, "elbow": 1.0}
 #: A force below -PUSH_TOL N counts as a push (solver round-off of 1e-13 N does not).
 PUSH_TOL = 1e-6
 #: Reach fractions of the grid: <= 1 reachable, > 1 beyond the muscles.
@@ -413,6 +441,246 @@ def figure(traj: ProblemSet, traj_rows, grid: ProblemSet, grid_rows, muscles, pa
     plt.close(fig)
 
 
+# --------------------------------------------------------------------------- criteria
+
+
+@dataclass
+class CriterionRun:
+    label: str
+    forces: np.ndarray  # (N, 6) N
+    activations: np.ndarray  # (N, 6), NaN where the Hill inverse has none
+    reserve: np.ndarray  # (N, 2) N m
+    times: np.ndarray  # (reps, N) s
+
+
+def motion(arm, rate: float):
+    """q, q', tau (N, 2) of one period of the bend-stretch motion at ``rate`` Hz."""
+    t = np.arange(0.0, 1.0, 1.0 / rate)
+    w = 2 * np.pi
+    q1 = np.pi / 4 * (1 - np.cos(w * t))
+    q, v, a = (np.stack([x, x], axis=-1) for x in (q1, np.pi / 4 * w * np.sin(w * t),
+                                                      np.pi / 4 * w**2 * np.cos(w * t)))
+    return t, q, v, inverse_dynamics(arm.params, q, v, a)
+
+
+def _timed(solvers: dict, q, v, tau, reps: int) -> dict:
+    """{label: (outputs of the first pass, (reps, N) times)}: each call timed alone, gc
+    off, passes interleaved across the solvers so that load from other jobs hits them
+    alike (``solve(q, v, tau)`` each)."""
+    n = q.shape[0]
+    result = {label: ([], np.empty((reps, n))) for label in solvers}
+    gc_was = gc.isenabled()
+    gc.disable()
+    try:
+        for r in range(reps):
+            for label, solve in solvers.items():
+                outs, times = result[label]
+                row = times[r]
+                for k in range(n):
+                    qk, vk, tk = q[k], v[k], tau[k]
+                    t0 = time.perf_counter()
+                    out = solve(qk, vk, tk)
+                    row[k] = time.perf_counter() - t0
+                    if r == 0:
+                        outs.append(out)
+    finally:
+        if gc_was:
+            gc.enable()
+    return result
+
+
+def criteria_comparison(arm, muscles, rate: float, reps: int):
+    """Every method on the bend-stretch motion (module docstring): runs and the baseline."""
+    _, q, v, tau = motion(arm, rate)
+    q, v, tau = (np.ascontiguousarray(x) for x in (q, v, tau))
+    lengths, R = muscles.lengths_and_moment_arms(q)
+    velocities = muscles.velocities(q, v)
+    solvers = {}
+
+    def distributor(dist):
+        def solve(qk, vk, tk):
+            return dist.forces_unchecked(muscles.moment_arms_unchecked(qk), tk)
+
+        return solve
+
+    solvers["pinv, eq. (25)"] = distributor(PseudoInverseDistributor())
+    solvers["force QP (F/F_max)^2, no Hill"] = distributor(
+        QPDistributor(muscles.f_max, solver="newton"))
+    for criterion in CRITERIA:
+        so = StaticOptimization(muscles, criterion, reserves=RESERVES)
+        so.solve_unchecked(q[0], v[0], tau[0])  # compile / load the kernels outside the timing
+        solvers[f"SO {criterion}"] = so.solve_unchecked
+    # The checked path, for scale, and the one-shot qpsolvers calls on the same
+    # activation2 problem (min sum a^2 + sum a_r^2, passive force on the right-hand
+    # side), set up before the timing: only the call is timed.
+    solvers["checked"] = StaticOptimization(muscles, reserves=RESERVES).solve
+    problems = []
+    for k in range(q.shape[0]):
+        terms = hill_terms(muscles, lengths[k], velocities[k])
+        A = np.hstack([(R[k] * terms.gains[:, None]).T, np.eye(2)])
+        problems.append((A, tau[k] - R[k].T @ terms.passive))
+    lb, ub = np.r_[np.zeros(6), -np.inf, -np.inf], np.r_[np.ones(6), np.inf, np.inf]
+    for solver, P in (("osqp", sp.identity(8, format="csc")), ("daqp", np.eye(8))):
+        settings = ({"eps_abs": 1e-8, "eps_rel": 1e-8, "polishing": True, "max_iter": 20000}
+                    if solver == "osqp" else {})
+        index = itertools.cycle(range(len(problems)))  # the samples in order, each pass
+
+        def one_shot(qk, vk, tk, solver=solver, P=P, settings=settings, index=index):
+            A, b = problems[next(index)]
+            A = sp.csc_matrix(A) if solver == "osqp" else A
+            return qpsolvers.solve_qp(P, np.zeros(8), A=A, b=b, lb=lb, ub=ub, solver=solver,
+                                      **settings)  # fmt: skip
+
+        solvers[f"one-shot {solver}"] = one_shot
+    timed = _timed(solvers, q, v, tau, reps)
+
+    zero = np.zeros((q.shape[0], 2))
+    runs = []
+    for label in list(solvers)[:2]:
+        outs, times = timed[label]
+        F = np.array(outs)
+        a = hill.activation_or_nan(F, lengths, velocities, muscles)
+        runs.append(CriterionRun(label, F, a, zero, times))
+    for criterion in CRITERIA:
+        outs, times = timed[f"SO {criterion}"]
+        F, a, reserve = (np.array([o[i] for o in outs]) for i in range(3))
+        runs.append(CriterionRun(f"SO {criterion}", F, a, reserve, times))
+    checked = 1e6 * float(np.median(timed["checked"][1]))
+    baselines = {}
+    for solver in ("osqp", "daqp"):
+        outs, times = timed[f"one-shot {solver}"]
+        diff = float(np.max(np.abs(np.array(outs)[:, :6] - runs[2].activations)))
+        baselines[solver] = (1e6 * float(np.median(times)), diff)
+    return runs, baselines, checked, (q, v, tau, lengths, velocities, R)
+
+
+def criteria_rows(runs, data, muscles) -> list[dict]:
+    q, _, tau, lengths, velocities, R = data
+    passive = np.array([hill_terms(muscles, lengths[k], velocities[k]).passive
+                        for k in range(q.shape[0])])  # fmt: skip
+    rows = []
+    for run in runs:
+        F, a = run.forces, run.activations
+        joint = np.abs(F[:, :, None] * R)  # (N, 6, 2) |F_i R_ij|
+        total = joint.sum(axis=1)
+        muscle_tau = np.abs(np.einsum("nij,ni->nj", R, F))
+        cocon = np.where(total > 0, (total - muscle_tau) / np.where(total > 0, total, 1.0), 0.0)
+        reserve = np.abs(run.reserve)
+        rows.append({
+            "label": run.label,
+            "peak_a": float(np.nanmax(a)), "min_a": float(np.nanmin(a)),
+            "mean_a": float(np.nanmean(a)),
+            "outside": float(np.mean(np.any((a < -1e-9) | (a > 1 + 1e-9) | np.isnan(a), axis=1))),
+            "cocon": float(cocon.mean()),
+            "sum_a2": float(np.nanmean(np.nansum(a**2, axis=1))),
+            # of the force; meaningless for the methods without the Hill model, whose
+            # forces can be below the passive force (an activation < 0)
+            "passive": (float(np.abs(passive).sum() / np.abs(F).sum())
+                        if run.label.startswith("SO") else float("nan")),
+            "reserve_mean": float(reserve.max(axis=1).mean()),
+            "reserve_peak": float(reserve.max()),
+            "reserve_share": float(np.mean(reserve.max(axis=1) > 0.01)),
+            "median_us": 1e6 * float(np.median(run.times)),
+            "residual": float(np.max(np.abs(np.einsum("nij,ni->nj", R, F) + run.reserve - tau))),
+        })
+    return rows
+
+
+def print_criteria(rows, baselines, checked, infeasible_alone: int, n: int) -> None:
+    base = baselines["osqp"][0]
+    print(f"\nstatic optimization on the bend-stretch motion: {n} samples, reserves "
+          f"{RESERVES} N m; without reserves {infeasible_alone} samples are beyond the muscles")
+    head = (f"{'method':30s} {'min a':>7s} {'peak a':>7s} {'mean a':>7s} {'a out %':>7s} "
+            f"{'cocon':>6s} "
+            f"{'sum a^2':>8s} {'passive':>7s} {'res mean':>8s} {'res peak':>8s} {'res %':>6s} "
+            f"{'max|res|':>8s} {'median us':>9s} {'speed-up':>8s}")
+    print(head)
+    print("-" * len(head))
+    for r in rows:
+        print(f"{r['label']:30s} {r['min_a']:7.3f} {r['peak_a']:7.3f} {r['mean_a']:7.4f} "
+              f"{100 * r['outside']:7.1f} "
+              f"{r['cocon']:6.3f} {r['sum_a2']:8.4f} {r['passive']:7.3f} {r['reserve_mean']:8.3f} "
+              f"{r['reserve_peak']:8.3f} {100 * r['reserve_share']:6.1f} {r['residual']:8.1e} "
+              f"{r['median_us']:9.1f} {base / r['median_us']:7.1f}x")
+    for solver, (us, diff) in baselines.items():
+        print(f"{'one-shot qpsolvers ' + solver:30s} activation2 problem: median {us:.1f} us "
+              f"({base / us:.1f}x), largest |a - SO activation2| {diff:.1e}")
+    print(f"{'SO activation2 .solve':30s} (checked, Hill through biarticular.hill): "
+          f"median {checked:.0f} us")
+    for r in rows:
+        name = r["label"].removeprefix("SO ")
+        if name in ("activation2", "force2"):
+            verdict = "meets" if r["median_us"] <= 10.0 else "MISSES"
+            print(f"{name} in the loop (solve_unchecked): {r['median_us']:.1f} us median "
+                  f"({verdict} the <= 10 us goal; load average {os.getloadavg()[0]:.1f} on "
+                  f"{os.cpu_count()} cores)")
+
+
+def criteria_figure(runs, rows, baselines, t, muscles, path: Path) -> None:
+    fig, axes = plt.subplots(2, 2, figsize=(13, 8.5), constrained_layout=True)
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    by = {r.label: r for r in runs}
+    ax = axes[0, 0]
+    for i, name in enumerate(muscles.names):
+        ax.plot(t, by["SO activation2"].activations[:, i], color=colors[i], label=name)
+        ax.plot(t, by["SO minmax"].activations[:, i], color=colors[i], ls="--", lw=1)
+    ax.set(title="activations: SO activation2 (solid) and minmax (dashed), reserves 1 N m",
+           xlabel="t (s)", ylabel="a", ylim=(-0.02, 1.02))
+    ax.title.set_fontsize(9)
+    ax.legend(fontsize=7, ncol=2)
+    ax = axes[0, 1]
+    for j, run in enumerate(runs):
+        color = colors[j % len(colors)]
+        ax.plot(t, np.nanmax(run.activations, axis=1), color=color, label=run.label, lw=1)
+        ax.plot(t, np.nanmin(run.activations, axis=1), color=color, ls=":", lw=1)
+    ax.axhline(1.0, color="k", lw=0.8)
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set(title="activation range per sample, max (solid) and min (dotted); pinv and force "
+                 "QP: Hill inverse of their forces", xlabel="t (s)", ylabel="a")
+    ax.title.set_fontsize(9)
+    ax.legend(fontsize=7)
+    ax = axes[1, 0]
+    labels = [r["label"] for r in rows]
+    x = np.arange(len(labels))
+    for k, (key, name) in enumerate((("cocon", "co-contraction"), ("passive", "passive share"),
+                                     ("mean_a", "mean activation"),
+                                     ("reserve_share", "samples using a reserve"))):
+        ax.bar(x + (k - 1.5) * 0.2, [r[key] for r in rows], 0.2, label=name)
+    ax.set_xticks(x, labels, rotation=25, ha="right", fontsize=8)
+    ax.set(title="effort and its distribution (passive share: SO rows only)", ylim=(0, 1))
+    ax.legend(fontsize=8)
+    ax = axes[1, 1]
+    times = [r["median_us"] for r in rows] + [us for us, _ in baselines.values()]
+    names = labels + [f"one-shot {s}" for s in baselines]
+    ax.bar(np.arange(len(times)), times, color=[colors[0]] * len(rows) + [colors[3]] * 2)
+    ax.axhline(10.0, color="k", lw=0.8, ls="--")
+    ax.set_yscale("log")
+    ax.set_xticks(np.arange(len(times)), names, rotation=25, ha="right", fontsize=8)
+    ax.set(ylabel="median solve time (us)",
+           title="solve time: the loop's path; one-shot calls on the activation2 problem")
+    ax.title.set_fontsize(9)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def run_criteria(arm, muscles, rate: float, reps: int, out: Path | None) -> None:
+    runs, baselines, checked, data = criteria_comparison(arm, muscles, rate, reps)
+    q, v, tau = data[:3]
+    alone = StaticOptimization(muscles)
+    infeasible = 0
+    for k in range(q.shape[0]):
+        try:
+            alone.solve(q[k], v[k], tau[k])
+        except InfeasibleTorque:
+            infeasible += 1
+    rows = criteria_rows(runs, data, muscles)
+    print_criteria(rows, baselines, checked, infeasible, q.shape[0])
+    if out is not None:
+        criteria_figure(runs, rows, baselines, motion(arm, rate)[0], muscles, out)
+        print(f"figure: {out}")
+
+
 # --------------------------------------------------------------------------- main
 
 
@@ -428,7 +696,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--directions", type=int, default=None,
                         help="torque directions of the grid (default 12; quick 8)")
     parser.add_argument("--out", type=Path, default=FIGURE, help="figure path (PNG)")
-    parser.add_argument("--no-plot", action="store_true", help="skip the figure")
+    parser.add_argument("--no-plot", action="store_true", help="skip the figures")
+    parser.add_argument("--criteria", action="store_true",
+                        help="only the static-optimization comparison of criteria")
+    parser.add_argument("--criteria-out", type=Path, default=CRITERIA_FIGURE,
+                        help="figure path of the criteria comparison (PNG)")
     args = parser.parse_args(argv)
     quick = args.quick
     reps = args.reps or (1 if quick else 3)
@@ -440,6 +712,9 @@ def main(argv: list[str] | None = None) -> None:
 
     arm = biarticular.load_arm()
     muscles = biarticular.load_muscles(arm)
+    if args.criteria:
+        run_criteria(arm, muscles, rate, reps, None if args.no_plot else args.criteria_out)
+        return
     f_max = np.asarray(muscles.f_max, dtype=float)
     traj = bend_stretch(arm, muscles, rate)
     grid = torque_grid(arm, muscles, n_post, n_dir, QUICK_FRACTIONS if quick else FRACTIONS)
@@ -465,6 +740,7 @@ def main(argv: list[str] | None = None) -> None:
     if not args.no_plot:
         figure(traj, all_rows[0], grid, all_rows[1], muscles, args.out)
         print(f"figure: {args.out}")
+    run_criteria(arm, muscles, rate, reps, None if args.no_plot else args.criteria_out)
 
 
 if __name__ == "__main__":

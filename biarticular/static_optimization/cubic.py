@@ -22,11 +22,13 @@ backtracking (and expanding) line search on g converges to a multiplier
 where the gradient vanishes; then x(lambda) satisfies every KKT condition:
 stationarity 3 c_i x_i |x_i| - z_i = mu_lo - mu_up with the bound multipliers
 of the clip, complementarity by construction, the bounds by the clip, and
-the equality to the stopping test |b - M^T x|_inf <= 1e-10 max(1 N m,
-|tau|_inf). The problem is strictly convex, so that x is its unique minimiser.
+the equality to the stopping test |b - M^T x|_inf <= 1e-12 max(1 N m,
+|tau|_inf) (Newton converges quadratically here, so the tighter test of the
+quadratic criteria's 1e-10 costs an iteration at most). The problem is
+strictly convex, so that x is its unique minimiser.
 
-Six to eight variables: numpy, not compiled (a solve takes a few hundred
-microseconds; this criterion is not the loop's default). Reachability is
+Six to eight variables: numpy, not compiled (a solve takes about a
+millisecond; this criterion is not the loop's default). Reachability is
 decided before iterating by the closed-form zonotope test
 (``zonotope.interval_excess``), as for the quadratic criteria.
 """
@@ -75,7 +77,7 @@ def cubic_multiplier_start(rows, b, c) -> np.ndarray:
     return lam * scale if np.isfinite(scale) and scale > 0 else lam
 
 
-def solve_cubic(rows, b, lo, hi, c, lam0, tau_scale: float, tol: float = 1e-10,
+def solve_cubic(rows, b, lo, hi, c, lam0, tau_scale: float, tol: float = 1e-12,
                 max_iter: int = 200) -> tuple[np.ndarray, np.ndarray, int, int]:
     """(x (m,), lambda (2,), status code, iterations) of the cubic problem (module docstring).
 

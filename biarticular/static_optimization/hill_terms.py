@@ -80,6 +80,10 @@ def hill_terms(muscles, lengths, velocities, *, passive: bool = True,
                force_velocity: bool = True, f_max=None) -> HillTerms:
     """Active gains and passive forces (module docstring) through ``biarticular.hill``.
 
+    The checked path's form, the curves of ``biarticular.hill`` themselves;
+    ``hill_terms_kernel`` is the compiled one-state mirror for the control loop,
+    where numpy's per-call cost (about 0.5 ms here) would dominate.
+
     Args:
         muscles: a muscle-like object (``MuscleSet``, ``hill.MuscleProperties``).
         lengths: (n,) musculotendon lengths L (m).
@@ -128,6 +132,9 @@ def muscle_table(muscles, f_max=None) -> np.ndarray:
 def hill_terms_kernel(L, R, v0: float, v1: float, table, passive: bool, force_velocity: bool,
                       g, p) -> int:
     """``hill_terms`` for one state, compiled: gains into g (n,), passive forces into p (n,).
+
+    The control loop's form (one state, a few microseconds with the solve);
+    ``hill_terms`` stays beside it as the checked path through ``biarticular.hill``.
 
     Args:
         L: (n,) musculotendon lengths (m); R: (n, 2) moment arms (m);

@@ -3,8 +3,9 @@
 Each is ``min sum_i c_i x_i^2  s.t.  M^T x = b,  lo <= x <= u`` (``problem``),
 solved by ``box_qp.bounded_dual_newton_kernel``: semismooth Newton on the
 problem's two-dimensional dual, exact up to its stopping test
-|b - M^T x|_inf <= 1e-10 max(1 N m, |tau|_inf) (docs/distribution.md, "The
-exact solver"), warm-started from the previous solve's multiplier:
+|b - M^T x|_inf <= 1e-10 max(1 N m, |tau|_inf) (``box_qp`` module docstring;
+docs/distribution.md, "Static optimization"), warm-started from the previous
+solve's multiplier:
 
 * "activation2": c_i = w_i (1 by default): OpenSim's static optimization
   criterion, sum a_i^2 (Anderson & Pandy 2001);
