@@ -298,6 +298,26 @@ def test_activation2_without_passive_force_is_opensims_formulation(muscles, moti
     assert compared >= 40
 
 
+def test_other_solvers_and_weights_give_the_same_answers(muscles, motion):
+    """solver="daqp" (one qpsolvers call) for a quadratic criterion and "highs" (scipy's
+    linprog) for the peak of "minmax" against the exact methods; weights w_i against
+    daqp on sum w_i a_i^2."""
+    w = np.array([1.0, 2.0, 0.5, 1.5, 3.0, 1.0])
+    pairs = [(StaticOptimization(muscles, "activation2", reserves=RESERVES, solver="daqp"),
+              StaticOptimization(muscles, "activation2", reserves=RESERVES), 1e-6),
+             (StaticOptimization(muscles, "minmax", reserves=RESERVES, solver="highs"),
+              StaticOptimization(muscles, "minmax", reserves=RESERVES), 1e-6)]
+    weighted = StaticOptimization(muscles, weights=w, reserves=RESERVES)
+    for q, v, tau in samples(motion, 100):
+        for other, exact, tol in pairs:
+            np.testing.assert_allclose(other.solve(q, v, tau).check().activations,
+                                       exact.solve(q, v, tau).activations, atol=tol)
+        A, b, lb, ub, *_ = activation_problem(muscles, q, v, tau, RESERVES)
+        ref = qpsolvers.solve_qp(2 * np.diag(np.r_[w, 1.0, 1.0]), np.zeros(8), A=A, b=b,
+                                 lb=np.maximum(lb, -1e9), ub=np.minimum(ub, 1e9), solver="daqp")
+        np.testing.assert_allclose(variables(weighted.solve(q, v, tau)), ref, atol=1e-7)
+
+
 # --------------------------------------------------------------------------- reserves
 
 
