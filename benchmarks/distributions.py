@@ -635,8 +635,8 @@ def criteria_figure(runs, rows, baselines, t, muscles, path: Path) -> None:
         ax.plot(t, np.nanmin(run.activations, axis=1), color=color, ls=":", lw=1)
     ax.axhline(1.0, color="k", lw=0.8)
     ax.axhline(0.0, color="k", lw=0.8)
-    ax.set(title="activation range per sample, max (solid) and min (dotted); pinv and force "
-                 "QP: Hill inverse of their forces", xlabel="t (s)", ylabel="a")
+    ax.set(title="activation per sample, max (solid) and min (dotted); pinv, force QP: "
+                 "Hill inverse", xlabel="t (s)", ylabel="a")
     ax.title.set_fontsize(9)
     ax.legend(fontsize=7)
     ax = axes[1, 0]
@@ -647,7 +647,8 @@ def criteria_figure(runs, rows, baselines, t, muscles, path: Path) -> None:
                                      ("reserve_share", "samples using a reserve"))):
         ax.bar(x + (k - 1.5) * 0.2, [r[key] for r in rows], 0.2, label=name)
     ax.set_xticks(x, labels, rotation=25, ha="right", fontsize=8)
-    ax.set(title="effort and its distribution (passive share: SO rows only)", ylim=(0, 1))
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set(title="effort and its distribution (passive share: SO rows only)", ylim=(-0.25, 1))
     ax.legend(fontsize=8)
     ax = axes[1, 1]
     times = [r["median_us"] for r in rows] + [us for us, _ in baselines.values()]

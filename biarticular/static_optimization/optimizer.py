@@ -50,13 +50,7 @@ from .problem import fill_problem, recover
 from .quadratic import INFEASIBLE, SOLVED, WarmStart, quadratic_step_kernel, solve_quadratic
 from .result import StaticOptimizationResult
 
-__all__ = ["SOLVERS", "StaticOptimization"]
-
-#: ``solver="exact"``: the project's exact methods (dual Newton for the quadratic
-#: and cubic criteria, the closed-form peak for "minmax"). Alternatives, for
-#: comparison: any qpsolvers backend for the quadratic criteria, "highs"
-#: (scipy's linprog) for the peak of "minmax".
-SOLVERS = ("exact",)
+__all__ = ["StaticOptimization"]
 
 _STATUS_WORDS = {SOLVED: "solved", INFEASIBLE: "infeasible", 2: "max_iter"}
 
