@@ -52,7 +52,7 @@ def test_sliding_rows_and_sliding_are_eq_9_10():
         sv = ctrl.sliding(q, v, q_d, v_d, a_d)
         for got in (rows, (sv.q_err, sv.v_err, sv.s, sv.v_r, sv.a_r)):
             np.testing.assert_allclose(np.asarray(got), np.asarray(want), rtol=1e-15, atol=1e-15)
-        # s = q' - q_r' and s' = q'' - q_r'' (a consequence, stated in docs/control.md)
+        # s = q' - q_r', as the control module states
         np.testing.assert_allclose(rows[2], v - rows[3], rtol=0, atol=1e-14)
 
 

@@ -6,8 +6,9 @@ References, none of them the project's kernels:
   pseudo-inverse; its two defining properties, R^T F = tau and F - k_c in the
   range of R (the correction is the least-norm one); for the control loop's
   unchecked path too;
-* the documented rank rule: R is rank-deficient when its smaller singular value
-  is below rank_tol times the larger one (docs/distribution.md);
+* the documented rank rule (``PseudoInverseDistributor``'s ``rank_tol``): R is
+  rank-deficient when its smaller singular value is below rank_tol times the
+  larger one;
 * reachability of tau in Z = {R^T F : 0 <= F <= u}: a linear-programming
   feasibility problem solved by SciPy's HiGHS (``scipy.optimize.linprog``),
   including the degenerate sets (every generator parallel: a segment; every

@@ -3,8 +3,8 @@
 ``simulate`` composes compiled kernels (desired motion, sliding variables,
 regressor, switching term, adaptation step, RK4) in one call per period. The
 tests here take a short run's record and recompute every step from what the
-documentation says happens in a period (docs/control.md "The simulation
-loop"), with references that are not those kernels:
+documentation says happens in a period (docs/control.md "The loop"), with
+references that are not those kernels:
 
 * desired motion: q_d = (A / 2)(1 - cos w t) and its derivatives, typed here;
 * eq. 9-11: s = q~' + Lambda q~, q_r' = q_d' - Lambda q~, q_r'' = q_d'' - Lambda q~',
@@ -72,8 +72,9 @@ def _check_plant(arm, r, k):
     x0 = np.concatenate([r.q[k], r.v[k]])
     dt = r.t[1] - r.t[0]
     sol = solve_ivp(rhs, (0.0, dt), x0, method="DOP853", rtol=1e-12, atol=1e-13)
+    # RK4's local error over one 1 ms period is below 1e-11 on these runs
     np.testing.assert_allclose(np.concatenate([r.q[k + 1], r.v[k + 1]]), sol.y[:, -1],
-                               rtol=0, atol=1e-9)  # fmt: skip
+                               rtol=0, atol=1e-10)  # fmt: skip
 
 
 def _check_commands(sc, r, k, feedforward):
