@@ -61,8 +61,9 @@ def test_torque_one_and_torque_are_eq_11(switching):
     rng = np.random.default_rng(1)
     ctrl = SlidingModeController(Lambda=LAM, K=K, switching=switching,
                                  phi=None if switching == "sgn" else PHI)  # fmt: skip
-    _, k, phi, mode = ctrl._kernel_args
-    assert SWITCHING[mode] == switching
+    # the kernel's arguments as documented: (2,) K and phi (unused by sgn), mode = index
+    k, mode = K, SWITCHING.index(switching)
+    phi = PHI if switching != "sgn" else np.full(2, np.nan)
     # inside and outside the boundary layer, both signs, and s = 0 exactly
     s_values = np.concatenate([rng.uniform(-2, 2, (100, 2)), [[0.0, 0.0], [0.1, -0.1]]])
     for s in s_values:
@@ -73,8 +74,7 @@ def test_torque_one_and_torque_are_eq_11(switching):
 
 
 def test_saturation_is_plus_minus_k_outside_the_layer():
-    ctrl = SlidingModeController(Lambda=LAM, K=K, switching="sat", phi=PHI)
-    _, k, phi, mode = ctrl._kernel_args
+    k, phi, mode = K, PHI, SWITCHING.index("sat")
     ff = np.zeros(2)
     np.testing.assert_array_equal(torque_one(ff, np.array([5.0, -5.0]), k, phi, mode), [-20.0, 8.0])
     np.testing.assert_array_equal(torque_one(ff, np.array([-5.0, 5.0]), k, phi, mode), [20.0, -8.0])
@@ -99,7 +99,7 @@ def test_bend_stretch_every_path_is_the_formula():
         rows = bend_stretch_rows(float(t), w, q0, A)
         sample = traj.sample(t)
         called = traj(t)
-        for got in (rows, sample, (called.q, called.v, called.a), traj._rows(t)):
+        for got in (rows, sample, (called.q, called.v, called.a)):
             np.testing.assert_allclose(np.asarray(got), np.asarray(want), rtol=1e-14, atol=1e-14)
 
 

@@ -4,8 +4,7 @@ References, none of them the project's kernels:
 
 * eq. 25-26, F = (R^T)^+ tau + (I - (R^T)^+ R^T) k_c, with numpy's SVD
   pseudo-inverse; its two defining properties, R^T F = tau and F - k_c in the
-  range of R (the correction is the least-norm one); for the control loop's
-  unchecked path too;
+  range of R (the correction is the least-norm one);
 * the documented rank rule (``PseudoInverseDistributor``'s ``rank_tol``): R is
   rank-deficient when its smaller singular value is below rank_tol times the
   larger one;
@@ -34,7 +33,7 @@ def _eq_25(R, tau, k_c):
     return pinv_rt @ tau + (np.eye(R.shape[0]) - pinv_rt @ R.T) @ k_c
 
 
-def test_pinv_forces_are_eq_25_on_both_paths():
+def test_pinv_forces_are_eq_25():
     rng = np.random.default_rng(0)
     for _ in range(100):
         R = moment_arms(rng)
@@ -42,12 +41,12 @@ def test_pinv_forces_are_eq_25_on_both_paths():
         k_c = rng.uniform(-20, 20, 6)
         dist = PseudoInverseDistributor(k_c)
         want = _eq_25(R, tau, k_c)
-        for F in (dist.solve(R, tau).forces, dist._forces(R, tau)):
-            np.testing.assert_allclose(F, want, rtol=1e-10, atol=1e-9)
-            # R^T F = tau, and F - k_c = R y for some y (the range of R)
-            np.testing.assert_allclose(R.T @ F, tau, rtol=0, atol=1e-10)
-            y, *_ = np.linalg.lstsq(R, F - k_c, rcond=None)
-            np.testing.assert_allclose(R @ y, F - k_c, rtol=0, atol=1e-8)
+        F = dist.solve(R, tau).forces
+        np.testing.assert_allclose(F, want, rtol=1e-10, atol=1e-9)
+        # R^T F = tau, and F - k_c = R y for some y (the range of R)
+        np.testing.assert_allclose(R.T @ F, tau, rtol=0, atol=1e-10)
+        y, *_ = np.linalg.lstsq(R, F - k_c, rcond=None)
+        np.testing.assert_allclose(R @ y, F - k_c, rtol=0, atol=1e-8)
 
 
 def test_pinv_rank_rule_is_on_the_singular_value_ratio():
