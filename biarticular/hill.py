@@ -83,6 +83,7 @@ __all__ = [
     "passive_force",
     "passive_force_length",
     "passive_force_length_derivative",
+    "passive_offset",
 ]
 
 #: (b1i, b2i, b3i, b4i) for i = 1, 2, 3 of the active force-length curve, eq. S2
@@ -148,8 +149,10 @@ def active_force_length_derivative(l_norm) -> np.ndarray:
     return out
 
 
-def _passive_offset(form: str) -> float:
-    """The constant c of f_PE = (exp(kPE (l~ - 1) / e0) - c) / (exp(kPE) - c) for ``form``."""
+def passive_offset(form: str) -> float:
+    """The constant c of f_PE = (exp(kPE (l~ - 1) / e0) - c) / (exp(kPE) - c) for ``form``
+    ("degroote2016": 1; "opensim": exp(kPE (0.2 - 1) / e0)); a ValueError names an
+    unknown form."""
     if form == "degroote2016":
         return 1.0
     if form == "opensim":
@@ -179,7 +182,7 @@ def passive_force_length(l_norm, form: str = "degroote2016") -> np.ndarray:
     Raises:
         ValueError: an unknown ``form``, or NaN / non-numeric ``l_norm``.
     """
-    c = _passive_offset(form)
+    c = passive_offset(form)
     x = as_array("l_norm", l_norm)
     if form == "degroote2016":  # expm1: exact near l~ = 1, where the curve crosses 0
         return np.expm1(PASSIVE_KPE * (x - 1.0) / PASSIVE_E0) / np.expm1(PASSIVE_KPE)
@@ -188,7 +191,7 @@ def passive_force_length(l_norm, form: str = "degroote2016") -> np.ndarray:
 
 def passive_force_length_derivative(l_norm, form: str = "degroote2016") -> np.ndarray:
     """d f_PE / d l~ of ``passive_force_length`` (same ``form``), same shape as ``l_norm``."""
-    c = _passive_offset(form)
+    c = passive_offset(form)
     x = as_array("l_norm", l_norm)
     k = PASSIVE_KPE / PASSIVE_E0
     denominator = np.expm1(PASSIVE_KPE) if form == "degroote2016" else np.exp(PASSIVE_KPE) - c

@@ -1,7 +1,7 @@
 """One control period of the closed loop: measure, control, adapt, distribute.
 
 ``ControlLoop.step(t, q, v, plant)`` does what a controller does once per
-control period dt = 1 / control_rate (docs/control.md, "The simulation loop"):
+control period dt = 1 / control_rate (docs/control.md, "The loop"):
 
 1. measurement: q, q' plus Gaussian noise (the scenario's ``noise`` and
    ``seed``), and the prediction sample of the previous period: the

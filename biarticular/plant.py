@@ -2,7 +2,7 @@
 
 The plant is always Pinocchio (``pinocchio.aba``), never the closed forms it
 verifies. Between two control instants the joint torque is held constant (a
-zero-order hold, see docs/control.md "The simulation loop") and the state is
+zero-order hold, see docs/control.md "The loop") and the state is
 integrated with the classical fourth-order Runge-Kutta method:
 
     k1 = f(x),  k2 = f(x + h/2 k1),  k3 = f(x + h/2 k2),  k4 = f(x + h k3),

@@ -245,3 +245,10 @@ def test_static_optimization_activations_equal_our_qp(arm, muscles, osim_file, t
     ours = _our_activations(arm, muscles, motion, t_so)
     worst = np.max(np.abs(act - ours), axis=1)
     assert np.all(worst < 1e-4), (float(worst.max()), t_so[int(worst.argmax())])
+    # and biarticular's own StaticOptimization, OpenSim's criterion without passive force
+    so = biarticular.StaticOptimization(muscles, criterion="activation2", passive=False)
+    data, d = arm.model.createData(), motion(t_so)
+    for k, (q, v, a) in enumerate(zip(d.q, d.v, d.a, strict=True)):
+        tau = pin.rnea(arm.model, data, q, v, a)
+        mine = so.solve(q, v, tau).check().activations
+        assert np.max(np.abs(mine - act[k])) < 1e-4, (k, float(np.max(np.abs(mine - act[k]))))

@@ -174,15 +174,17 @@ def test_hill_terms_equal_force_from_activation(muscles, motion):
         np.testing.assert_allclose(terms.passive, p, rtol=1e-12, atol=1e-9)
 
 
-def test_compiled_hill_terms_match_the_hill_module_with_pennation(rng):
+@pytest.mark.parametrize("passive_form", ["degroote2016", "opensim"])
+def test_compiled_hill_terms_match_the_hill_module_with_pennation(rng, passive_form):
     """The loop's compiled mirror of the curves against ``biarticular.hill`` (numpy),
-    at random states of a pennate muscle set, with both switches."""
-    n = 6
+    at random states of a pennate muscle set, with both switches and both passive
+    curves; the passive force is also F_max f_PE cos(alpha), eq. S1 at a = 0."""
+    n = 5
     props = hill.MuscleProperties(
         f_max=rng.uniform(200, 1500, n), optimal_fiber_length=rng.uniform(0.05, 0.15, n),
         tendon_slack_length=rng.uniform(0.02, 0.2, n),
         max_contraction_velocity=rng.uniform(0.5, 1.5, n),
-        pennation_angle=rng.uniform(0.0, 0.4, n),
+        pennation_angle=rng.uniform(0.0, 0.4, n), passive_form=passive_form,
     )  # fmt: skip
     table = muscle_table(props)
     for _ in range(200):
@@ -196,6 +198,9 @@ def test_compiled_hill_terms_match_the_hill_module_with_pennation(rng):
                 assert hill_terms_kernel(L, R, v[0], v[1], table, passive, fv, g, p) == -1
                 np.testing.assert_allclose(g, ref.gains, rtol=1e-12, atol=1e-10)
                 np.testing.assert_allclose(p, ref.passive, rtol=1e-12, atol=1e-10)
+        at_rest = hill.force_from_activation(np.zeros(n), L, -(R @ v), props)
+        np.testing.assert_allclose(hill_terms(props, L, -(R @ v)).passive, at_rest, rtol=1e-12,
+                                   atol=1e-10)  # fmt: skip
 
 
 # --------------------------------------------------------------------------- criteria
@@ -486,11 +491,9 @@ def test_in_the_loop_activations_are_the_optimizers_and_torques_are_met(
     assert miss <= 1e-9
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "the default preset's isometric capacity along the paper's motion is too weak "
-    "(weakest torque about 11 N m against 18 N m needed): without reserves about 8 % of "
-    "the steps are infeasible until the recalibrated default preset lands"))
 def test_in_the_loop_no_reserve_is_needed_on_the_papers_motion(muscles):
+    """The paper's motion at 1 kHz with "activation2" and no reserve: every step
+    feasible, activations in [0, 1], R^T F = tau to 1e-9 N m (recomputed)."""
     r = simulate(Scenario(distribution="so", duration=1.0), progress=False)
     _, miss = loop_check(r, muscles)  # activations in [0, 1] hold even where infeasible
     assert r.summary()["infeasible_steps"] == 0

@@ -100,8 +100,20 @@ def pinv_kernel(R, tau, k_c, rank_tol: float, out) -> bool:
         b1 += R[i, 1] * k_c[i]
     half_tr = 0.5 * (m00 + m11)
     det = m00 * m11 - m01 * m01
-    disc = max(half_tr * half_tr - det, 0.0) ** 0.5
-    l_max, l_min = half_tr + disc, half_tr - disc
+    # The rank test uses det(R^T R) = (r11 r22)^2 of R = QR (Gram-Schmidt on R's
+    # two columns), not m00 m11 - m01^2, which cancels for a nearly singular R
+    # (its error ~1e-16 m00 m11 exceeds a true det of a singular-value ratio
+    # below ~1e-8); then l_min = det / l_max, not half_tr - disc (cancels too).
+    if m00 == 0.0:
+        return False
+    r12 = m01 / m00
+    r22_sq = 0.0
+    for i in range(n):
+        w = R[i, 1] - r12 * R[i, 0]
+        r22_sq += w * w
+    det_qr = m00 * r22_sq
+    l_max = half_tr + max(half_tr * half_tr - det_qr, 0.0) ** 0.5
+    l_min = det_qr / l_max
     if not l_min > rank_tol**2 * l_max:
         return False
     b0, b1 = tau[0] - b0, tau[1] - b1

@@ -45,10 +45,11 @@ _KPE = hill.PASSIVE_KPE
 _E0 = hill.PASSIVE_E0
 _PASSIVE_SCALE = math.expm1(_KPE)
 
-#: Rows of ``muscle_table``: F_max (N), l_opt (m), l_s (m), v_max (m/s), and the
-#: constant fibre height l_opt sin(alpha0) (m) of the pennation model.
+#: Rows of ``muscle_table``: F_max (N), l_opt (m), l_s (m), v_max (m/s), the
+#: constant fibre height l_opt sin(alpha0) (m) of the pennation model, and the
+#: passive curve's offset c (``hill.passive_offset`` of the set's ``passive_form``).
 TABLE_ROWS = ("f_max", "optimal_fiber_length", "tendon_slack_length",
-              "max_contraction_velocity", "fiber_height")
+              "max_contraction_velocity", "fiber_height", "passive_offset")
 
 
 @dataclass(frozen=True)
@@ -99,7 +100,8 @@ def hill_terms(muscles, lengths, velocities, *, passive: bool = True,
     f_l = hill.active_force_length(state.l_norm)
     f_v = (np.maximum(hill.force_velocity(state.v_norm), 0.0) if force_velocity
            else np.ones_like(f_l))
-    f_pe = hill.passive_force_length(state.l_norm) if passive else np.zeros_like(f_l)
+    form = getattr(muscles, "passive_form", None) or "degroote2016"
+    f_pe = hill.passive_force_length(state.l_norm, form) if passive else np.zeros_like(f_l)
     f_max = np.asarray(muscles.f_max if f_max is None else f_max, dtype=float)
     cos_a = state.cos_pennation
     return HillTerms(
@@ -110,7 +112,7 @@ def hill_terms(muscles, lengths, velocities, *, passive: bool = True,
 
 
 def muscle_table(muscles, f_max=None) -> np.ndarray:
-    """(5, n) C-contiguous float64 table of ``TABLE_ROWS`` for ``hill_terms_kernel``.
+    """(6, n) C-contiguous float64 table of ``TABLE_ROWS`` for ``hill_terms_kernel``.
 
     ``max_contraction_velocity`` None means ``hill.DEFAULT_MAX_CONTRACTION_VELOCITY``
     optimal lengths per second and ``pennation_angle`` None means 0, as in
@@ -123,8 +125,9 @@ def muscle_table(muscles, f_max=None) -> np.ndarray:
     alpha0 = getattr(muscles, "pennation_angle", None)
     alpha0 = np.zeros_like(l_opt) if alpha0 is None else np.asarray(alpha0, dtype=float)
     f = np.asarray(muscles.f_max if f_max is None else f_max, dtype=float)
+    offset = hill.passive_offset(getattr(muscles, "passive_form", None) or "degroote2016")
     table = np.vstack([f, l_opt, np.asarray(muscles.tendon_slack_length, dtype=float), v_max,
-                       l_opt * np.sin(alpha0)])  # fmt: skip
+                       l_opt * np.sin(alpha0), np.full_like(l_opt, offset)])  # fmt: skip
     return np.ascontiguousarray(table)
 
 
@@ -139,7 +142,7 @@ def hill_terms_kernel(L, R, v0: float, v1: float, table, passive: bool, force_ve
     Args:
         L: (n,) musculotendon lengths (m); R: (n, 2) moment arms (m);
             (v0, v1): joint velocities q' (rad/s), so L'_i = -(R_i . q').
-        table: (5, n) ``muscle_table``.
+        table: (6, n) ``muscle_table``.
         passive, force_velocity: the switches of the module docstring.
         g, p: (n,) float64 outputs (N per unit activation, N).
 
@@ -165,6 +168,11 @@ def hill_terms_kernel(L, R, v0: float, v1: float, table, passive: bool, force_ve
             v_norm = -(R[i, 0] * v0 + R[i, 1] * v1) * cos_a / table[3, i]
             fv = max(_D1 * math.asinh(_D2 * v_norm + _D3) + _D4, 0.0)
         g[i] = f_max * fl * fv * cos_a
-        p[i] = f_max * (math.expm1(_KPE * (x - 1.0) / _E0) / _PASSIVE_SCALE) * cos_a if passive \
-            else 0.0
+        if not passive:
+            p[i] = 0.0
+        elif table[5, i] == 1.0:  # the published curve; expm1 is exact near l~ = 1
+            p[i] = f_max * (math.expm1(_KPE * (x - 1.0) / _E0) / _PASSIVE_SCALE) * cos_a
+        else:  # OpenSim's, shifted to 0 at l~ = 0.2
+            c = table[5, i]
+            p[i] = f_max * ((math.exp(_KPE * (x - 1.0) / _E0) - c) / (math.exp(_KPE) - c)) * cos_a
     return -1

@@ -184,7 +184,7 @@ class StaticOptimization:
         self._cost = muscle_costs(self.criterion, self.weights, self._f_max,
                                   self._f_max_nominal, self._l_opt)
         # the fused kernel's table: the Hill rows and the criterion's weights
-        self._table6 = np.ascontiguousarray(np.vstack([self._table, self._cost]))
+        self._loop_table = np.ascontiguousarray(np.vstack([self._table, self._cost]))
         self._warm.reset()
         self._lam_cubic = None
 
@@ -257,7 +257,7 @@ class StaticOptimization:
             t0, t1 = tau.tolist()
             es, ex, ey, seg_int, seg_real = self._geometry
             code, _, _ = quadratic_step_kernel(q0, q1, v0, v1, t0, t1, es, ex, ey, seg_int,
-                                               seg_real, self._table6, self._flags,
+                                               seg_real, self._loop_table, self._flags,
                                                self._warm.state, out)  # fmt: skip
             if code == SOLVED:
                 n = self.n

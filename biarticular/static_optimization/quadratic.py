@@ -96,7 +96,7 @@ def quadratic_step_kernel(q0: float, q1: float, v0: float, v1: float, t0: float,
     Args:
         (q0, q1): q (rad); (v0, v1): q' (rad/s); (t0, t1): tau (N m).
         elbow_sign, elbow0_x, elbow0_y, seg_int, seg_real: ``MuscleSet.kernel_tables``.
-        table: (6, n) float64, the five rows of ``hill_terms.muscle_table`` and
+        table: (7, n) float64, the six rows of ``hill_terms.muscle_table`` and
             the criterion's weights ``cost``.
         flags: the variables (``problem.ACTIVATION`` or ``FORCE``) + 2 passive
             + 4 force_velocity.
@@ -136,7 +136,7 @@ def quadratic_step_kernel(q0: float, q1: float, v0: float, v1: float, t0: float,
     c = np.empty(m)
     x = np.empty(m)
     space = flags & 1
-    b0, b1 = fill_problem(space, R, g, p, t0, t1, table[0], table[5], res_joint, res_torque,
+    b0, b1 = fill_problem(space, R, g, p, t0, t1, table[0], table[6], res_joint, res_torque,
                           res_cost, rows, lo, hi, c)
     tol_abs = DEFAULT_TOL * max(1.0, abs(t0), abs(t1))
     l0, l1, iters, code, _, _ = bounded_dual_newton_kernel(
