@@ -363,7 +363,10 @@ def test_reserves_make_up_the_shortfall_and_little_else(muscles, motion):
     muscles' least-violation solution."""
     so, alone = StaticOptimization(muscles, reserves=RESERVES), StaticOptimization(muscles)
     short = 0
-    for q, v, tau in samples(motion, 5):
+    # the motion's own torques (within reach of the calibrated preset) and the same
+    # torques tripled (some beyond the muscles)
+    cases = [(q, v, scale * tau) for q, v, tau in samples(motion, 5) for scale in (1.0, 3.0)]
+    for q, v, tau in cases:
         r = so.solve(q, v, tau).check()
         try:
             alone.solve(q, v, tau)
