@@ -48,9 +48,31 @@ class SimulationDiverged(RuntimeError):
     Attributes:
         time: simulated time in s at which the divergence was detected.
         state: dict of the offending quantities at that time.
+        result: the ``Result`` of the samples up to and including that time
+            (``status == "diverged"``), set by ``simulate``; None when raised
+            elsewhere (``simulation.check_divergence`` alone).
     """
 
-    def __init__(self, message: str, *, time: float, state: dict | None = None) -> None:
+    def __init__(
+        self, message: str, *, time: float, state: dict | None = None, result=None
+    ) -> None:
         super().__init__(message)
         self.time = float(time)
         self.state = dict(state or {})
+        self.result = result
+
+
+class SimulationInterrupted(KeyboardInterrupt):
+    """Ctrl-C (SIGINT) during ``simulate``, with what had been computed.
+
+    A ``KeyboardInterrupt``, so that code which stops on Ctrl-C still stops.
+
+    Attributes:
+        result: the ``Result`` of the samples completed before the interrupt
+            (``status == "interrupted"``), or None when it came before the
+            first sample.
+    """
+
+    def __init__(self, message: str, *, result=None) -> None:
+        super().__init__(message)
+        self.result = result

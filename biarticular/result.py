@@ -1,21 +1,35 @@
 """``Result``: a simulated run, its headline numbers, its self-check, and its file.
 
-A result is saved as one .npz holding every array, the scenario as TOML text
-and ``format_version`` (``RESULT_FORMAT_VERSION``); ``Result.load`` checks
-each array's shape against the record before building one.
+A result is saved as one .npz holding every array, the scenario as TOML text,
+the run's ``status`` and ``message``, the files it used (``sources``) and
+``format_version`` (``RESULT_FORMAT_VERSION``); ``Result.load`` checks each
+array's shape against the record before building one, and turns anything it
+cannot read into a ``ModelError`` naming the file.
+
+Saving is atomic (``biarticular._files.staged``): the .npz, and with
+``with_json=True`` its JSON summary, are written to temporary files beside
+the targets and renamed over them together, so an existing result is either
+kept whole or replaced whole; by default an existing file is not replaced.
 """
 
 from __future__ import annotations
 
+import json
 import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ._files import file_sha256, staged
 from .errors import ModelError
+from .muscle_file import MUSCLE_NAMES
 from .scenario import Scenario
 from .trajectory import BendStretch
+
+#: How a run ended: all its samples, stopped by Ctrl-C, or stopped by a divergence.
+STATUSES = ("ok", "interrupted", "diverged")
 
 
 @dataclass
@@ -43,6 +57,13 @@ class Result:
         muscle_names: the six muscle names (empty without muscles).
         phi: (2,) boundary layer used (rad/s), NaN for sgn.
         scenario: the ``Scenario`` that produced this.
+        status: ``"ok"`` (every sample of the scenario), ``"interrupted"``
+            (Ctrl-C: the samples completed before it) or ``"diverged"`` (the
+            samples up to and including the one that diverged).
+        message: why the run stopped early ("" for ``"ok"``).
+        sources: the files the run used, ``{"arm": {"path": absolute path,
+            "sha256": hex digest}, "muscles": {...}}`` ("muscles" absent
+            without muscles; empty for a result of format_version 1).
     """
 
     t: np.ndarray
@@ -63,6 +84,9 @@ class Result:
     muscle_names: tuple[str, ...]
     phi: np.ndarray
     scenario: Scenario = field(repr=False)
+    status: str = "ok"
+    message: str = ""
+    sources: dict = field(default_factory=dict)
 
     _ARRAYS = (
         "t", "q", "v", "q_des", "v_des", "s", "tau_cmd", "tau", "forces", "activations",
@@ -155,77 +179,186 @@ class Result:
             ),
         }
 
-    def save(self, path) -> Path:
-        """Write an .npz with every array, the scenario as TOML text and
-        ``format_version`` (``RESULT_FORMAT_VERSION``)."""
-        path = Path(path)
-        arrays = {name: getattr(self, name) for name in self._ARRAYS}
-        np.savez_compressed(
-            path,
-            format_version=np.array(RESULT_FORMAT_VERSION),
-            scenario_toml=np.array(self.scenario.to_toml()),
-            labels=np.array(self.labels, dtype=str),
-            muscle_names=np.array(self.muscle_names, dtype=str),
-            **arrays,
-        )
+    def save(self, path, *, overwrite: bool = False, with_json: bool = False) -> Path:
+        """Write an .npz with every array, the scenario as TOML text, ``status``,
+        ``message``, ``sources`` and ``format_version`` (``RESULT_FORMAT_VERSION``).
+
+        The write is atomic: a temporary file in the same directory, renamed
+        over the target only once complete (a Ctrl-C or a crash leaves the
+        previous file, or none, never a truncated one).
+
+        Args:
+            path: the file; ``.npz`` is appended when the name does not end in
+                it (as ``numpy.savez`` does). Missing directories are created.
+            overwrite: replace an existing file. False (the default) raises
+                ``FileExistsError`` before anything is written.
+            with_json: also write ``summary()`` with ``status``, ``message``,
+                ``sources``, the .npz's file name and SHA-256 as strict JSON
+                (NaN as null) to the same name with ``.json``; the two files are
+                one unit, renamed into place together with Ctrl-C held back.
+
+        Returns:
+            the path of the .npz written.
+
+        Raises:
+            FileExistsError: the .npz (or the .json) exists and ``overwrite``
+                is False.
+            OSError: the path cannot be written (the message names it).
+        """
+        path = result_path(path)
+        targets = (path, path.with_suffix(".json")) if with_json else (path,)
+        with staged(*targets, overwrite=overwrite) as temps:
+            with open(temps[0], "wb") as f:
+                np.savez_compressed(f, **self._file_arrays())
+            if with_json:
+                record = {
+                    **self.summary(),
+                    "status": self.status,
+                    "message": self.message,
+                    "sources": self.sources,
+                    "npz_file": path.name,
+                    "npz_sha256": file_sha256(temps[0]),
+                }
+                text = json.dumps(json_safe(record), indent=2, allow_nan=False, default=str)
+                temps[1].write_text(text + "\n", encoding="utf-8")
         return path
+
+    def _file_arrays(self) -> dict[str, np.ndarray]:
+        """The arrays of the .npz, by name (the layout ``load`` reads)."""
+        return {
+            "format_version": np.array(RESULT_FORMAT_VERSION),
+            "scenario_toml": np.array(self.scenario.to_toml()),
+            "labels": np.array(self.labels, dtype=str),
+            "muscle_names": np.array(self.muscle_names, dtype=str),
+            "status": np.array(self.status),
+            "message": np.array(self.message),
+            "sources_json": np.array(json.dumps(self.sources)),
+            **{name: getattr(self, name) for name in self._ARRAYS},
+        }
 
     @classmethod
     def load(cls, path) -> Result:
-        """Read an .npz written by ``save``.
+        """Read an .npz written by ``save`` (format_version 1 or 2).
 
         Raises:
-            ModelError: naming the file: missing, not an .npz, no or a newer
-                ``format_version``, a missing array, or an array whose shape
-                does not fit the record (leading length N = len(t), trailing
-                2 for joint arrays, the muscles for forces / activations, the
-                labels for estimates / true values).
+            ModelError: naming the file: missing, a directory, unreadable,
+                not an .npz (empty, truncated, damaged, a single .npy, another
+                program's archive), no or a newer ``format_version``, a
+                missing array, or an array whose shape or type does not fit
+                the record (leading length N = len(t), trailing 2 for joint
+                arrays, the six muscles (or none) for forces / activations,
+                the labels of the scenario's law for estimates / true values).
+            TypeError: ``path`` is not a path.
         """
+        if not isinstance(path, (str, os.PathLike)):
+            raise TypeError(f"path must be a file path (str or pathlib.Path), got {path!r}")
         path = Path(path)
+        if path.is_dir():
+            raise ModelError(f"{path}: is a directory, not a result file")
         if not path.is_file():
             raise ModelError(f"{path}: no such result file")
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                data = {k: z[k] for k in z.files}
-        except (OSError, ValueError) as exc:
-            raise ModelError(f"{path}: not a biarticular result (.npz): {exc}") from exc
+        data = _read_npz(path)
         missing = [
             n for n in (*cls._ARRAYS, "scenario_toml", "labels", "muscle_names") if n not in data
         ]
         if missing:
             raise ModelError(f"{path}: not a biarticular result, missing {missing}")
-        _check_format_version(path, data)
+        version = _check_format_version(path, data)
         _check_shapes(path, data)
+        status, message, sources = _run_record(path, data, version)
         scenario = Scenario.from_toml(
             str(data["scenario_toml"]), source=f"{path} (embedded scenario)"
         )
+        k_law = 10 if scenario.adaptation == "paper" else 5
+        if len(data["labels"]) != k_law:
+            raise ModelError(
+                f"{path}: {len(data['labels'])} estimate labels, but the embedded scenario's "
+                f"adaptation={scenario.adaptation!r} has {k_law}"
+            )
         kwargs = {n: data[n] for n in cls._ARRAYS}
         return cls(
             **kwargs,
             labels=tuple(str(x) for x in data["labels"]),
             muscle_names=tuple(str(x) for x in data["muscle_names"]),
             scenario=scenario,
+            status=status,
+            message=message,
+            sources=sources,
         )
 
 
+def result_path(path) -> Path:
+    """The file ``Result.save(path)`` writes: ``path`` with ``.npz`` appended
+    unless its name ends in it (as ``numpy.savez`` does).
+
+    Raises:
+        TypeError: ``path`` is not a path (str or os.PathLike).
+    """
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"path must be a file path (str or pathlib.Path), got {path!r}")
+    path = Path(path)
+    return path if path.name.endswith(".npz") else path.with_name(path.name + ".npz")
+
+
+def json_safe(value):
+    """Floats as JSON numbers, NaN and infinities as null (JSON has neither)."""
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
+def _read_npz(path: Path) -> dict[str, np.ndarray]:
+    """Every array of the .npz at ``path``; ``ModelError`` for anything unreadable.
+
+    A damaged file fails in many ways inside numpy and zipfile (BadZipFile,
+    EOFError, zlib.error, ValueError, OSError, ...): each becomes a
+    ``ModelError`` that names the file and what was wrong.
+    """
+    try:
+        loaded = np.load(path, allow_pickle=False)
+    except Exception as exc:  # noqa: BLE001 - every way a file can be damaged
+        raise ModelError(
+            f"{path}: not a biarticular result (.npz archive): {type(exc).__name__}: {exc}"
+        ) from exc
+    if not isinstance(loaded, np.lib.npyio.NpzFile):
+        raise ModelError(
+            f"{path}: not a biarticular result: a single numpy array (.npy), not an .npz archive"
+        )
+    try:
+        with loaded as z:
+            return {k: z[k] for k in z.files}
+    except Exception as exc:  # noqa: BLE001 - a damaged member fails on reading
+        raise ModelError(
+            f"{path}: damaged or truncated result (.npz): {type(exc).__name__}: {exc}"
+        ) from exc
+
+
 #: Version of the .npz layout written by ``Result.save``; ``Result.load`` reads
-#: this version and refuses files without one or with a newer one.
-RESULT_FORMAT_VERSION = 1
+#: it and every older one, and refuses files without one or with a newer one.
+#: 2 added ``status``, ``message`` and ``sources_json``; a version 1 file reads
+#: as status "ok", no message, no sources.
+RESULT_FORMAT_VERSION = 2
 
 
-def _check_format_version(path: Path, data: dict) -> None:
+def _check_format_version(path: Path, data: dict) -> int:
     if "format_version" not in data:
         raise ModelError(
             f"{path}: a result without format_version (written before results were "
             f"versioned, or not by Result.save); this biarticular reads format_version "
-            f"{RESULT_FORMAT_VERSION}: run the simulation again and save it"
+            f"1 to {RESULT_FORMAT_VERSION}: run the simulation again and save it"
         )
     raw = data["format_version"]
     if raw.shape != () or raw.dtype.kind not in "iu":
         raise ModelError(
             f"{path}: format_version must be an integer, got {raw!r} (dtype {raw.dtype})"
         )
-    version = int(raw)
+    version = int(raw)  # an integer array of any size fits: bounds are checked next
     if version > RESULT_FORMAT_VERSION:
         raise ModelError(
             f"{path}: format_version {version} is newer than this biarticular reads "
@@ -233,6 +366,44 @@ def _check_format_version(path: Path, data: dict) -> None:
         )
     if version < 1:
         raise ModelError(f"{path}: format_version {version} is not a valid version (>= 1)")
+    return version
+
+
+def _text(path: Path, data: dict, name: str) -> str:
+    """The 0-d text array ``name`` of a version-2 file as str."""
+    if name not in data:
+        raise ModelError(f"{path}: a format_version 2 result without the array {name!r}")
+    raw = data[name]
+    if raw.shape != () or raw.dtype.kind != "U":
+        raise ModelError(
+            f"{path}: array {name!r} must be text of shape (), got shape {raw.shape} "
+            f"and dtype {raw.dtype}"
+        )
+    return str(raw)
+
+
+def _run_record(path: Path, data: dict, version: int) -> tuple[str, str, dict]:
+    """(status, message, sources) of the file; ("ok", "", {}) for format_version 1."""
+    if version < 2:
+        return "ok", "", {}
+    status = _text(path, data, "status")
+    if status not in STATUSES:
+        raise ModelError(f"{path}: status must be one of {STATUSES}, got {status!r}")
+    message = _text(path, data, "message")
+    try:
+        sources = json.loads(_text(path, data, "sources_json"))
+    except json.JSONDecodeError as exc:
+        raise ModelError(f"{path}: array 'sources_json' is not valid JSON: {exc}") from exc
+    ok = isinstance(sources, dict) and all(
+        isinstance(v, dict) and isinstance(v.get("path"), str) and isinstance(v.get("sha256"), str)
+        for v in sources.values()
+    )
+    if not ok:
+        raise ModelError(
+            f"{path}: array 'sources_json' must map names to {{'path': ..., 'sha256': ...}}, "
+            f"got {sources!r}"
+        )
+    return status, message, sources
 
 
 def _check_shapes(path: Path, data: dict) -> None:
@@ -245,6 +416,12 @@ def _check_shapes(path: Path, data: dict) -> None:
                 f"{path}: array {name!r} must be text of shape {shape}, got shape "
                 f"{data[name].shape} and dtype {data[name].dtype}"
             )
+    names = tuple(str(x) for x in data["muscle_names"])
+    if names not in ((), MUSCLE_NAMES):
+        raise ModelError(
+            f"{path}: array 'muscle_names' must be empty or the six muscles "
+            f"{', '.join(MUSCLE_NAMES)}, got {list(names)}"
+        )
     t = data["t"]
     if t.ndim != 1 or t.shape[0] < 1:
         raise ModelError(f"{path}: array 't' has shape {t.shape}, expected (N,) with N >= 1")
@@ -278,4 +455,4 @@ def _check_shapes(path: Path, data: dict) -> None:
             )
 
 
-__all__ = ["RESULT_FORMAT_VERSION", "Result"]
+__all__ = ["RESULT_FORMAT_VERSION", "STATUSES", "Result", "result_path"]

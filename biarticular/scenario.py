@@ -10,6 +10,9 @@ boundary layer just above the discrete bound, 10 kHz.
 TOML: ``Scenario.load(path)`` / ``scenario.save(path)`` /
 ``Scenario.from_toml(text)`` / ``scenario.to_toml()``. Field names are the
 public API; ``None`` values are left out of the file (TOML has no null).
+Relative ``arm`` and ``muscle_preset`` paths in a file are relative to the
+file's folder: ``Scenario.load`` makes them absolute, so the same file gives
+the same arm from any working directory.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from pathlib import Path
 import numpy as np
 import tomli_w
 
+from ._files import write_text
 from .adaptation import ADAPTATIONS, PAPER_GAMMA, PAPER_XI
 from .control import DEFAULT_K, DEFAULT_LAMBDA, DEFAULT_PHI_MARGIN, SWITCHING
 from .errors import ModelError
@@ -156,6 +160,7 @@ class Scenario:
             self.q0 = _pair("q0", self.q0, "rad")
         self.duration = _number("duration", self.duration, "s", low=0.0)
         self.control_rate = _number("control_rate", self.control_rate, "Hz", low=0.0)
+        _at_least_one_period(self.duration, self.control_rate)
         self.substeps = _integer("substeps", self.substeps, minimum=1)
         self.Lambda = _pair("Lambda", self.Lambda, "1/s", low=0.0)
         self.K = _pair("K", self.K, "N m", low=0.0, low_inclusive=True)
@@ -334,34 +339,80 @@ class Scenario:
     def from_toml(cls, text: str, *, source: str = "scenario TOML") -> Scenario:
         """Parse TOML text written by ``to_toml`` (or by hand).
 
+        Relative ``arm`` / ``muscle_preset`` paths stay as written (relative
+        to the working directory); ``load`` resolves them against the file.
+
         Raises:
             ModelError: ``source`` and the problem: invalid TOML, an unknown key
                 (with close matches) or an unusable field value.
+            TypeError: ``text`` is not a str.
         """
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ModelError(f"{source}: not valid TOML: {exc}") from exc
-        return cls._from_mapping(data, source, ModelError)
+        return cls._from_mapping(_parse_toml(text, source), source, ModelError)
 
     def save(self, path) -> Path:
-        """Write the scenario to a TOML file; returns the path."""
-        path = Path(path)
-        path.write_text(self.to_toml(), encoding="utf-8")
-        return path
+        """Write the scenario to a TOML file, atomically (a temporary file in the
+        same directory, then renamed over ``path``); returns the path.
+
+        Raises:
+            OSError: the path cannot be written (the message names it).
+        """
+        if not isinstance(path, (str, os.PathLike)):
+            raise TypeError(f"path must be a file path (str or pathlib.Path), got {path!r}")
+        return write_text(Path(path), self.to_toml())
 
     @classmethod
     def load(cls, path) -> Scenario:
         """Read a scenario TOML file.
 
+        A relative ``arm`` or ``muscle_preset`` path in the file is taken
+        relative to the file's folder and stored absolute.
+
         Raises:
-            ModelError: the file and the problem: missing, invalid TOML, an
+            ModelError: the file and the problem: missing, a directory,
+                unreadable, not UTF-8 text (a binary file), invalid TOML, an
                 unknown key (with close matches) or an unusable field value.
+            TypeError: ``path`` is not a path.
         """
+        if not isinstance(path, (str, os.PathLike)):
+            raise TypeError(f"path must be a file path (str or pathlib.Path), got {path!r}")
         path = Path(path)
+        if path.is_dir():
+            raise ModelError(f"{path}: is a directory, not a scenario file")
         if not path.is_file():
             raise ModelError(f"{path}: no such scenario file")
-        return cls.from_toml(path.read_text(encoding="utf-8"), source=str(path))
+        try:
+            text = path.read_text(encoding="utf-8")
+        except UnicodeDecodeError as exc:
+            raise ModelError(
+                f"{path}: not a scenario TOML file: not UTF-8 text ({exc})"
+            ) from exc
+        except OSError as exc:
+            raise ModelError(f"{path}: cannot read the scenario file: {exc}") from exc
+        data = _relative_to(_parse_toml(text, str(path)), path.parent)
+        return cls._from_mapping(data, str(path), ModelError)
+
+
+def _parse_toml(text, source: str) -> dict:
+    """``tomllib.loads(text)``, its errors as ``ModelError`` naming ``source``."""
+    if not isinstance(text, str):
+        raise TypeError(f"text must be TOML text (str), got {type(text).__name__}")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelError(f"{source}: not valid TOML: {exc}") from exc
+
+
+def _relative_to(data: dict, folder: Path) -> dict:
+    """``data`` with a relative ``arm`` / ``muscle_preset`` path made absolute
+    against ``folder`` (a preset name and absolute paths are kept)."""
+    data = dict(data)
+    for key in ("arm", "muscle_preset"):
+        value = data.get(key)
+        if not isinstance(value, str) or not value or (key == "muscle_preset" and value in PRESETS):
+            continue
+        if not Path(value).is_absolute():
+            data[key] = os.path.abspath(folder / value)
+    return data
 
 
 def asdict_safe(data: dict) -> dict:
@@ -453,6 +504,22 @@ def _pair(
         if low is not None and (x < low if low_inclusive else x <= low):
             raise ValueError(f"Scenario.{name} must be {what}, got {value!r}")
     return values
+
+
+def _at_least_one_period(duration: float, control_rate: float) -> None:
+    """A run of N = round(duration x control_rate) + 1 samples needs N >= 2."""
+    periods = duration * control_rate
+    if not math.isfinite(periods):
+        raise ValueError(
+            f"Scenario.duration x control_rate = {duration!r} s x {control_rate!r} Hz is not "
+            "a finite number of control periods"
+        )
+    if round(periods) < 1:
+        raise ValueError(
+            f"Scenario.duration = {duration!r} s is shorter than one control period "
+            f"(1 / control_rate = {1.0 / control_rate:.6g} s at control_rate = {control_rate!r} "
+            "Hz): the run would have no step; lengthen duration or raise control_rate"
+        )
 
 
 def _integer(name: str, value, *, minimum: int) -> int:
