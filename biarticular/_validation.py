@@ -64,3 +64,33 @@ def batch_shape(*arrays: np.ndarray, trailing: int = 1, names: tuple[str, ...] =
     except ValueError as exc:
         desc = ", ".join(f"{n}: {a.shape}" for n, a in zip(names, arrays, strict=False))
         raise ValueError(f"batch shapes do not broadcast ({desc})") from exc
+
+
+#: Memory a single record may take by default (bytes): ``simulate``'s and
+#: ``verify``'s up-front size check (4 GiB).
+MEMORY_LIMIT = 4 * 2**30
+
+
+def memory_limit(value) -> float:
+    """A ``memory_limit`` argument (bytes, > 0), ``MEMORY_LIMIT`` for None.
+
+    Raises:
+        TypeError: not a number (a bool is not one).
+        ValueError: not finite, or not > 0.
+    """
+    if value is None:
+        return float(MEMORY_LIMIT)
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
+        raise TypeError(f"memory_limit must be a number of bytes or None, got {value!r}")
+    if not (np.isfinite(value) and value > 0):
+        raise ValueError(f"memory_limit must be a finite number of bytes > 0, got {value!r}")
+    return float(value)
+
+
+def format_bytes(n: float) -> str:
+    """``n`` bytes for a message: "540 MB", "3.8 GB", "21 TB" (powers of 1000)."""
+    for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
+        if abs(n) < 1000.0 or unit == "PB":
+            return f"{n:.3g} {unit}"
+        n /= 1000.0
+    return f"{n:.3g} PB"  # pragma: no cover - the loop returns

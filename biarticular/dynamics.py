@@ -190,7 +190,11 @@ def inverse_dynamics(p: ArmParams, q, v, a) -> np.ndarray:
     th = base_parameters(p)
     q1, q2, v1, v2, a1, a2 = q[..., 0], q[..., 1], v[..., 0], v[..., 1], a[..., 0], a[..., 1]
     # in-place arithmetic: a batch of 1e5 states is memory-bound, and every
-    # temporary array costs as much as a multiplication
+    # temporary array costs as much as a multiplication. The accumulators
+    # tau1, tau2 and the centrifugal terms get the full broadcast shape first
+    # (np.multiply(..., out=)), so that any of q, v, a may have the smaller
+    # batch; the operations and their order are those of the formula.
+    full = np.broadcast_shapes(q1.shape, v1.shape, a1.shape)
     c2, s2 = _cos_sin(q2)
     g1, g12 = _gravity_cosines(p, q1, c2, s2)
     kc = c2
@@ -200,20 +204,20 @@ def inverse_dynamics(p: ArmParams, q, v, a) -> np.ndarray:
     g12 *= th[4]
     g1 *= th[3]
     h12 = kc + th[2]
-    tau1 = 2.0 * kc
+    tau1 = np.multiply(2.0, kc, out=np.empty(full))
     tau1 += th[0]
     tau1 *= a1
     tau1 += h12 * a2
     centrifugal = 2.0 * v1
     centrifugal += v2
     centrifugal *= v2
-    centrifugal *= ks
+    centrifugal = np.multiply(centrifugal, ks, out=np.empty(np.broadcast_shapes(v1.shape, full)))
     tau1 -= centrifugal
     tau1 += g1
     tau1 += g12
-    tau2 = h12 * a1
+    tau2 = np.multiply(h12, a1, out=np.empty(full))
     tau2 += th[2] * a2
-    centrifugal = v1 * v1
+    centrifugal = np.multiply(v1, v1, out=np.empty(full))
     centrifugal *= ks
     tau2 += centrifugal
     tau2 += g12

@@ -338,10 +338,10 @@ def check_urdf_numbers(path: Path, robot: ET.Element) -> float:
     * every numeric attribute (``_URDF_NUMBERS``) holds the right count of
       finite numbers in URDF's syntax;
     * an ``<inertial>``: mass > 0 (a massless link has none, or mass 0 and a
-      zero inertia, as end-effector frames often do); the inertia matrix [[ixx ixy ixz] [ixy iyy iyz] [ixz iyz izz]]
-      positive definite, its principal moments meeting the triangle
-      inequality I_a + I_b >= I_c (relative tolerance
-      ``INERTIA_TRIANGLE_TOL``);
+      zero inertia, as end-effector frames often do); the inertia matrix
+      [[ixx ixy ixz] [ixy iyy iyz] [ixz iyz izz]] positive definite, its
+      principal moments meeting the triangle inequality I_a + I_b >= I_c
+      (relative tolerance ``INERTIA_TRIANGLE_TOL``);
     * a moving joint's axis is not zero; a limit has lower <= upper.
 
     Returns:

@@ -16,6 +16,11 @@ roles, weakest torque"):
 
 ``MuscleSet.check`` evaluates the geometry on ``posture_grid`` and hands it to
 ``assess_postures``, which returns a ``MuscleCheck``.
+
+``refuse_degenerate_paths`` is the check every ``MuscleSet`` passes when it is
+built: no zero-length segment, a path that crosses a joint and has a length,
+and a tendon never longer than the path anywhere in the joint range (where
+it would be, the muscle cannot pull and its activation is undefined).
 """
 
 from __future__ import annotations
@@ -27,7 +32,11 @@ from pathlib import Path
 import numpy as np
 
 from ._validation import as_array
+from .errors import ModelError
 from .zonotope import weakest_torque
+
+#: Distance (m) under which two points of a path coincide.
+COINCIDENT_TOL = 1e-12
 
 
 def posture_grid(n: int, q_min, q_max) -> tuple[np.ndarray, np.ndarray]:
@@ -244,3 +253,80 @@ class MuscleCheck:
             ]
             lines.append(f"{name:<22}{cells[0]:>26}{cells[1]:>24}  {', '.join(bad) or '-'}")
         return lines
+
+
+def refuse_degenerate_paths(
+    evaluate,
+    paths,
+    *,
+    names: tuple[str, ...],
+    link_names: tuple[str, ...],
+    tendon_slack_length: np.ndarray,
+    q_min,
+    q_max,
+    source: str,
+    n: int = 31,
+) -> None:
+    """Refuse muscle paths that cannot pull over the joint range, naming the muscle.
+
+    Checked for each muscle i, on the ``posture_grid(n, q_min, q_max)`` grid:
+
+    * no two consecutive points on one body coincide (a zero-length segment,
+      within ``COINCIDENT_TOL`` m);
+    * the path crosses a joint (its points are not all on one body, whose
+      length would never change);
+    * the path has a length: L_i(q) > ``COINCIDENT_TOL`` at some posture;
+    * the tendon is never longer than the path: L_i(q) >= l_slack_i at every
+      posture (else the fibre length L - l_slack is negative there, the
+      muscle slack, and every activation NaN).
+
+    Args:
+        evaluate: q (..., 2) rad -> (L (..., 6) m, dL/dq (..., 6, 2) m/rad),
+            the set's geometry.
+        paths: the six compiled paths (``muscle_path.MusclePath``).
+        names: the muscle names. link_names: the arm's (base, link 1, link 2).
+        tendon_slack_length: (6,) m.
+        q_min, q_max: (2,) the joint range, rad.
+        source: the muscle file, for the messages.
+        n: grid points per joint.
+
+    Raises:
+        ModelError: naming the file, the muscle, the posture and the lengths.
+    """
+    for name, path in zip(names, paths, strict=True):
+        where = f"{source}: muscle {name!r}"
+        for k in range(len(path.bodies) - 1):
+            same_body = path.bodies[k] == path.bodies[k + 1]
+            gap = float(np.linalg.norm(path.local[k + 1] - path.local[k]))
+            if same_body and gap <= COINCIDENT_TOL:
+                raise ModelError(
+                    f"{where}: field 'points' [{k}] and [{k + 1}] coincide on "
+                    f"{link_names[path.bodies[k]]!r}: a zero-length segment"
+                )
+        if len(set(path.bodies.tolist())) == 1:
+            raise ModelError(
+                f"{where}: every point is on {link_names[path.bodies[0]]!r}: the path crosses "
+                "no joint, its length never changes and the muscle moves nothing"
+            )
+    q1, q2 = posture_grid(n, q_min, q_max)
+    grid = np.stack(np.meshgrid(q1, q2, indexing="ij"), axis=-1)
+    lengths, grads = evaluate(grid)
+    slack = np.asarray(tendon_slack_length, dtype=float)
+    for i, name in enumerate(names):
+        where = f"{source}: muscle {name!r}"
+        L = lengths[..., i]
+        at = np.degrees(grid[np.unravel_index(int(np.argmin(L)), L.shape)])
+        posture = f"q = ({at[0]:.1f}, {at[1]:.1f}) deg"
+        if not (np.all(np.isfinite(L)) and np.all(np.isfinite(grads[..., i, :]))):
+            raise ModelError(f"{where}: the path length or its derivative is not finite")
+        if float(L.max()) <= COINCIDENT_TOL:
+            raise ModelError(
+                f"{where}: the path has zero length over the whole joint range: "
+                "origin and insertion coincide"
+            )
+        if float(L.min()) < slack[i]:
+            raise ModelError(
+                f"{where}: field 'tendon_slack_length' = {slack[i]:.6g} m is longer than the "
+                f"path at {posture} (L = {float(L.min()):.6g} m): the tendon is slack there, "
+                "the muscle cannot pull and its activation is undefined"
+            )

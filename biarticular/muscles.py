@@ -30,7 +30,7 @@ import numpy as np
 
 from ._validation import as_array, batch_shape
 from .model import Arm
-from .muscle_check import MuscleCheck, assess_postures, posture_grid
+from .muscle_check import MuscleCheck, assess_postures, posture_grid, refuse_degenerate_paths
 from .muscle_file import (
     MUSCLE_NAMES,
     PRESETS,
@@ -91,6 +91,11 @@ class MuscleSet:
         self._muscles = [compile_path(arm, spec, self.source, self._elbow0) for spec in specs]
         self.crosses = np.array([m.crosses for m in self._muscles])
         self._flatten()
+        refuse_degenerate_paths(
+            lambda q: self._lengths_and_gradients(q), self._muscles, names=self.names,
+            link_names=arm.link_names, tendon_slack_length=self.tendon_slack_length,
+            q_min=arm.q_min, q_max=arm.q_max, source=str(self.source),
+        )  # fmt: skip
 
     def __repr__(self) -> str:
         return f"MuscleSet({self.source.name}, f_max={np.round(self.f_max, 1).tolist()})"

@@ -31,7 +31,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ._files import check_output, staged, write_text
 from .errors import SimulationDiverged
+from .result import json_safe
 from .scenario import Scenario
 from .simulation import Result, simulate
 
@@ -224,12 +226,14 @@ def reproduce(
     control_rate: float = 10_000.0,
     progress: bool = True,
     workers: int | None = None,
+    overwrite: bool = False,
 ) -> Reproduction:
     """Run the paper's experiment with pinv and QP distribution and draw Fig. 4.
 
     Args:
         out: directory for the figures, the results (``{pinv,qp}/result.npz``),
-            ``comparison.md`` and ``summary.json``; None writes nothing.
+            ``comparison.md`` and ``summary.json``; None writes nothing. Every
+            file is checked before the runs start and written atomically.
         duration: simulated time (s); the paper's is 10.
         control_rate: control frequency (Hz); 10 kHz reaches the paper's
             accuracy, 1 kHz is ~50 times less accurate (docs/control.md).
@@ -238,10 +242,19 @@ def reproduce(
         workers: processes for the two runs; None = one per core, at most 2.
             The runs are independent and deterministic, so the results do not
             depend on it (tested).
+        overwrite: replace files already in ``out``; False (the default)
+            raises ``FileExistsError`` naming the first, before any run.
 
     Returns:
         a ``Reproduction`` with both results, the as-printed outcome, the figures.
+
+    Raises:
+        FileExistsError: an output file exists and ``overwrite`` is False.
+        OSError: ``out`` cannot be written (checked before the runs).
     """
+    if out is not None:
+        for path in output_files(out):
+            check_output(path, overwrite=overwrite)
     scenarios = {
         d: paper_experiment(d, duration=duration, control_rate=control_rate) for d in DISTRIBUTIONS
     }
@@ -253,21 +266,38 @@ def reproduce(
     )
     if out is not None:
         out = Path(out)
-        out.mkdir(parents=True, exist_ok=True)
         rep.out = out
         for name, result in results.items():
             run_dir = out / name
-            run_dir.mkdir(exist_ok=True)
-            result.save(run_dir / "result.npz")
+            result.save(run_dir / "result.npz", overwrite=overwrite)
             rep.figures += plot_fig4(result, run_dir)
             rep.figures.append(plot_muscle_forces(result, run_dir / "muscle_forces.png"))
             rep.figures.append(plot_estimates(result, run_dir / "parameter_estimates.png"))
         rep.figures.append(plot_comparison(results, out / "fig4_pinv_vs_qp.png"))
-        (out / "comparison.md").write_text(rep.table() + "\n")
-        (out / "summary.json").write_text(
-            json.dumps(_json_safe(rep.as_dict()), indent=2, allow_nan=False, default=str)
-        )
+        write_text(out / "comparison.md", rep.table() + "\n", overwrite=overwrite)
+        summary = json.dumps(json_safe(rep.as_dict()), indent=2, allow_nan=False, default=str)
+        write_text(out / "summary.json", summary, overwrite=overwrite)
     return rep
+
+
+#: The figures ``reproduce`` draws in each run's directory.
+RUN_FIGURES = (
+    "fig4a_shoulder_angle.png",
+    "fig4b_elbow_angle.png",
+    "fig4c_shoulder_error.png",
+    "fig4d_elbow_error.png",
+    "fig4e_torques.png",
+    "fig4.png",
+    "muscle_forces.png",
+    "parameter_estimates.png",
+)
+
+
+def output_files(out) -> list[Path]:
+    """Every file ``reproduce(out)`` writes."""
+    out = Path(out)
+    files = [out / d / name for d in DISTRIBUTIONS for name in ("result.npz", *RUN_FIGURES)]
+    return [*files, out / "fig4_pinv_vs_qp.png", out / "comparison.md", out / "summary.json"]
 
 
 def _timed_run(scenario: Scenario, progress: bool) -> tuple[Result, float]:
@@ -294,17 +324,8 @@ def _run_all(
     return {k: r for k, (r, _) in timed.items()}, {k: w for k, (_, w) in timed.items()}
 
 
-def _json_safe(value):
-    """Floats as JSON numbers, NaN and infinities as null (JSON has neither)."""
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    return value
+#: The old name of ``result.json_safe``.
+_json_safe = json_safe
 
 
 def _settled_range(r: Result, joint: int, settle: float = 1.0) -> tuple[float, float]:
@@ -327,7 +348,9 @@ def _figure(rows: int = 1, cols: int = 1, size=(6.4, 3.6)):
 
 
 def _save(fig, path: Path) -> Path:
-    fig.savefig(path)
+    """Draw ``fig`` into the PNG ``path`` atomically (a reader never sees half of one)."""
+    with staged(path) as (tmp,):
+        fig.savefig(tmp, format="png")
     return path
 
 

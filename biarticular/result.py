@@ -322,7 +322,7 @@ def _read_npz(path: Path) -> dict[str, np.ndarray]:
     """
     try:
         loaded = np.load(path, allow_pickle=False)
-    except Exception as exc:  # noqa: BLE001 - every way a file can be damaged
+    except Exception as exc:  # every way a file can be damaged (see the docstring)
         raise ModelError(
             f"{path}: not a biarticular result (.npz archive): {type(exc).__name__}: {exc}"
         ) from exc
@@ -333,7 +333,7 @@ def _read_npz(path: Path) -> dict[str, np.ndarray]:
     try:
         with loaded as z:
             return {k: z[k] for k in z.files}
-    except Exception as exc:  # noqa: BLE001 - a damaged member fails on reading
+    except Exception as exc:  # a damaged member fails only when it is read
         raise ModelError(
             f"{path}: damaged or truncated result (.npz): {type(exc).__name__}: {exc}"
         ) from exc

@@ -20,17 +20,30 @@ Per control period k at t_k = k dt (dt = 1 / control_rate), ``simulate``:
    range raises ``SimulationDiverged``; joint-limit violations are recorded,
    the plant has no joint stops);
 4. integrates the plant over dt.
+
+Nothing computed is lost: a divergence or a Ctrl-C ends the run with a
+``Result`` of the samples recorded so far (``status`` "diverged" or
+"interrupted"), carried by the exception (``SimulationDiverged.result``,
+``SimulationInterrupted.result``). The record's size is checked before the
+run starts, and a long run logs its progress when stderr is not a terminal.
 """
 
 from __future__ import annotations
 
 import array
 import math
+import os
 import sys
+import time
+from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
-from .errors import SimulationDiverged
+from ._files import file_sha256
+from ._validation import format_bytes
+from ._validation import memory_limit as memory_limit_of
+from .errors import SimulationDiverged, SimulationInterrupted
 from .loop import ControlLoop, make_adaptation, make_controller
 from .plant import Plant, params_with_payload, plant_with_payload, point_mass_inertia, rk4_step
 from .result import RESULT_FORMAT_VERSION, Result
@@ -47,31 +60,74 @@ MAX_ESTIMATE = 1e6
 JOINT_RECORDS = ("q", "v", "q_des", "v_des", "s", "tau_cmd", "tau")
 
 
-def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
+def simulate(
+    scenario: Scenario, *, progress: bool = True, memory_limit: float | None = None
+) -> Result:
     """Run ``scenario`` and return its ``Result``.
 
     Args:
         scenario: every knob of the run (``biarticular.Scenario``).
-        progress: show a tqdm progress bar (only when stderr is a terminal).
+        progress: show a tqdm progress bar when stderr is a terminal, and
+            otherwise log a line to stderr at most once a second (from the
+            first second on: a short run prints nothing).
+        memory_limit: the most the record may take, bytes; None for
+            ``_validation.MEMORY_LIMIT`` (4 GiB). The record's size
+            (``record_bytes``: about 0.5 kB a sample) is checked before
+            anything runs.
+
+    Returns:
+        the ``Result``, ``status == "ok"``.
 
     Raises:
         SimulationDiverged: the state or the estimates left a sane range
             (|q'| > 100 rad/s, |q| > 4 pi, |estimate| > 1e6, non-finite);
             the message names the time and the quantity, ``.state`` holds
-            the last values.
+            the last values and ``.result`` the samples up to and including
+            that one (``status == "diverged"``).
+        SimulationInterrupted: Ctrl-C (a ``KeyboardInterrupt``); ``.result``
+            holds the samples completed before it (``status ==
+            "interrupted"``), None if it came before the first one.
         ValueError / ModelError: an unusable scenario (unknown muscle, a
             field set to a bad value after construction, a pseudo-inverse
-            distribution at a posture where R is singular, ...).
+            distribution at a posture where R is singular, a record over
+            ``memory_limit``, ...).
+        TypeError: ``scenario`` is not a ``Scenario`` (None, a path, a dict),
+            ``progress`` not a bool.
     """
+    if not isinstance(scenario, Scenario):
+        hint = ""
+        if isinstance(scenario, (str, os.PathLike)):
+            hint = " (read a file with Scenario.load(path))"
+        raise TypeError(f"scenario must be a biarticular.Scenario, got {scenario!r}{hint}")
+    if not isinstance(progress, (bool, np.bool_)):
+        raise TypeError(f"progress must be True or False (a bool), got {progress!r}")
+    limit = memory_limit_of(memory_limit)
     # A Scenario is mutable: fields set after construction were never checked.
     scenario.validate()
-    arm = scenario.load_arm()
-    muscles = scenario.load_muscles(arm) if scenario.distribution != "none" else None
-    loop = ControlLoop(scenario, arm, muscles)
+    n = round(scenario.duration * scenario.control_rate) + 1
+    n_est = 10 if scenario.adaptation == "paper" else 5
+    size = record_bytes(n, n_est)
+    if size > limit:
+        raise ValueError(
+            f"Scenario.duration x control_rate = {scenario.duration:g} s x "
+            f"{scenario.control_rate:g} Hz is {n} samples, a record of about "
+            f"{format_bytes(size)}, over the memory limit of {format_bytes(limit)}: shorten "
+            "the run, lower the control rate, or raise simulate(..., memory_limit=...)"
+        )
+    try:
+        arm = scenario.load_arm()
+        muscles = scenario.load_muscles(arm) if scenario.distribution != "none" else None
+        loop = ControlLoop(scenario, arm, muscles)
+    except KeyboardInterrupt as exc:
+        raise SimulationInterrupted(
+            "simulate: interrupted (Ctrl-C) before the first sample", result=None
+        ) from exc
+    sources = {"arm": _source(arm.urdf_path)}
+    if muscles is not None:
+        sources["muscles"] = _source(muscles.source)
     plant = Plant(arm)
     dt = loop.dt
     h = dt / scenario.substeps
-    n = round(scenario.duration * scenario.control_rate) + 1
     law = loop.law
     # forces and activations are (N, 6) zeros without muscles (the result file's layout)
     n_m = loop.n_muscles or 6
@@ -90,8 +146,12 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
 
     q = np.array(scenario.q0, dtype=float) if scenario.q0 is not None else loop.trajectory.offset
     q, v = q.copy(), np.zeros(2)
-    bar = _progress_bar(n, progress)
-    step_report = max(1, n // 200)
+    bar = _progress_bar(n, progress, scenario, size)
+    # bar updates: often enough for a once-a-second log line, rarely enough to cost nothing
+    step_report = max(1, min(n // 200, 1000))
+    done = 0  # samples recorded completely: what an interrupt keeps
+    stop = None  # (status, message, exception) of a run that ended early
+    t = 0.0
     try:
         for k in range(n):
             t = k * dt
@@ -115,34 +175,125 @@ def simulate(scenario: Scenario, *, progress: bool = True) -> Result:
                 out["forces"][k] = loop.forces
                 infeasible[k] = loop.infeasible
             limit_violation[k] = q1 < qmin1 or q2 < qmin2 or q1 > qmax1 or q2 > qmax2
+            done = k + 1
             check_divergence(t, q, v, law.estimate, tau_cmd, law.labels)
             if k == n - 1:
                 break
             q, v = plant.step(q, v, tau, h, scenario.substeps)
             if k % step_report == 0:
                 bar.update(step_report)
+    except KeyboardInterrupt as exc:
+        stop = (
+            "interrupted",
+            f"interrupted (Ctrl-C) at t = {t:.6g} s: {done} of {n} samples kept",
+            exc,
+        )
+    except SimulationDiverged as exc:
+        stop = ("diverged", str(exc), exc)
     finally:
         bar.close()
 
-    rows = np.frombuffer(joint_rows, dtype=float).reshape(n, len(JOINT_RECORDS), 2)
+    records = _Records(joint_rows, out, infeasible, limit_violation, plant_segments)
+    status = "ok" if stop is None else stop[0]
+    message = "" if stop is None else stop[1]
+    try:
+        result = _result(scenario, loop, muscles, records, done, dt, status, message, sources)
+    except KeyboardInterrupt as exc:
+        # Ctrl-C while the record was being finished: finish it once more (a
+        # second Ctrl-C stops for good) and report the run interrupted.
+        if stop is None or stop[0] != "diverged":
+            status = "interrupted"
+            message = f"interrupted (Ctrl-C) at t = {t:.6g} s: {done} of {n} samples kept"
+            stop = (status, message, exc)
+        result = _result(scenario, loop, muscles, records, done, dt, status, message, sources)
+    if stop is None:
+        return result
+    if stop[0] == "diverged":
+        error = stop[2]
+        error.result = result
+        raise error
+    raise SimulationInterrupted(f"simulate: {message}", result=result) from stop[2]
+
+
+class _Records(NamedTuple):
+    """What the loop recorded, for ``_result``: the raw joint rows (14 doubles a
+    sample), the preallocated arrays and the payload segments."""
+
+    joint_rows: array.array
+    out: dict
+    infeasible: np.ndarray
+    limit_violation: np.ndarray
+    plant_segments: list
+
+
+def _result(scenario, loop, muscles, rec: _Records, m: int, dt, status, message, sources):
+    """The ``Result`` of the first ``m`` recorded samples (None if m == 0).
+
+    The true values and the activations are computed after the run, on the
+    finite rows only (a diverged run's last row may be NaN), NaN elsewhere.
+    """
+    if m == 0:
+        return None
+    law = loop.law
+    n_m = rec.out["forces"].shape[1]
+    rows = np.frombuffer(rec.joint_rows, dtype=float)[: m * 2 * len(JOINT_RECORDS)]
+    rows = rows.reshape(m, len(JOINT_RECORDS), 2)
+    out = {"forces": rec.out["forces"][:m], "estimates": rec.out["estimates"][:m]}
+    if m < rec.out["forces"].shape[0]:  # a partial record: compact copies
+        out = {k: v.copy() for k, v in out.items()}
     for i, name in enumerate(JOINT_RECORDS):
         out[name] = rows[:, i].copy()
-    out["true_values"] = _true_values(law, plant_segments, out["q"], out["v"])
-    activations = np.zeros((n, n_m))
+    finite = np.all(np.isfinite(out["q"]), axis=1) & np.all(np.isfinite(out["v"]), axis=1)
+    everywhere = bool(finite.all())
+    segments = [(k0, p) for k0, p in rec.plant_segments if k0 < m]
+    if everywhere:
+        out["true_values"] = _true_values(law, segments, out["q"], out["v"])
+    else:
+        out["true_values"] = np.full((m, law.estimate.shape[0]), math.nan)
+        good = np.flatnonzero(finite)
+        if good.size:  # the rows before the divergence, in payload segments of their own
+            first = int(good[-1]) + 1
+            out["true_values"][:first] = _true_values(
+                law, segments, out["q"][:first], out["v"][:first]
+            )
+    activations = np.zeros((m, n_m))
     if muscles is not None:
-        activations = _activations(muscles, out["q"], out["v"], out["forces"])
+        activations = np.full((m, n_m), math.nan)
+        ok = slice(None) if everywhere else finite
+        activations[ok] = _activations(muscles, out["q"][ok], out["v"][ok], out["forces"][ok])
     phi = loop.controller.phi
     return Result(
-        t=np.arange(n) * dt,
+        t=np.arange(m) * dt,
         activations=activations,
-        infeasible=infeasible,
-        limit_violation=limit_violation,
+        infeasible=rec.infeasible[:m].copy(),
+        limit_violation=rec.limit_violation[:m].copy(),
         labels=tuple(law.labels),
         muscle_names=tuple(muscles.names) if muscles is not None else (),
         phi=np.asarray(phi if phi is not None else np.full(2, math.nan), dtype=float),
         scenario=scenario,
+        status=status,
+        message=message,
+        sources=sources,
         **out,
     )
+
+
+def record_bytes(n: int, n_estimates: int) -> float:
+    """Bytes a run of ``n`` samples holds at its peak, about (n_estimates = 5 or 10).
+
+    Per sample: t (8), the joint rows as recorded and as arrays (2 x 112),
+    forces and activations (2 x 48), estimates and true values
+    (2 x 8 n_estimates), two flags (2), and about 112 for the temporaries of
+    ``summary`` and ``save``; the activations are computed in blocks, so
+    their work arrays do not grow with n.
+    """
+    return float(n) * (8 + 2 * 112 + 2 * 48 + 16 * n_estimates + 2 + 112)
+
+
+def _source(path) -> dict:
+    """{"path": absolute path, "sha256": hex digest} of a file a run used."""
+    path = os.path.abspath(path)
+    return {"path": path, "sha256": file_sha256(Path(path))}
 
 
 def _true_values(law, plant_segments, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -203,31 +354,88 @@ def _divergence(q, v, estimate, tau, labels) -> str | None:
     return None
 
 
-def _activations(muscles, q, v, forces) -> np.ndarray:
+def _activations(muscles, q, v, forces, block: int = 4096) -> np.ndarray:
     """(N, n) Hill activations of the recorded forces; NaN for each (sample, muscle)
-    the Hill model has none for, the other muscles of that sample unaffected."""
+    the Hill model has none for, the other muscles of that sample unaffected.
+
+    Computed ``block`` samples at a time: the batched muscle geometry needs
+    about 6 kB of work arrays a sample, which would dwarf the record itself
+    for a long run (the values are elementwise, the same as in one call).
+    """
     from . import hill
 
-    # One batched evaluation gives both (``lengths`` and ``velocities`` would do two).
-    lengths, R = muscles.lengths_and_moment_arms(q)
-    velocities = -np.einsum("...mj,...j->...m", R, v)  # L' = -R q' = muscles.velocities(q, v)
-    return hill.activation_or_nan(forces, lengths, velocities, muscles)
+    n = q.shape[0]
+    out = np.empty(forces.shape)
+    for k0 in range(0, n, block):
+        k1 = min(n, k0 + block)
+        # One batched evaluation gives both (``lengths`` and ``velocities`` would do two).
+        lengths, R = muscles.lengths_and_moment_arms(q[k0:k1])
+        velocities = -np.einsum("...mj,...j->...m", R, v[k0:k1])  # L' = -R q'
+        out[k0:k1] = hill.activation_or_nan(forces[k0:k1], lengths, velocities, muscles)
+    return out
 
 
-def _progress_bar(total: int, enabled: bool):
-    """A tqdm bar on a terminal, otherwise a silent stand-in."""
-    stream = sys.stderr
-    on = enabled and hasattr(stream, "isatty") and stream.isatty()
-    if not on:
+def _progress_bar(total: int, enabled: bool, scenario: Scenario, size: float):
+    """A tqdm bar on a terminal, a once-a-second log on another stderr, or nothing.
+
+    A run whose record exceeds ``BIG_RECORD`` bytes says its size first.
+    """
+    if not enabled:
         return _NoBar()
-    from tqdm import tqdm
+    stream = sys.stderr
+    what = (
+        f"{total} samples ({scenario.duration:g} s at {scenario.control_rate:g} Hz, "
+        f"a record of about {format_bytes(size)})"
+    )
+    if size > BIG_RECORD:
+        print(f"simulate: {what}", file=stream, flush=True)
+    if hasattr(stream, "isatty") and stream.isatty():
+        from tqdm import tqdm
 
-    return tqdm(total=total, unit="step", desc="simulate", file=stream, leave=False)
+        return tqdm(total=total, unit="step", desc="simulate", file=stream, leave=False)
+    return _LogProgress(total, scenario.duration, what, stream)
+
+
+#: Record size (bytes) from which ``simulate`` says the size of a run before it starts.
+BIG_RECORD = 100e6
 
 
 class _NoBar:
     def update(self, _n: int) -> None:
         pass
+
+    def close(self) -> None:
+        pass
+
+
+class _LogProgress:
+    """Progress as log lines (stderr not a terminal: a log file, a pipe, CI):
+    one line at most every ``interval`` s, the first after ``interval`` s."""
+
+    def __init__(self, total: int, duration: float, what: str, stream, interval: float = 1.0):
+        self.total, self.duration, self.what, self.stream = total, duration, what, stream
+        self.interval = interval
+        self.start = self.last = time.monotonic()
+        self.count = 0
+        self.said_what = False
+
+    def update(self, n: int) -> None:
+        self.count += n
+        now = time.monotonic()
+        if now - self.last < self.interval:
+            return
+        self.last = now
+        frac = min(1.0, self.count / max(1, self.total))
+        elapsed = now - self.start
+        left = elapsed * (1.0 - frac) / frac if frac > 0 else math.inf
+        head = "" if self.said_what else f"{self.what}: "
+        self.said_what = True
+        print(
+            f"simulate: {head}{100 * frac:.1f} % (t = {frac * self.duration:.4g} of "
+            f"{self.duration:g} s), {elapsed:.0f} s elapsed, about {left:.0f} s left",
+            file=self.stream,
+            flush=True,
+        )
 
     def close(self) -> None:
         pass
@@ -243,6 +451,7 @@ __all__ = [
     "params_with_payload",
     "plant_with_payload",
     "point_mass_inertia",
+    "record_bytes",
     "rk4_step",
     "simulate",
 ]

@@ -17,10 +17,13 @@ import numpy as np
 import pinocchio as pin
 
 from . import dynamics as dyn
+from ._validation import MEMORY_LIMIT, format_bytes
 from .model import Arm, ArmParams
 
 #: Absolute tolerance of the "closed form equals Pinocchio" rows (N m, kg m^2).
 TOLERANCE = 1e-10
+#: Peak memory of ``verify`` per random state (bytes, measured: about 820).
+BYTES_PER_STATE = 1024
 #: Random joint velocities and accelerations are drawn from +-V_MAX, +-A_MAX.
 V_MAX = 10.0
 A_MAX = 50.0
@@ -182,11 +185,28 @@ def verify(arm: Arm, n: int = 1000, seed: int = 0) -> VerificationReport:
     Returns:
         a ``VerificationReport``; ``report.ok`` is False if a row that must
         hold fails.
+
+    Raises:
+        TypeError: ``arm`` is not an ``Arm``.
+        ValueError: ``n`` not a whole number >= 1, or so large that the
+            states would exceed ``MEMORY_LIMIT`` (about ``BYTES_PER_STATE``
+            bytes a state; the message says the size); ``seed`` not a whole
+            number >= 0 (or None: a fresh random seed).
     """
     if not isinstance(arm, Arm):
         raise TypeError(f"verify needs an Arm (biarticular.load_arm()), got {type(arm).__name__}")
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ValueError(f"n must be a positive whole number of states, got {n!r}")
+    if seed is not None and (
+        isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0
+    ):
+        raise ValueError(f"seed must be a whole number >= 0 (or None), got {seed!r}")
+    if n * BYTES_PER_STATE > MEMORY_LIMIT:
+        raise ValueError(
+            f"n = {n} random states would need about {format_bytes(n * BYTES_PER_STATE)} "
+            f"(about {BYTES_PER_STATE} bytes a state), over the memory limit of "
+            f"{format_bytes(MEMORY_LIMIT)}: use n <= {MEMORY_LIMIT // BYTES_PER_STATE}"
+        )
     p = arm.params
     s = sample_states(arm, n, seed)
     ref = _pinocchio_reference(arm, s)

@@ -148,8 +148,8 @@ def saved(tmp_path_factory):
 
 def test_saved_result_has_a_format_version_and_loads(saved):
     r, path, data = saved
-    assert data["format_version"].shape == () and int(data["format_version"]) == 1
-    assert RESULT_FORMAT_VERSION == 1
+    assert data["format_version"].shape == () and int(data["format_version"]) == 2
+    assert RESULT_FORMAT_VERSION == 2  # 2 added status, message and sources_json
     back = Result.load(path)
     for name in Result._ARRAYS:
         np.testing.assert_array_equal(getattr(back, name), getattr(r, name))
@@ -201,8 +201,8 @@ def test_load_checks_the_format_version(saved, tmp_path):
     with pytest.raises(ModelError, match=re.escape(str(path)) + r": a result without "
                        r"format_version .* reads format_version 1"):
         Result.load(path)
-    path = _tampered(tmp_path, data, format_version=np.array(2))
-    with pytest.raises(ModelError, match=r"format_version 2 is newer than this biarticular reads"):
+    path = _tampered(tmp_path, data, format_version=np.array(3))
+    with pytest.raises(ModelError, match=r"format_version 3 is newer than this biarticular reads"):
         Result.load(path)
     path = _tampered(tmp_path, data, format_version=np.array("1"))
     with pytest.raises(ModelError, match=r"format_version must be an integer"):

@@ -1,7 +1,10 @@
 """Command-line interface: ``biarticular verify | reproduce | simulate | view``.
 
 This module parses the arguments, dispatches to the sub-command's handler and
-maps errors to exit status 1 with a clear message. Each handler has its own
+maps errors to exit status 1 with a one-line message (``biarticular CMD:
+error: ...``, naming the file or the argument; every ``OSError`` included, so
+an unwritable output path is one line, not a traceback), and Ctrl-C to exit
+status 130 with one line. Each handler has its own
 file (``cli/verify.py``, ``cli/reproduce.py``, ``cli/simulate.py``,
 ``cli/view.py``) and calls the library modules that own the work; a handler
 is imported only when its sub-command runs (``view`` loads meshcat, which the
@@ -32,6 +35,7 @@ def _build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("reproduce", help="reproduce the paper's Fig. 4 (pinv and QP)")
     p.add_argument("--out", default="results", help="output directory (default results/)")
+    p.add_argument("--force", action="store_true", help="replace results already in --out")
     p.add_argument("--duration", type=float, default=10.0, help="simulated time in s (default 10)")
     p.add_argument(
         "--control-rate", type=float, default=10_000.0, help="control rate in Hz (default 10000)"
@@ -42,6 +46,9 @@ def _build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("simulate", help="run a scenario TOML file and save the result")
     p.add_argument("scenario", help="scenario TOML file")
     p.add_argument("--out", default="results", help="output directory (default results/)")
+    p.add_argument(
+        "--force", action="store_true", help="replace a result of the same name in --out"
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(handler=_simulate)
 
@@ -51,6 +58,7 @@ def _build_parser() -> argparse.ArgumentParser:
         "--scenario", default=None, help="'paper' or a scenario TOML: simulate, then show"
     )
     p.add_argument("--html", default=None, help="write a self-contained HTML page and exit")
+    p.add_argument("--force", action="store_true", help="replace an existing --html file")
     p.add_argument("--port", type=int, default=None, help="port for a new meshcat server")
     p.add_argument("--url", default=None, help="zmq URL of an existing meshcat server")
     p.set_defaults(handler=_view)
@@ -81,13 +89,37 @@ def _view(args: argparse.Namespace) -> int:
     return cli_view(args)
 
 
+#: Exit status after Ctrl-C (128 + SIGINT), as shells report it.
+EXIT_INTERRUPTED = 130
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``biarticular`` command; returns the exit status."""
+    """Entry point of the ``biarticular`` command; returns the exit status.
+
+    0 on success, 1 with ``biarticular CMD: error: ...`` on stderr for a
+    ``ModelError``, ``InfeasibleTorque``, ``SimulationDiverged``,
+    ``ValueError``, ``TypeError`` or any ``OSError`` (a file that cannot be
+    read or written: the message names it), 130 with one line after Ctrl-C.
+    """
     from ..errors import InfeasibleTorque, ModelError, SimulationDiverged
 
     args = _build_parser().parse_args(argv)
     try:
         return int(args.handler(args))
-    except (ModelError, InfeasibleTorque, SimulationDiverged, FileNotFoundError, ValueError) as exc:
+    except (ModelError, InfeasibleTorque, SimulationDiverged, ValueError, TypeError) as exc:
         print(f"biarticular {args.command}: error: {exc}", file=sys.stderr)
         return 1
+    except OSError as exc:
+        print(f"biarticular {args.command}: error: {_os_error(exc)}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"biarticular {args.command}: interrupted (Ctrl-C)", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def _os_error(exc: OSError) -> str:
+    """One line naming the path: ours say it first; the system's as "path: reason"."""
+    if exc.filename is not None and exc.strerror:
+        target = f" -> {exc.filename2}" if exc.filename2 is not None else ""
+        return f"{exc.filename}{target}: {exc.strerror}"
+    return str(exc).replace("\n", " ")

@@ -6,12 +6,17 @@ from ..reproduce import reproduce
 
 
 def cli_reproduce(args) -> int:
-    """``biarticular reproduce [--out DIR]``: run, write, print the comparison."""
+    """``biarticular reproduce [--out DIR] [--force]``: run, write, print the comparison.
+
+    The outputs are checked before the runs start (``reproduce``): files
+    already in ``--out`` are replaced only with ``--force``.
+    """
     rep = reproduce(
         args.out,
         duration=args.duration,
         control_rate=args.control_rate,
         progress=not args.no_progress,
+        overwrite=args.force,
     )
     print(rep.table())
     print(f"\nwrote {len(rep.figures)} figures, results and comparison.md to {rep.out}/")

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import zmq
 
+from .._files import check_output
 from ..viz import (
     ArmViewer,
     MeshcatServer,
@@ -43,13 +44,15 @@ def _scenario(spec: str):
 
 
 def cli_view(args) -> int:
-    """``biarticular view [RESULT.npz] [--scenario S] [--html FILE] [--port P] [--url U]``.
+    """``biarticular view [RESULT.npz] [--scenario S] [--html FILE] [--force] [--port P] ...``.
 
-    Shows the arm and its muscles (no result), a saved result, or a scenario
-    simulated first; prints the URL to open. With ``--html`` writes the
-    offline page and exits; otherwise keeps its own server running until
-    Ctrl-C (with ``--url`` the existing server keeps the scene and the command
-    returns at once). Returns the exit status (1 with a message on stderr).
+    (``--url U`` too.) Shows the arm and its muscles (no result), a saved
+    result, or a scenario simulated first; prints the URL to open. With
+    ``--html`` writes the offline page (checked first: writable, and not
+    there already unless ``--force``) and exits; otherwise keeps its own
+    server running until Ctrl-C (with ``--url`` the existing server keeps the
+    scene and the command returns at once). Returns the exit status (1 with a
+    message on stderr).
     """
     prog = "biarticular view"
     server: MeshcatServer | None = None
@@ -58,6 +61,12 @@ def cli_view(args) -> int:
         result = None
         if args.result is not None and args.scenario is not None:
             raise ViewerError("give a result file or --scenario, not both")
+        if args.html is not None:
+            # before any simulation or server start: an unwritable page fails at once
+            try:
+                check_output(Path(args.html), overwrite=args.force, hint="give --force")
+            except OSError as exc:
+                raise ViewerError(f"--html: {exc}") from exc
         if args.result is not None:
             result = load_result(args.result)
         elif args.scenario is not None:

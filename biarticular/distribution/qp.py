@@ -23,6 +23,7 @@ otherwise a fallback chain decides:
 
 from __future__ import annotations
 
+import math
 import time
 import warnings
 from collections.abc import Sequence
@@ -111,6 +112,10 @@ class QPDistributor(Distributor):
         if on_infeasible not in ("raise", "warn"):
             raise ValueError(f"on_infeasible must be 'raise' or 'warn', got {on_infeasible!r}")
         self.on_infeasible = on_infeasible
+        if isinstance(tol, bool) or not isinstance(tol, (int, float, np.integer, np.floating)):
+            raise TypeError(f"tol must be a number > 0 (relative tolerance), got {tol!r}")
+        if not (math.isfinite(tol) and tol > 0):
+            raise ValueError(f"tol must be a finite number > 0 (relative tolerance), got {tol!r}")
         self.tol = float(tol)
         self.solver = str(solver)
         self._settings = {**self.OSQP_DEFAULTS, **(osqp_settings or {})}

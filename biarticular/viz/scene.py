@@ -23,11 +23,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from .._files import write_text
 from .._validation import as_array, as_vector
 from ..errors import ModelError
 from ._meshcat import MeshcatVisualizer, meshcat, mg, zmq
 from .legend import show_legend
-from .server import MeshcatServer, _connect
+from .server import MeshcatServer, ViewerError, _connect
 from .style import TRACE_COLOR, _color_int
 
 if TYPE_CHECKING:
@@ -91,10 +92,19 @@ class ArmViewer:
         return html
 
     def write_html(self, path: str | Path, time: float | None = None) -> Path:
-        """Write ``static_html(time)`` to ``path`` (creating its directory); returns the path."""
+        """Write ``static_html(time)`` to ``path`` (creating its directory); returns the path.
+
+        Atomic: a temporary file beside ``path``, renamed over it when complete.
+
+        Raises:
+            ViewerError: ``path`` cannot be written (naming it and why).
+        """
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(self.static_html(time), encoding="utf-8")
+        html = self.static_html(time)
+        try:
+            write_text(path, html)
+        except OSError as exc:
+            raise ViewerError(f"{path}: cannot write the HTML page: {exc}") from exc
         return path
 
     def close(self) -> None:
