@@ -23,7 +23,13 @@ from .distribution import (
     QPDistributor,
     distribute,
 )
-from .errors import ConstraintViolation, InfeasibleTorque, ModelError, SimulationDiverged
+from .errors import (
+    ConstraintViolation,
+    InfeasibleTorque,
+    ModelError,
+    SimulationDiverged,
+    SimulationInterrupted,
+)
 from .loop import ControlLoop
 from .model import Arm, ArmParams, default_urdf, example_robot_urdf, load_arm
 from .muscles import MuscleSet, load_muscles
@@ -53,6 +59,7 @@ __all__ = [
     "Result",
     "Scenario",
     "SimulationDiverged",
+    "SimulationInterrupted",
     "SlidingModeController",
     "VerificationReport",
     "__version__",

@@ -79,9 +79,14 @@ def check_directory(directory: Path) -> Path:
     try:
         fd, probe = tempfile.mkstemp(prefix=".biarticular-probe-", dir=existing)
     except OSError as exc:
-        raise type(exc)(
-            exc.errno, f"{existing}: cannot write here ({exc.strerror or exc})"
-        ) from exc
+        reason = exc.strerror or str(exc)
+        if existing == directory:
+            message = f"{directory}: cannot write files here ({reason})"
+        else:
+            message = f"{directory}: cannot create this directory in {existing} ({reason})"
+        error = type(exc)(message)
+        error.errno = exc.errno
+        raise error from exc
     os.close(fd)
     os.unlink(probe)
     return directory

@@ -21,9 +21,10 @@ Geometry of a general planar arm (docs/dynamics.md, "From a URDF to ArmParams"):
 from __future__ import annotations
 
 import math
+import numbers
 import re
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from importlib import metadata, resources
 from pathlib import Path
 from typing import NamedTuple
@@ -108,6 +109,38 @@ class ArmParams:
     g: float
     gravity_angle: float = 0.0
     elbow_sign: float = 1.0
+
+    def __post_init__(self) -> None:
+        """Every field a finite real number, physically possible.
+
+        Raises:
+            TypeError: a field that is not a real number (a bool is not one).
+            ValueError: a field that is not finite, m1 or m2 <= 0, I1 or I2 < 0,
+                d1 <= 0, d2 < 0, g < 0, or elbow_sign not +-1; naming the field.
+        """
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+                raise TypeError(f"ArmParams.{f.name} must be a real number, got {value!r}")
+            if not math.isfinite(value):
+                raise ValueError(f"ArmParams.{f.name} must be finite, got {value!r}")
+        wrong = [
+            (name, rule)
+            for name, ok, rule in (
+                ("m1", self.m1 > 0, "> 0 kg"),
+                ("m2", self.m2 > 0, "> 0 kg"),
+                ("I1", self.I1 >= 0, ">= 0 kg m^2"),
+                ("I2", self.I2 >= 0, ">= 0 kg m^2"),
+                ("d1", self.d1 > 0, "> 0 m"),
+                ("d2", self.d2 >= 0, ">= 0 m"),
+                ("g", self.g >= 0, ">= 0 m/s^2"),
+                ("elbow_sign", self.elbow_sign in (1.0, -1.0), "+1 or -1"),
+            )
+            if not ok
+        ]
+        if wrong:
+            name, rule = wrong[0]
+            raise ValueError(f"ArmParams.{name} must be {rule}, got {getattr(self, name)!r}")
 
     @property
     def J1(self) -> float:
@@ -564,19 +597,22 @@ def _arm_params(
     if d2 is None:
         d2 = 2.0 * c2
     g, phi = _gravity_in_plane(model, plane)
-    params = ArmParams(
-        m1=float(model.inertias[1].mass),
-        m2=float(model.inertias[2].mass),
-        c1=c1,
-        c2=c2,
-        d1=plane.d1,
-        d2=float(d2),
-        I1=_axial_inertia(model, 1, axes_local[0]),
-        I2=_axial_inertia(model, 2, axes_local[1]),
-        g=g,
-        gravity_angle=phi,
-        elbow_sign=plane.elbow_sign,
-    )
+    try:
+        params = ArmParams(
+            m1=float(model.inertias[1].mass),
+            m2=float(model.inertias[2].mass),
+            c1=c1,
+            c2=c2,
+            d1=plane.d1,
+            d2=float(d2),
+            I1=_axial_inertia(model, 1, axes_local[0]),
+            I2=_axial_inertia(model, 2, axes_local[1]),
+            g=g,
+            gravity_angle=phi,
+            elbow_sign=plane.elbow_sign,
+        )
+    except (TypeError, ValueError) as exc:  # what the checks above did not foresee
+        raise ModelError(f"{path}: the arm read from it is not physical: {exc}") from exc
     return params, hand_frame
 
 

@@ -416,7 +416,7 @@ class _LogProgress:
         self.total, self.duration, self.what, self.stream = total, duration, what, stream
         self.interval = interval
         self.start = self.last = time.monotonic()
-        self.count = 0
+        self.count = self.last_count = 0
         self.said_what = False
 
     def update(self, n: int) -> None:
@@ -424,10 +424,12 @@ class _LogProgress:
         now = time.monotonic()
         if now - self.last < self.interval:
             return
-        self.last = now
+        # time left at the pace since the last line (the first steps include compiling)
+        pace = (self.count - self.last_count) / (now - self.last)
+        self.last, self.last_count = now, self.count
         frac = min(1.0, self.count / max(1, self.total))
         elapsed = now - self.start
-        left = elapsed * (1.0 - frac) / frac if frac > 0 else math.inf
+        left = (self.total - self.count) / pace if pace > 0 else math.inf
         head = "" if self.said_what else f"{self.what}: "
         self.said_what = True
         print(
