@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from ..reproduce import reproduce
+from .._files import check_output
+from ..reproduce import output_files, reproduce
 
 
 def cli_reproduce(args) -> int:
@@ -11,6 +12,8 @@ def cli_reproduce(args) -> int:
     The outputs are checked before the runs start (``reproduce``): files
     already in ``--out`` are replaced only with ``--force``.
     """
+    for path in output_files(args.out):  # reproduce checks too, with the library's wording
+        check_output(path, overwrite=args.force, hint="give --force")
     rep = reproduce(
         args.out,
         duration=args.duration,
