@@ -20,8 +20,12 @@ def as_array(name: str, value, trailing: tuple[int, ...] = ()) -> np.ndarray:
             (leading batch dimensions are free).
 
     Raises:
-        ValueError: not numeric, wrong trailing shape, NaN or infinite entries.
+        ValueError: not numeric (a bool, or an array of bools, is not a
+            number here: ``True`` would silently be 1.0), wrong trailing shape,
+            NaN or infinite entries.
     """
+    if _is_boolean(value):
+        raise ValueError(f"{name} must be a numeric array, got a bool: {value!r}")
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -36,6 +40,17 @@ def as_array(name: str, value, trailing: tuple[int, ...] = ()) -> np.ndarray:
     return arr
 
 
+def _is_boolean(value) -> bool:
+    """A bool, a bool array, or a non-empty list / tuple of bools only."""
+    if isinstance(value, (bool, np.bool_)):
+        return True
+    if isinstance(value, np.ndarray):
+        return value.dtype.kind == "b"
+    if isinstance(value, (list, tuple)) and value:
+        return all(isinstance(x, (bool, np.bool_)) for x in value)
+    return False
+
+
 def as_vector(name: str, value, n: int | None = None) -> np.ndarray:
     """Return ``value`` as a finite float vector of shape (n,) (any length if n is None).
 
@@ -48,6 +63,59 @@ def as_vector(name: str, value, n: int | None = None) -> np.ndarray:
         want = f"({n},)" if n is not None else "(n,)"
         raise ValueError(f"{name} must have shape {want}, got shape {arr.shape}")
     return arr
+
+
+def as_number(
+    name: str,
+    value,
+    *,
+    low: float | None = None,
+    low_inclusive: bool = False,
+    what: str = "a number",
+) -> float:
+    """``value`` as a finite float (> low, or >= low if ``low_inclusive``).
+
+    A 0-d array or numpy scalar counts as a number; a bool does not.
+
+    Raises:
+        TypeError: not a real number (None, a str, a bool, an array of another shape).
+        ValueError: not finite, or out of range; naming the argument.
+    """
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value[()]
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
+        raise TypeError(f"{name} must be {what}, got {value!r}")
+    x = float(value)
+    if not np.isfinite(x):
+        raise ValueError(f"{name} must be {what}, finite, got {value!r}")
+    if low is not None and (x < low if low_inclusive else x <= low):
+        sign = ">=" if low_inclusive else ">"
+        raise ValueError(f"{name} must be {what} {sign} {low:g}, got {value!r}")
+    return x
+
+
+def as_flag(name: str, value) -> bool:
+    """``value`` as a bool; only a real bool (``"no"`` or 0 would be ambiguous).
+
+    Raises:
+        TypeError: naming the argument.
+    """
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name} must be True or False (a bool), got {value!r}")
+    return bool(value)
+
+
+def as_per(name: str, value, k: int) -> np.ndarray:
+    """A scalar or ``k`` values as a finite float (k,) array (a scalar applies to all).
+
+    Raises:
+        ValueError: naming the argument: not numeric, not finite, or neither a
+            scalar nor of shape (k,).
+    """
+    arr = as_array(name, value)
+    if arr.shape not in ((), (k,)):
+        raise ValueError(f"{name} must be a number or {k} numbers, got shape {arr.shape}")
+    return np.broadcast_to(arr, (k,)).astype(float)
 
 
 def first_index(mask: np.ndarray) -> tuple[int, ...]:

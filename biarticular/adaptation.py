@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import dynamics
-from ._validation import as_array, as_vector
+from ._validation import as_array, as_flag, as_number, as_per, as_vector
 from .adaptation_kernels import (
     NO_SAMPLE,
     base_control_step,
@@ -133,7 +133,7 @@ def _period(dt) -> float:
 
 
 def _gain(name: str, value, k: int) -> np.ndarray:
-    arr = np.broadcast_to(as_array(name, value), (k,)).astype(float)
+    arr = as_per(name, value, k)
     if np.any(arr < 0):
         raise ValueError(f"{name} must be non-negative, got {arr}")
     return arr
@@ -295,11 +295,15 @@ class BaseAdaptation(AdaptationLaw):
         if self.estimate.shape != (5,):
             raise ValueError(f"the base law needs 5 initial estimates, got {self.estimate.shape}")
         self.gamma = _gain("gamma", self.gamma, 5)
-        self.xi = float(as_array("xi", self.xi))
-        if self.xi < 0:
-            raise ValueError(f"xi must be non-negative, got {self.xi}")
-        if not 0.0 < self.forgetting <= 1.0:
+        self.xi = as_number("xi", self.xi, low=0.0, low_inclusive=True, what="a weight")
+        # a bool, or 0 / 1; not "no" or None, which would silently mean True / False
+        if isinstance(self.rls, (int, np.integer)) and not isinstance(self.rls, (bool, np.bool_)):
+            self.rls = as_flag("rls", {0: False, 1: True}.get(int(self.rls), self.rls))
+        self.rls = as_flag("rls", self.rls)
+        forgetting = as_number("forgetting", self.forgetting, what="a factor in (0, 1]")
+        if not 0.0 < forgetting <= 1.0:
             raise ValueError(f"forgetting must be in (0, 1], got {self.forgetting}")
+        self.forgetting = forgetting
         self.lower = None if self.lower is None else as_array("lower", self.lower, (5,)).copy()
         self.upper = None if self.upper is None else as_array("upper", self.upper, (5,)).copy()
         self.gain = np.diag(self.gamma)

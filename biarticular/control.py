@@ -37,7 +37,7 @@ import numpy as np
 
 from . import dynamics
 from ._jit import kernel
-from ._validation import as_array
+from ._validation import as_array, as_per, batch_shape
 from .model import ArmParams
 
 SWITCHING = ("sgn", "sat", "linear")
@@ -131,23 +131,23 @@ class SlidingModeController:
     phi: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        lam = np.broadcast_to(as_array("Lambda", self.Lambda), (2,)).astype(float)
-        K = np.broadcast_to(as_array("K", self.K), (2,)).astype(float)
+        lam = as_per("Lambda", self.Lambda, 2)
+        K = as_per("K", self.K, 2)
         if np.any(lam <= 0):
             raise ValueError(f"Lambda must be positive (1/s), got {lam}")
         if np.any(K < 0):
             raise ValueError(f"K must be non-negative (N m), got {K}")
-        if self.switching not in SWITCHING:
+        if not (isinstance(self.switching, str) and self.switching in SWITCHING):
             raise ValueError(f"switching must be one of {SWITCHING}, got {self.switching!r}")
         phi = None
         if self.switching != "sgn":
             if self.phi is None:
                 raise ValueError(f"switching={self.switching!r} needs phi (rad/s); see default_phi")
-            phi = np.broadcast_to(as_array("phi", self.phi), (2,)).astype(float)
+            phi = as_per("phi", self.phi, 2)
             if np.any(phi <= 0):
                 raise ValueError(f"phi must be positive (rad/s), got {phi}")
         elif self.phi is not None:
-            phi = np.broadcast_to(as_array("phi", self.phi), (2,)).astype(float)
+            phi = as_per("phi", self.phi, 2)
         object.__setattr__(self, "Lambda", lam)
         object.__setattr__(self, "K", K)
         object.__setattr__(self, "phi", phi)
@@ -168,7 +168,16 @@ class SlidingModeController:
 
         numpy, broadcasting over leading dimensions; ``sliding_rows`` is the same
         formula for one state, compiled, for the loop (numpy's per-call cost).
+
+        Raises:
+            ValueError: naming the argument: not numeric, not finite, not
+                (..., 2), or batch shapes that do not broadcast.
         """
+        q, v, q_d, v_d, a_d = (
+            as_array(name, x, (2,))
+            for name, x in (("q", q), ("v", v), ("q_d", q_d), ("v_d", v_d), ("a_d", a_d))
+        )
+        batch_shape(q, v, q_d, v_d, a_d, names=("q", "v", "q_d", "v_d", "a_d"))
         q_err = q - q_d
         v_err = v - v_d
         return SlidingVariables(
@@ -192,7 +201,13 @@ class SlidingModeController:
 
         numpy, any shape of s; ``torque_one`` is the same formula for one state,
         compiled, for the loop (numpy's per-call cost).
+
+        Raises:
+            ValueError: naming the argument: not numeric, not finite, not
+                (..., 2), or batch shapes that do not broadcast.
         """
+        feedforward, s = as_array("feedforward", feedforward, (2,)), as_array("s", s, (2,))
+        batch_shape(feedforward, s, names=("feedforward", "s"))
         return feedforward - self.switching_term(s)
 
 

@@ -139,7 +139,7 @@ def coriolis_matrix(p: ArmParams, q, v, form: str = "paper") -> np.ndarray:
       the property the adaptive law's Lyapunov proof uses.
     """
     _check_params(p)
-    if form not in CORIOLIS_FORMS:
+    if not (isinstance(form, str) and form in CORIOLIS_FORMS):
         raise ValueError(f"form must be one of {CORIOLIS_FORMS}, got {form!r}")
     q = _elbow_transform(p, _joint("q", q))
     v = _elbow_transform(p, _joint("v", v))
@@ -234,7 +234,7 @@ def matrix_entries(p: ArmParams, q, v, form: str = "paper") -> np.ndarray:
     with the velocity. ``paper_regressor(v, a) @ P`` is the inverse dynamics.
     """
     _check_params(p)
-    if form not in CORIOLIS_FORMS:
+    if not (isinstance(form, str) and form in CORIOLIS_FORMS):
         raise ValueError(f"form must be one of {CORIOLIS_FORMS}, got {form!r}")
     q, v = _joint("q", q), _joint("v", v)
     shape = _batch(q=q, v=v)

@@ -246,6 +246,11 @@ def example_robot_urdf(relative: str) -> Path:
         relative: path below its ``robots/`` directory, e.g.
             ``"double_pendulum_description/urdf/double_pendulum_simple.urdf"``.
     """
+    if not isinstance(relative, str):
+        raise TypeError(
+            f"relative must be a path below robots/ (str), e.g. 'double_pendulum_description/"
+            f"urdf/double_pendulum_simple.urdf', got {relative!r}"
+        )
     try:
         dist = metadata.distribution("example-robot-data")
     except metadata.PackageNotFoundError as exc:

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._validation import as_array
+from ._validation import as_array, as_number
 from .errors import ModelError
 from .zonotope import weakest_torque
 
@@ -47,10 +47,13 @@ def posture_grid(n: int, q_min, q_max) -> tuple[np.ndarray, np.ndarray]:
         q_min, q_max: (2,) the range of each joint, rad.
 
     Raises:
+        TypeError: n is not a whole number.
         ValueError: n < 2, q_min or q_max not a finite (2,) array, or
             q_max <= q_min on a joint.
     """
-    if int(n) < 2:
+    if isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)):
+        raise TypeError(f"n must be a whole number of grid points (>= 2), got {n!r}")
+    if n < 2:
         raise ValueError(f"n must be at least 2, got {n}")
     lo = as_array("q_min", q_min, (2,))
     hi = as_array("q_max", q_max, (2,))
@@ -90,7 +93,14 @@ def assess_postures(
             -1 extensor. crosses: (6, 2) bool.
         min_torque: the required weakest torque, N m. rank_tol, role_tol: m.
         source: the muscle file, for the report.
+
+    Raises:
+        TypeError / ValueError: ``min_torque`` or ``rank_tol`` not a finite
+            number >= 0, ``role_tol`` not a finite number (naming it).
     """
+    min_torque = as_number("min_torque", min_torque, low=0.0, low_inclusive=True, what="N m")
+    rank_tol = as_number("rank_tol", rank_tol, low=0.0, low_inclusive=True, what="m")
+    role_tol = as_number("role_tol", role_tol, what="m")
     R = moment_arms
     sigma_min = np.linalg.svd(R, compute_uv=False)[..., -1]
     weakest = weakest_torque(R, f_max)
@@ -310,7 +320,8 @@ def refuse_degenerate_paths(
             )
     q1, q2 = posture_grid(n, q_min, q_max)
     grid = np.stack(np.meshgrid(q1, q2, indexing="ij"), axis=-1)
-    lengths, grads = evaluate(grid)
+    with np.errstate(all="ignore"):  # absurd coordinates: non-finite lengths, refused below
+        lengths, grads = evaluate(grid)
     slack = np.asarray(tendon_slack_length, dtype=float)
     for i, name in enumerate(names):
         where = f"{source}: muscle {name!r}"

@@ -300,7 +300,7 @@ class MuscleSet:
         Raises:
             ValueError: an unknown name (the message lists the valid ones).
         """
-        unknown = [n for n in names if n not in self.names]
+        unknown = [n for n in names if not isinstance(n, str) or n not in self.names]
         if unknown:
             raise ValueError(
                 f"unknown muscle name(s) {unknown}; valid names: {', '.join(self.names)}"
@@ -369,7 +369,10 @@ def load_muscles(arm: Arm, preset: str | Path = "default") -> MuscleSet:
     Raises:
         ModelError: naming the file, the muscle and the field at fault.
         ValueError: an unknown preset name.
+        TypeError: ``arm`` is not an ``Arm``.
     """
+    if not isinstance(arm, Arm):
+        raise TypeError(f"arm must be an Arm (biarticular.load_arm()), got {arm!r}")
     path = muscle_file_path(preset)
     specs = read_muscle_file(path, arm)
     return MuscleSet(arm, specs, path)

@@ -430,11 +430,14 @@ class _LogProgress:
         frac = min(1.0, self.count / max(1, self.total))
         elapsed = now - self.start
         left = (self.total - self.count) / pace if pace > 0 else math.inf
-        head = "" if self.said_what else f"{self.what}: "
+        # the first line says what runs; its pace includes compiling, so no time left yet
+        first = not self.said_what
         self.said_what = True
+        head = f"{self.what}: " if first else ""
+        tail = "" if first else f", about {left:.0f} s left"
         print(
             f"simulate: {head}{100 * frac:.1f} % (t = {frac * self.duration:.4g} of "
-            f"{self.duration:g} s), {elapsed:.0f} s elapsed, about {left:.0f} s left",
+            f"{self.duration:g} s), {elapsed:.0f} s elapsed{tail}",
             file=self.stream,
             flush=True,
         )

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._jit import kernel
-from ._validation import as_array
+from ._validation import as_array, as_number, as_per
 
 
 @dataclass(frozen=True)
@@ -54,9 +54,12 @@ class BendStretch:
     offset: np.ndarray = field(default_factory=lambda: np.zeros(2))
 
     def __post_init__(self) -> None:
-        amp = np.broadcast_to(as_array("amplitude", self.amplitude), (2,)).copy()
-        off = np.broadcast_to(as_array("offset", self.offset), (2,)).copy()
-        w = float(as_array("w", self.w))
+        amp = as_per("amplitude", self.amplitude, 2)
+        off = as_per("offset", self.offset, 2)
+        w = as_array("w", self.w)
+        if w.shape != ():
+            raise ValueError(f"w must be one angular frequency in rad/s, got shape {w.shape}")
+        w = float(w)
         if not w > 0.0:
             raise ValueError(f"w must be a positive angular frequency in rad/s, got {w}")
         object.__setattr__(self, "amplitude", amp)
@@ -97,8 +100,14 @@ class BendStretch:
         return self(t).a
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(q_d, q_d', q_d'') at one scalar time t (s), each (2,): ``sample_rows``' rows."""
-        q_d, v_d, a_d = self.sample_rows(float(t))
+        """(q_d, q_d', q_d'') at one scalar time t (s), each (2,): ``sample_rows``' rows.
+
+        Raises:
+            TypeError: t is not a real number (None, a str, a bool, an array).
+            ValueError: t is not finite.
+        """
+        t = as_number("t", t, what="one time in s (a real number)")
+        q_d, v_d, a_d = self.sample_rows(t)
         return q_d, v_d, a_d
 
     def sample_rows(self, t: float) -> np.ndarray:

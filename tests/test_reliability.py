@@ -381,7 +381,8 @@ def test_progress_is_logged_when_stderr_is_not_a_terminal(monkeypatch, capsys):
     assert "101 samples (0.2 s at 500 Hz" in lines[0]
     percents = [float(re.search(r"([\d.]+) %", line).group(1)) for line in lines]
     assert percents == sorted(percents) and 0 < percents[0] and percents[-1] <= 100
-    assert all("elapsed" in line and "left" in line for line in lines)
+    assert all("elapsed" in line for line in lines)
+    assert all("left" in line for line in lines[1:])  # the first one's pace includes compiling
     simulate(Scenario(duration=0.2, control_rate=500.0), progress=False)
     assert capsys.readouterr().err == ""
 
