@@ -238,11 +238,17 @@ class PaperAdaptation(AdaptationLaw):
         return self._gains_cache
 
     def feedforward(self, q, v, v_r, a_r) -> np.ndarray:
-        """H^ q_r'' + C^ q_r' + G^ = S(q_r', q_r'') P^ (N m), eq. (11)."""
+        """H^ q_r'' + C^ q_r' + G^ = S(q_r', q_r'') P^ (N m), eq. (11).
+
+        q and q' do not enter the paper's regressor; they are checked all the
+        same, as for the other laws (a bad state is an error, not ignored).
+        """
+        _vec2("q", q), _vec2("v", v)
         return paper_row(v_r, a_r) @ self.estimate
 
     def update(self, dt: float, q, v, v_r, a_r, s, sample: PredictionSample | None) -> None:
         """P^ += dt (-Gamma^-1 Y_r^T s - 2 Xi S^T (S P^ - tau)), eq. (18)."""
+        _vec2("q", q), _vec2("v", v)  # checked, though the regressor does not use them
         self._update(dt, paper_row(v_r, a_r), _vec2("s", s), sample)
 
     def _step(self, dt: float, Y_r, s, measured: bool, sample) -> None:
@@ -376,7 +382,10 @@ class NoAdaptation(AdaptationLaw):
         return slotine_li_row(self.params, q, v, v_r, a_r) @ self.estimate
 
     def update(self, dt: float, q, v, v_r, a_r, s, sample: PredictionSample | None) -> None:
-        """Nothing: the estimates stay fixed."""
+        """Nothing: the estimates stay fixed (the arguments are checked as by the other laws)."""
+        _period(dt)
+        for name, x in (("q", q), ("v", v), ("v_r", v_r), ("a_r", a_r), ("s", s)):
+            _vec2(name, x)
 
     def _step(self, dt: float, Y_r, s, measured: bool, sample) -> None:
         """Nothing (see ``update``)."""

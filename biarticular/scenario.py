@@ -160,7 +160,6 @@ class Scenario:
             self.q0 = _pair("q0", self.q0, "rad")
         self.duration = _number("duration", self.duration, "s", low=0.0)
         self.control_rate = _number("control_rate", self.control_rate, "Hz", low=0.0)
-        _at_least_one_period(self.duration, self.control_rate)
         self.substeps = _integer("substeps", self.substeps, minimum=1)
         self.Lambda = _pair("Lambda", self.Lambda, "1/s", low=0.0)
         self.K = _pair("K", self.K, "N m", low=0.0, low_inclusive=True)
@@ -506,8 +505,15 @@ def _pair(
     return values
 
 
-def _at_least_one_period(duration: float, control_rate: float) -> None:
-    """A run of N = round(duration x control_rate) + 1 samples needs N >= 2."""
+def at_least_one_period(duration: float, control_rate: float) -> None:
+    """A run of N = round(duration x control_rate) + 1 samples needs N >= 2.
+
+    Checked by ``simulate`` (a scenario that is never run may have any
+    duration), not by ``validate``.
+
+    Raises:
+        ValueError: naming Scenario.duration and control_rate.
+    """
     periods = duration * control_rate
     if not math.isfinite(periods):
         raise ValueError(

@@ -47,7 +47,7 @@ from .errors import SimulationDiverged, SimulationInterrupted
 from .loop import ControlLoop, make_adaptation, make_controller
 from .plant import Plant, params_with_payload, plant_with_payload, point_mass_inertia, rk4_step
 from .result import RESULT_FORMAT_VERSION, Result
-from .scenario import Scenario
+from .scenario import Scenario, at_least_one_period
 
 #: A run is declared diverged when a joint speed exceeds this (rad/s) ...
 MAX_SPEED = 100.0
@@ -89,8 +89,8 @@ def simulate(
             "interrupted"``), None if it came before the first one.
         ValueError / ModelError: an unusable scenario (unknown muscle, a
             field set to a bad value after construction, a pseudo-inverse
-            distribution at a posture where R is singular, a record over
-            ``memory_limit``, ...).
+            distribution at a posture where R is singular, a run shorter
+            than one control period, a record over ``memory_limit``, ...).
         TypeError: ``scenario`` is not a ``Scenario`` (None, a path, a dict),
             ``progress`` not a bool.
     """
@@ -104,6 +104,7 @@ def simulate(
     limit = memory_limit_of(memory_limit)
     # A Scenario is mutable: fields set after construction were never checked.
     scenario.validate()
+    at_least_one_period(scenario.duration, scenario.control_rate)
     n = round(scenario.duration * scenario.control_rate) + 1
     n_est = 10 if scenario.adaptation == "paper" else 5
     size = record_bytes(n, n_est)

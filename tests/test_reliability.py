@@ -575,9 +575,14 @@ def test_result_save_returns_the_path_it_wrote(short_result, tmp_path, monkeypat
     assert len(Result.load(path).t) == 51
 
 
-def test_a_run_shorter_than_one_period_is_refused():
+def test_a_run_shorter_than_one_period_is_refused(monkeypatch):
+    def fail(self):
+        raise AssertionError("the arm was loaded before the run's length was checked")
+
+    monkeypatch.setattr(Scenario, "load_arm", fail)
     with pytest.raises(ValueError, match=r"Scenario\.duration = 0\.5 s is shorter than one"):
-        Scenario(control_rate=0.5, duration=0.5)
+        simulate(Scenario(control_rate=0.5, duration=0.5))
+    monkeypatch.undo()
     one_period = Scenario(distribution="none", control_rate=20.0, duration=0.05)
     assert len(simulate(one_period, progress=False).t) == 2
 
