@@ -464,7 +464,10 @@ def _check_joint(where: str, joint: ET.Element, values: dict) -> None:
     if joint.get("type") in ("fixed", "floating", "planar"):
         return
     axis = joint.find("axis")
-    if axis is not None and "xyz" in values.get(id(axis), {}):
+    if axis is not None:
+        if "xyz" not in values.get(id(axis), {}):
+            # urdfdom reads an <axis> without xyz as the zero vector
+            raise ModelError(f"{where}: <axis> has no xyz attribute (the axis direction)")
         xyz = values[id(axis)]["xyz"]
         if math.hypot(*xyz) == 0.0:
             raise ModelError(f'{where}: <axis xyz="{axis.get("xyz")}"> is zero: no direction')
@@ -534,7 +537,10 @@ def _revolute_axis(model: pin.Model, jid: int, path: Path) -> np.ndarray:
     if kind in _REVOLUTE:
         return _REVOLUTE[kind]
     if kind == "JointModelRevoluteUnaligned":
-        return np.asarray(joint.extract().axis, dtype=float).ravel()
+        axis = np.asarray(joint.extract().axis, dtype=float).ravel()
+        if not (np.all(np.isfinite(axis)) and np.linalg.norm(axis) > 0.0):
+            raise ModelError(f"{path}: joint {name!r} has no axis direction ({axis.tolist()})")
+        return axis
     if kind in _CONTINUOUS:
         raise ModelError(
             f"{path}: joint {name!r} is continuous (unbounded); biarticular needs "

@@ -204,8 +204,10 @@ def _cases(w) -> list[Case]:
              "tau", bad_joint_vector()),
         Case("QPDistributor.disable", lambda b: QPDistributor(np.full(6, 100.0)).disable(b),
              "muscle", st.one_of(st.none(), st.text(max_size=3), st.booleans(), OBJECTS)),
-        Case("PseudoInverseDistributor(k_c)", PseudoInverseDistributor, "k_c",
-             bad_joint_vector().filter(lambda b: b is not None)),
+        Case("PseudoInverseDistributor(k_c)", PseudoInverseDistributor, "k_c", st.one_of(
+            st.text(max_size=3), st.booleans(), NAN_INF, OBJECTS,
+            st.sampled_from([np.zeros((2, 3)), np.r_[np.ones(5), np.nan]]),
+        )),
         Case("BendStretch(amplitude)", lambda b: biarticular.BendStretch(amplitude=b),
              "amplitude", bad_per_joint()),
         Case("BendStretch(w)", lambda b: biarticular.BendStretch(w=b), r"\bw\b", bad_number()),
@@ -221,8 +223,8 @@ def _cases(w) -> list[Case]:
              r"\bK\b", bad_per_joint()),
         Case("SlidingModeController(switching)",
              lambda b: biarticular.SlidingModeController(Lambda=20.0, K=20.0, switching=b),
-             "switching", st.one_of(st.none(), st.text(max_size=3), OBJECTS,
-                                    st.just(np.zeros(2)))),
+             "switching", st.one_of(st.none(), st.text(max_size=3), OBJECTS, st.just(np.zeros(2)))
+             .filter(lambda b: not (isinstance(b, str) and b in ("sgn", "sat", "linear")))),
         Case("SlidingModeController(phi)",
              lambda b: biarticular.SlidingModeController(Lambda=20.0, K=20.0, phi=b), "phi",
              bad_per_joint()),
@@ -306,6 +308,7 @@ def _labels() -> list[str]:
 KNOWN_GAPS = {
     "distribute(method)": "distribution/__init__.py: `method not in (...)` on an array",
     "PseudoInverseDistributor(rank_tol)": "distribution/pinv.py: float(rank_tol) unchecked",
+    "PseudoInverseDistributor(k_c)": "distribution/pinv.py: k_c = [] (no muscle) accepted",
 }
 
 
@@ -329,6 +332,7 @@ def test_known_gaps_outside_this_change(world, label):
     calls = {
         "distribute(method)": lambda: distribute(world["R"], np.ones(2), method=np.zeros(2)),
         "PseudoInverseDistributor(rank_tol)": lambda: PseudoInverseDistributor(rank_tol=None),
+        "PseudoInverseDistributor(k_c)": lambda: PseudoInverseDistributor(np.zeros(0)),
     }
     try:
         calls[label]()
@@ -391,7 +395,7 @@ def _cli_argv(root: Path) -> st.SearchStrategy:
         lambda name: str(root / name)
     )
     taken = st.sampled_from(["afile", "afile/sub", "reproduced"]).map(lambda n: str(root / n))
-    bad_html = st.sampled_from(["afile", "afile/page.html", "adir", "earlier/run.json"]).map(
+    bad_html = st.sampled_from(["afile", "afile/page.html", "adir", "earlier/good.json"]).map(
         lambda name: str(root / name)
     )
     bad_int = st.sampled_from(["0", "-3", "abc", "1.5", "100000000", ""])
@@ -429,8 +433,10 @@ def test_cli_bad_arguments_are_one_line_and_change_nothing(cli_world):
         assert status in (1, 2), (argv, status, text)
         assert "Traceback" not in text, (argv, text)
         lines = [line for line in text.splitlines() if line.strip()]
-        if status == 1:
-            assert len(lines) == 1 and "error:" in lines[0], (argv, text)
+        if status == 1:  # one error line, last; before it at most what was being done
+            assert "error:" in lines[-1] and all("error" not in x for x in lines[:-1]), text
+            assert all(x.startswith(("biarticular view: simulating", "simulate:"))
+                       for x in lines[:-1]), (argv, text)  # fmt: skip
         assert _snapshot(root) == before, argv  # nothing written earlier changed
         shutil.rmtree(root / "new", ignore_errors=True)
 
@@ -593,7 +599,8 @@ def _mutate_npz(good: bytes, data) -> bytes:
         arrays[name] = data.draw(st.sampled_from([
             np.zeros(0), np.zeros((2, 2)), np.array("text"), np.array(3), np.array([True]),
             np.array(["a", "b"]), np.full(arrays[name].shape, np.nan), np.array(99),
-            np.array('{"arm": 3}'), np.array("nope"), arrays[name].astype(np.float32),
+            np.array('{"arm": 3}'), np.array("nope"), arrays[name][..., None],
+            arrays[name].astype(np.float32) if arrays[name].dtype.kind == "f" else np.array(1.5),
         ]))  # fmt: skip
     out = io.BytesIO()
     np.savez(out, **arrays)
