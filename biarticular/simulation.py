@@ -31,9 +31,12 @@ run starts, and a long run logs its progress when stderr is not a terminal.
 from __future__ import annotations
 
 import array
+import contextlib
 import math
 import os
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import NamedTuple
@@ -115,10 +118,19 @@ def simulate(
             f"{format_bytes(size)}, over the memory limit of {format_bytes(limit)}: shorten "
             "the run, lower the control rate, or raise simulate(..., memory_limit=...)"
         )
+    with _ctrl_c_kept() as ctrl_c:
+        return _run(scenario, n, size, progress, ctrl_c)
+
+
+def _run(scenario: Scenario, n: int, size: float, progress: bool, ctrl_c: _CtrlC) -> Result:
+    """``simulate`` once the scenario and its size are checked; ``ctrl_c`` is
+    true once Ctrl-C was pressed (``_ctrl_c_kept``)."""
     try:
         arm = scenario.load_arm()
         muscles = scenario.load_muscles(arm) if scenario.distribution != "none" else None
         loop = ControlLoop(scenario, arm, muscles)
+        if ctrl_c:
+            raise KeyboardInterrupt
     except KeyboardInterrupt as exc:
         raise SimulationInterrupted(
             "simulate: interrupted (Ctrl-C) before the first sample", result=None
@@ -155,6 +167,8 @@ def simulate(
     t = 0.0
     try:
         for k in range(n):
+            if ctrl_c:  # pressed: stop between two steps (see _ctrl_c_kept)
+                raise KeyboardInterrupt
             t = k * dt
             # events, applied from the first sample at or after their time
             while payload_events and payload_events[0][0] <= t + 1e-12:
@@ -197,23 +211,67 @@ def simulate(
     records = _Records(joint_rows, out, infeasible, limit_violation, plant_segments)
     status = "ok" if stop is None else stop[0]
     message = "" if stop is None else stop[1]
-    try:
-        result = _result(scenario, loop, muscles, records, done, dt, status, message, sources)
-    except KeyboardInterrupt as exc:
-        # Ctrl-C while the record was being finished: finish it once more (a
-        # second Ctrl-C stops for good) and report the run interrupted.
-        if stop is None or stop[0] != "diverged":
-            status = "interrupted"
-            message = f"interrupted (Ctrl-C) at t = {t:.6g} s: {done} of {n} samples kept"
-            stop = (status, message, exc)
-        result = _result(scenario, loop, muscles, records, done, dt, status, message, sources)
+    if stop is None and ctrl_c:  # pressed during the last step: the record is whole
+        status, message = "interrupted", f"interrupted (Ctrl-C) at the end, t = {t:.6g} s"
+        stop = (status, message, KeyboardInterrupt())
+    result = _result(scenario, loop, muscles, records, done, dt, status, message, sources)
+    if stop is None and ctrl_c:  # pressed while the record was finished
+        result.status, result.message = "interrupted", "interrupted (Ctrl-C) at the end"
+        stop = (result.status, result.message, KeyboardInterrupt())
     if stop is None:
         return result
     if stop[0] == "diverged":
         error = stop[2]
         error.result = result
         raise error
-    raise SimulationInterrupted(f"simulate: {message}", result=result) from stop[2]
+    raise SimulationInterrupted(f"simulate: {stop[1]}", result=result) from stop[2]
+
+
+class _CtrlC:
+    """Ctrl-C during a run: true once pressed (``pressed`` lists the presses)."""
+
+    def __init__(self) -> None:
+        self.pressed: list[int] = []
+
+    def __bool__(self) -> bool:
+        return bool(self.pressed)
+
+
+@contextlib.contextmanager
+def _ctrl_c_kept():
+    """Take Ctrl-C at safe points only; yields a ``_CtrlC``, true once pressed.
+
+    A ``KeyboardInterrupt`` raised at an arbitrary moment goes wrong inside
+    numba and Pinocchio: in a C callback (numba loading its compiled kernels
+    calls back into Python through ctypes) it is printed as "Exception
+    ignored" and dropped, and the run goes on; while a compiled kernel
+    returns it becomes a ``SystemError``; in the middle of loading a kernel
+    it can leave LLVM's state broken, and the process crashes at exit. So
+    SIGINT only records itself, and ``simulate`` raises ``KeyboardInterrupt``
+    itself at the safe points: after loading the model, between two steps of
+    the loop, after finishing the record. A second Ctrl-C raises at once (for
+    a user who will not wait for a first compilation). Only in the main
+    thread with Python's own SIGINT handler in place; otherwise nothing
+    changes.
+    """
+    state = _CtrlC()
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or signal.getsignal(signal.SIGINT) is not signal.default_int_handler
+    ):
+        yield state
+        return
+
+    def on_sigint(signum, frame):
+        state.pressed.append(signum)
+        if len(state.pressed) > 1:
+            raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, on_sigint)
+    try:
+        yield state
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 class _Records(NamedTuple):

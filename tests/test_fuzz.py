@@ -36,6 +36,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 import warnings
 import zipfile
@@ -652,7 +653,7 @@ import numpy.lib.format as npy_format
 real_write, real_replace = npy_format.write_array, os.replace
 said = []
 def slow_write(*args, **kwargs):
-    if not said:
+    if said == [0]:
         said.append(1)
         print("saving", file=sys.stderr, flush=True)
     real_write(*args, **kwargs)
@@ -661,7 +662,15 @@ def slow_replace(src, dst):
     time.sleep(0.1)
     real_replace(src, dst)
 npy_format.write_array, os.replace = slow_write, slow_replace
+from biarticular import plant
 from biarticular.cli import main
+real_step = plant.Plant.step
+def step(*args, **kwargs):
+    if not said:
+        said.append(0)
+        print("stepping", file=sys.stderr, flush=True)
+    return real_step(*args, **kwargs)
+plant.Plant.step = step
 print("ready", file=sys.stderr, flush=True)
 sys.exit(main(sys.argv[1:]))
 """
@@ -672,9 +681,10 @@ def _child_env() -> dict:
     return {**os.environ, "PYTHONPATH": os.pathsep.join([tree, os.environ.get("PYTHONPATH", "")])}
 
 
-def _run_child(argv: list[str], *, signal_at=None, marker: str = "ready") -> tuple[int, str, float]:
+def _run_child(argv: list[str], *, signal_at=None, marker: str = "ready"):
     """Run the CLI in a child; SIGINT ``signal_at`` s after ``marker`` on its stderr
-    (None: never). Returns (exit status, stderr, seconds from the marker to the end)."""
+    (None: never). Returns (exit status, stderr, {marker: s after "ready"}, the
+    end in s after "ready")."""
     proc = subprocess.Popen(
         [sys.executable, "-c", CHILD, *argv],
         env=_child_env(),
@@ -682,26 +692,23 @@ def _run_child(argv: list[str], *, signal_at=None, marker: str = "ready") -> tup
         stdout=subprocess.DEVNULL,
         text=True,
     )
-    lines = []
-    t0 = None
+    lines, seen = [], {}
+    timer = None
     for line in proc.stderr:
         lines.append(line)
-        if line.strip() == marker:
-            t0 = time.monotonic()
-            break
-    assert t0 is not None, "".join(lines)
-    if signal_at is not None:
-        import threading
-
-        def later():
-            time.sleep(signal_at)
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-
-        threading.Thread(target=later, daemon=True).start()
-    rest = proc.stderr.read()
+        name = line.strip()
+        if name in ("ready", "stepping", "saving"):
+            seen[name] = time.monotonic()
+            if name == marker and signal_at is not None:
+                timer = threading.Timer(signal_at, lambda: proc.poll() is None
+                                        and proc.send_signal(signal.SIGINT))  # fmt: skip
+                timer.start()
     status = proc.wait(timeout=600)
-    return status, "".join(lines) + rest, time.monotonic() - t0
+    end = time.monotonic()
+    if timer is not None:
+        timer.cancel()
+    t0 = seen.get("ready", end)
+    return status, "".join(lines), {k: v - t0 for k, v in seen.items()}, end - t0
 
 
 def _pair_is_whole(npz: Path) -> Result:
@@ -721,30 +728,36 @@ def test_sigint_at_random_moments_never_corrupts_or_loses_a_result(tmp_path):
     # the earlier result of the same name: another scenario, so that it is told apart
     Scenario(duration=0.1, control_rate=500.0).save(scenario_file)
     out = work / "out"
-    assert _run_child(["simulate", str(scenario_file), "--out", str(out), "--no-progress"])[0] == 0
+    first = _run_child(["simulate", str(scenario_file), "--out", str(out), "--no-progress"])
+    assert first[0] == 0, first[1]
     earlier = {p.name: p.read_bytes() for p in out.iterdir()}
     assert sorted(earlier) == ["run.json", "run.npz"]
-    new = Scenario(duration=0.6, control_rate=1000.0)
+    new = Scenario(duration=1.0, control_rate=1000.0)
     new.save(scenario_file)
     argv = ["simulate", str(scenario_file), "--out", str(out), "--no-progress", "--force"]
 
-    # one undisturbed run: how long it takes, and what it writes
-    status, err, total = _run_child(argv)
-    assert status == 0, err
+    # one undisturbed run: how long each phase takes, and what it writes
+    status, err, at, total = _run_child(argv)
+    assert status == 0 and set(at) == {"ready", "stepping", "saving"}, err
     reference = _pair_is_whole(out / "run.npz")
-    assert len(reference.t) == 601
+    assert len(reference.t) == 1001
 
+    # random moments: anywhere, during the run, during the save (several each)
     rng = random.Random(20240613)
-    moments = [("ready", rng.uniform(0.0, total)) for _ in range(5)]
-    moments += [("saving", rng.uniform(0.0, 0.8)) for _ in range(4)]  # inside the slow save
+    moments = [("ready", rng.uniform(0.0, total)) for _ in range(3)]
+    moments += [("stepping", rng.uniform(0.0, at["saving"] - at["stepping"])) for _ in range(3)]
+    moments += [("saving", rng.uniform(0.0, total - at["saving"])) for _ in range(4)]
     outcomes = []
     for marker, delay in moments:
         shutil.rmtree(out)
         out.mkdir()
         for name, raw in earlier.items():
             (out / name).write_bytes(raw)
-        status, err, _ = _run_child(argv, signal_at=delay, marker=marker)
-        assert status in (0, 130), (marker, delay, status, err)
+        status, err, _, _ = _run_child(argv, signal_at=delay, marker=marker)
+        # 0: done before the signal; 130: stopped by it; -SIGINT: it came as the
+        # interpreter was exiting, after the command returned (Python's default
+        # handler is back then): the files must be the new ones, whole
+        assert status in (0, 130, -signal.SIGINT), (marker, delay, status, err)
         assert "Traceback" not in err, (marker, delay, err)
         names = sorted(p.name for p in out.iterdir())
         assert not [n for n in names if n.endswith(".tmp") or n.startswith(".")], names
@@ -759,10 +772,15 @@ def test_sigint_at_random_moments_never_corrupts_or_loses_a_result(tmp_path):
         # an interrupted run is kept beside it, whole, and is the start of the new run
         if "run.interrupted.npz" in names:
             partial = _pair_is_whole(out / "run.interrupted.npz")
-            assert partial.status == "interrupted" and 1 <= len(partial.t) < len(reference.t)
+            # (all of them when Ctrl-C came during the last step or the finishing)
+            assert partial.status == "interrupted" and 1 <= len(partial.t) <= len(reference.t)
             np.testing.assert_array_equal(partial.q, reference.q[: len(partial.t)])
             assert kept == "earlier"
+        if status == -signal.SIGINT:
+            assert kept == "new", (marker, delay, err)
         outcomes.append((marker, round(delay, 2), status, kept, "run.interrupted.npz" in names))
-    # the moments covered the cases: stopped with the earlier result kept, and saved whole
+    # the moments covered the cases: stopped with the earlier result kept, during the
+    # save included, and a partial run kept beside it
     assert any(o[2] == 130 and o[3] == "earlier" for o in outcomes), outcomes
-    assert any(o[1] for o in outcomes if o[0] == "saving"), outcomes
+    assert any(o[0] == "saving" and o[2] == 130 for o in outcomes), outcomes
+    assert any(o[4] for o in outcomes), outcomes
