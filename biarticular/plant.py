@@ -16,13 +16,27 @@ from dataclasses import replace
 import numpy as np
 import pinocchio as pin
 
+from ._validation import as_array, as_number
 from .errors import ModelError
 from .model import ArmParams
 
 
+def _payload_mass(mass) -> float:
+    """A payload mass (kg) as a float: a finite number >= 0 (TypeError / ValueError naming it)."""
+    return as_number("mass", mass, low=0.0, low_inclusive=True, what="a number of kg")
+
+
 def point_mass_inertia(mass: float, position) -> pin.Inertia:
-    """Pinocchio inertia of a point mass (kg) at ``position`` (3,) in a joint frame (m)."""
-    return pin.Inertia(float(mass), np.asarray(position, dtype=float), np.zeros((3, 3)))
+    """Pinocchio inertia of a point mass (kg) at ``position`` (3,) in a joint frame (m).
+
+    Raises:
+        TypeError / ValueError: ``mass`` not a finite number >= 0, ``position``
+            not a finite (3,) vector (naming them).
+    """
+    position = as_array("position", position, (3,))
+    if position.shape != (3,):
+        raise ValueError(f"position must have shape (3,), got shape {position.shape}")
+    return pin.Inertia(_payload_mass(mass), position, np.zeros((3, 3)))
 
 
 def plant_with_payload(arm, mass: float) -> pin.Model:
@@ -30,7 +44,12 @@ def plant_with_payload(arm, mass: float) -> pin.Model:
 
     The mass is added to the forearm's inertia (joint 2) at the hand frame's
     placement; the original model is untouched.
+
+    Raises:
+        TypeError / ValueError: ``mass`` not a finite number >= 0.
+        ModelError: a payload on an arm without a hand frame on the forearm.
     """
+    mass = _payload_mass(mass)
     model = pin.Model(arm.model)
     if mass <= 0.0:
         return model
@@ -48,7 +67,11 @@ def params_with_payload(p: ArmParams, mass: float, d2: float) -> ArmParams:
 
     m2' = m2 + m, c2' = (m2 c2 + m d2) / m2', I2' = I2 + m2 (c2' - c2)^2
     + m (d2 - c2')^2 (parallel-axis theorem about the new centre of mass).
+
+    Raises:
+        TypeError / ValueError: ``mass`` not a finite number >= 0.
     """
+    mass = _payload_mass(mass)
     if mass <= 0.0:
         return p
     m2 = p.m2 + mass
@@ -121,8 +144,12 @@ class Plant:
         self.set_payload(mass)
 
     def set_payload(self, mass: float) -> None:
-        """Carry a point mass ``mass`` (kg) at the hand from now on (0: none)."""
-        self.mass = float(mass)
+        """Carry a point mass ``mass`` (kg) at the hand from now on (0: none).
+
+        Raises:
+            TypeError / ValueError: ``mass`` not a finite number >= 0.
+        """
+        self.mass = _payload_mass(mass)
         self.model = plant_with_payload(self.arm, self.mass)
         self.data = self.model.createData()
         self.params = params_with_payload(self.arm.params, self.mass, self.arm.params.d2)

@@ -57,6 +57,7 @@ from biarticular.distribution import PseudoInverseDistributor, QPDistributor, di
 from biarticular.errors import ModelError
 from biarticular.model import default_urdf, load_arm
 from biarticular.muscle_file import muscle_file_path
+from biarticular.plant import Plant, params_with_payload, point_mass_inertia
 from biarticular.result import Result
 from biarticular.scenario import Scenario
 
@@ -265,6 +266,11 @@ def _cases(w) -> list[Case]:
                                                                       memory_limit=b),
              "memory_limit", bad_number().filter(lambda b: b is not None)),
         Case("Result.load", Result.load, "path", bad_path()),
+        Case("Plant(mass)", lambda b: Plant(arm, b), "mass", bad_number()),
+        Case("params_with_payload(mass)", lambda b: params_with_payload(p, b, 0.3), "mass",
+             bad_number()),
+        Case("point_mass_inertia(position)", lambda b: point_mass_inertia(1.0, b), "position",
+             bad_joint_vector()),
     ]
     for func, args, bad_at, name in (
         (dynamics.mass_matrix, (p, q), 1, r"\bq\b"),
