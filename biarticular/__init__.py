@@ -25,7 +25,13 @@ from .distribution import (
     QPDistributor,
     distribute,
 )
-from .errors import ConstraintViolation, InfeasibleTorque, ModelError, SimulationDiverged
+from .errors import (
+    ConstraintViolation,
+    InfeasibleTorque,
+    ModelError,
+    SimulationDiverged,
+    SimulationInterrupted,
+)
 from .export import export_mjcf, export_model, export_osim
 from .loop import ControlLoop
 from .model import Arm, ArmParams, default_urdf, example_robot_urdf, load_arm
@@ -57,6 +63,7 @@ __all__ = [
     "Result",
     "Scenario",
     "SimulationDiverged",
+    "SimulationInterrupted",
     "SlidingModeController",
     "StaticOptimization",
     "VerificationReport",

@@ -30,6 +30,11 @@ targets (docs/muscles.md, "Fibre targets"; ``assess_fibers``, a
 ``MuscleSet.check`` evaluates the geometry on ``posture_grid`` and along the
 motion and hands it to ``assess_postures`` and ``assess_fibers``, which
 return a ``MuscleCheck`` holding a ``FiberCheck``.
+
+``refuse_degenerate_paths`` is the check every ``MuscleSet`` passes when it is
+built: no zero-length segment, a path that crosses a joint and has a length,
+and a tendon never longer than the path anywhere in the joint range (where
+it would be, the muscle cannot pull and its activation is undefined).
 """
 
 from __future__ import annotations
@@ -41,8 +46,12 @@ from pathlib import Path
 import numpy as np
 
 from . import hill
-from ._validation import as_array
+from ._validation import as_array, as_number
+from .errors import ModelError
 from .zonotope import weakest_torque
+
+#: Distance (m) under which two points of a path coincide.
+COINCIDENT_TOL = 1e-12
 
 
 def posture_grid(n: int, q_min, q_max) -> tuple[np.ndarray, np.ndarray]:
@@ -53,10 +62,13 @@ def posture_grid(n: int, q_min, q_max) -> tuple[np.ndarray, np.ndarray]:
         q_min, q_max: (2,) the range of each joint, rad.
 
     Raises:
+        TypeError: n is not a whole number.
         ValueError: n < 2, q_min or q_max not a finite (2,) array, or
             q_max <= q_min on a joint.
     """
-    if int(n) < 2:
+    if isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)):
+        raise TypeError(f"n must be a whole number of grid points (>= 2), got {n!r}")
+    if n < 2:
         raise ValueError(f"n must be at least 2, got {n}")
     lo = as_array("q_min", q_min, (2,))
     hi = as_array("q_max", q_max, (2,))
@@ -98,7 +110,14 @@ def assess_postures(
         min_torque: the required weakest torque, N m. rank_tol, role_tol: m.
         source: the muscle file, for the report.
         fibers: the fibre targets (``assess_fibers``), if evaluated.
+
+    Raises:
+        TypeError / ValueError: ``min_torque`` or ``rank_tol`` not a finite
+            number >= 0, ``role_tol`` not a finite number (naming it).
     """
+    min_torque = as_number("min_torque", min_torque, low=0.0, low_inclusive=True, what="N m")
+    rank_tol = as_number("rank_tol", rank_tol, low=0.0, low_inclusive=True, what="m")
+    role_tol = as_number("role_tol", role_tol, what="m")
     R = moment_arms
     sigma_min = np.linalg.svd(R, compute_uv=False)[..., -1]
     weakest = weakest_torque(R, f_max)
@@ -498,3 +517,79 @@ class FiberCheck:
                          "(no fibre with a rigid tendon)")
         lines.append(f"fibre targets: {'met' if self.ok else 'NOT met'}")
         return lines
+def refuse_degenerate_paths(
+    evaluate,
+    paths,
+    *,
+    names: tuple[str, ...],
+    link_names: tuple[str, ...],
+    tendon_slack_length: np.ndarray,
+    q_min,
+    q_max,
+    source: str,
+    n: int = 31,
+) -> None:
+    """Refuse muscle paths that cannot pull over the joint range, naming the muscle.
+
+    Checked for each muscle i, on the ``posture_grid(n, q_min, q_max)`` grid:
+
+    * no two consecutive points on one body coincide (a zero-length segment,
+      within ``COINCIDENT_TOL`` m);
+    * the path crosses a joint (its points are not all on one body, whose
+      length would never change);
+    * the path has a length: L_i(q) > ``COINCIDENT_TOL`` at some posture;
+    * the tendon is never longer than the path: L_i(q) >= l_slack_i at every
+      posture (else the fibre length L - l_slack is negative there, the
+      muscle slack, and every activation NaN).
+
+    Args:
+        evaluate: q (..., 2) rad -> (L (..., 6) m, dL/dq (..., 6, 2) m/rad),
+            the set's geometry.
+        paths: the six compiled paths (``muscle_path.MusclePath``).
+        names: the muscle names. link_names: the arm's (base, link 1, link 2).
+        tendon_slack_length: (6,) m.
+        q_min, q_max: (2,) the joint range, rad.
+        source: the muscle file, for the messages.
+        n: grid points per joint.
+
+    Raises:
+        ModelError: naming the file, the muscle, the posture and the lengths.
+    """
+    for name, path in zip(names, paths, strict=True):
+        where = f"{source}: muscle {name!r}"
+        for k in range(len(path.bodies) - 1):
+            same_body = path.bodies[k] == path.bodies[k + 1]
+            gap = float(np.linalg.norm(path.local[k + 1] - path.local[k]))
+            if same_body and gap <= COINCIDENT_TOL:
+                raise ModelError(
+                    f"{where}: field 'points' [{k}] and [{k + 1}] coincide on "
+                    f"{link_names[path.bodies[k]]!r}: a zero-length segment"
+                )
+        if len(set(path.bodies.tolist())) == 1:
+            raise ModelError(
+                f"{where}: every point is on {link_names[path.bodies[0]]!r}: the path crosses "
+                "no joint, its length never changes and the muscle moves nothing"
+            )
+    q1, q2 = posture_grid(n, q_min, q_max)
+    grid = np.stack(np.meshgrid(q1, q2, indexing="ij"), axis=-1)
+    with np.errstate(all="ignore"):  # absurd coordinates: non-finite lengths, refused below
+        lengths, grads = evaluate(grid)
+    slack = np.asarray(tendon_slack_length, dtype=float)
+    for i, name in enumerate(names):
+        where = f"{source}: muscle {name!r}"
+        L = lengths[..., i]
+        at = np.degrees(grid[np.unravel_index(int(np.argmin(L)), L.shape)])
+        posture = f"q = ({at[0]:.1f}, {at[1]:.1f}) deg"
+        if not (np.all(np.isfinite(L)) and np.all(np.isfinite(grads[..., i, :]))):
+            raise ModelError(f"{where}: the path length or its derivative is not finite")
+        if float(L.max()) <= COINCIDENT_TOL:
+            raise ModelError(
+                f"{where}: the path has zero length over the whole joint range: "
+                "origin and insertion coincide"
+            )
+        if float(L.min()) < slack[i]:
+            raise ModelError(
+                f"{where}: field 'tendon_slack_length' = {slack[i]:.6g} m is longer than the "
+                f"path at {posture} (L = {float(L.min()):.6g} m): the tendon is slack there, "
+                "the muscle cannot pull and its activation is undefined"
+            )

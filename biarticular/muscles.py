@@ -31,7 +31,14 @@ import numpy as np
 from ._validation import as_array, batch_shape
 from .hill import PASSIVE_FORMS
 from .model import Arm
-from .muscle_check import FiberCheck, MuscleCheck, assess_fibers, assess_postures, posture_grid
+from .muscle_check import (
+    FiberCheck,
+    MuscleCheck,
+    assess_fibers,
+    assess_postures,
+    posture_grid,
+    refuse_degenerate_paths,
+)
 from .muscle_file import (
     MUSCLE_NAMES,
     PRESETS,
@@ -110,6 +117,11 @@ class MuscleSet:
         self._muscles = [compile_path(arm, spec, self.source, self._elbow0) for spec in specs]
         self.crosses = np.array([m.crosses for m in self._muscles])
         self._flatten()
+        refuse_degenerate_paths(
+            lambda q: self._lengths_and_gradients(q), self._muscles, names=self.names,
+            link_names=arm.link_names, tendon_slack_length=self.tendon_slack_length,
+            q_min=arm.q_min, q_max=arm.q_max, source=str(self.source),
+        )  # fmt: skip
 
     def __repr__(self) -> str:
         return f"MuscleSet({self.source.name}, f_max={np.round(self.f_max, 1).tolist()})"
@@ -327,7 +339,7 @@ class MuscleSet:
         Raises:
             ValueError: an unknown name (the message lists the valid ones).
         """
-        unknown = [n for n in names if n not in self.names]
+        unknown = [n for n in names if not isinstance(n, str) or n not in self.names]
         if unknown:
             raise ValueError(
                 f"unknown muscle name(s) {unknown}; valid names: {', '.join(self.names)}"
@@ -454,7 +466,10 @@ def load_muscles(
     Raises:
         ModelError: naming the file, the muscle and the field at fault.
         ValueError: an unknown preset name or passive form.
+        TypeError: ``arm`` is not an ``Arm``.
     """
+    if not isinstance(arm, Arm):
+        raise TypeError(f"arm must be an Arm (biarticular.load_arm()), got {arm!r}")
     path = muscle_file_path(preset)
     specs = read_muscle_file(path, arm)
     return MuscleSet(arm, specs, path, passive_form=passive_form)
