@@ -316,7 +316,7 @@ KNOWN_GAPS = {
     "distribute(method)": "distribution/__init__.py: `method not in (...)` on an array",
     "PseudoInverseDistributor(rank_tol)": "distribution/pinv.py: float(rank_tol) unchecked",
     "PseudoInverseDistributor(k_c)": "distribution/pinv.py: k_c = [] (no muscle) accepted",
-}
+}  # all three fixed since; the test below now checks each is refused by name
 
 
 @pytest.mark.parametrize("label", _labels())

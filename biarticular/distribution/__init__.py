@@ -61,6 +61,8 @@ def distribute(R, tau, method: str = "pinv", **options) -> Distribution:
     A control loop should build a ``QPDistributor`` once and call its
     ``solve``: this function sets up a new solver each call.
     """
+    if not isinstance(method, str):
+        raise TypeError(f"method must be 'pinv' or 'qp' (a str), got {method!r}")
     if method == "pinv":
         return PseudoInverseDistributor(**options).solve(R, tau)
     if method == "qp":

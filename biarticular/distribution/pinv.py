@@ -38,11 +38,16 @@ class PseudoInverseDistributor(Distributor):
 
     def __init__(self, k_c=None, *, names: Sequence[str] | None = None, rank_tol: float = 1e-10):
         k_c = np.ones(len(MUSCLE_NAMES)) if k_c is None else as_array("k_c", k_c)
-        if k_c.ndim != 1:
-            raise ValueError(f"k_c must have shape (n,), got shape {k_c.shape}")
+        if k_c.ndim != 1 or k_c.shape[0] == 0:
+            raise ValueError(f"k_c must have shape (n,) with n >= 1 muscles, got shape {k_c.shape}")
         self.k_c = k_c
         self.n = int(k_c.shape[0])
         self.names = muscle_names(names, self.n)
+        if isinstance(rank_tol, bool) or not isinstance(rank_tol, (int, float, np.integer,
+                                                                   np.floating)):
+            raise TypeError(f"rank_tol must be a number in [0, 1), got {rank_tol!r}")
+        if not 0.0 <= float(rank_tol) < 1.0:
+            raise ValueError(f"rank_tol must be a number in [0, 1), got {rank_tol!r}")
         self.rank_tol = float(rank_tol)
 
     def solve(self, R, tau) -> Distribution:
