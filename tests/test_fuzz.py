@@ -269,8 +269,9 @@ def _cases(w) -> list[Case]:
         Case("Plant(mass)", lambda b: Plant(arm, b), "mass", bad_number()),
         Case("params_with_payload(mass)", lambda b: params_with_payload(p, b, 0.3), "mass",
              bad_number()),
+        # a bad joint vector may be a good (3,) position: those are left out
         Case("point_mass_inertia(position)", lambda b: point_mass_inertia(1.0, b), "position",
-             bad_joint_vector()),
+             bad_joint_vector().filter(lambda b: not _a_position(b))),
     ]
     for func, args, bad_at, name in (
         (dynamics.mass_matrix, (p, q), 1, r"\bq\b"),
@@ -312,6 +313,15 @@ def _labels() -> list[str]:
 
 #: Known gaps in modules this change did not touch (other work owns them):
 #: the distribution package beyond the QP tolerance check.
+def _a_position(value) -> bool:
+    """Is ``value`` a legal point-mass position: a finite (3,) numeric vector?"""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return arr.shape == (3,) and bool(np.all(np.isfinite(arr)))
+
+
 KNOWN_GAPS = {
     "distribute(method)": "distribution/__init__.py: `method not in (...)` on an array",
     "PseudoInverseDistributor(rank_tol)": "distribution/pinv.py: float(rank_tol) unchecked",
