@@ -130,3 +130,17 @@ def test_lazy_aliases_are_lazy_and_resolve():
         )
         module = importlib.import_module(f"biarticular.{name}")
         assert callable(getattr(module, imported)), why
+
+
+def test_every_subpackage_is_shipped():
+    """pyproject.toml lists the packages explicitly (urdf/ is mapped in): a
+    subpackage missing there is absent from a non-editable install."""
+    try:
+        import tomllib
+    except ImportError:  # Python 3.10
+        import tomli as tomllib
+
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"][
+        "packages"])
+    found = {"biarticular." + p.parent.name for p in PACKAGE.glob("*/__init__.py")}
+    assert found - listed == set(), "subpackages missing from pyproject.toml's packages"
