@@ -27,6 +27,18 @@ is the exact discrete recursive least squares).
   measurement weight 2 xi dt. A box projection keeps theta^ in [lower, upper]
   (drift protection).
 
+  With ``prediction="filtered"`` the prediction error needs no acceleration:
+  Y and tau are replaced by W = F[Y] and tau_f = F[tau], F = lambda / (s +
+  lambda) of bandwidth ``filter_bandwidth`` (rad/s), W obtained from q and q'
+  alone (``biarticular.prediction_filter``; docs/equations.md#filtered-prediction-error):
+
+      theta^' = -Gamma (Y_r^T s + 2 xi W^T (W theta^ - tau_f))
+
+  With ``restart_on_change`` a change detector on the prediction error
+  restarts the gain (P = Gamma) and the filter when the arm's dynamics change
+  (a payload), instead of a forgetting factor
+  (docs/equations.md#restart-on-a-detected-change).
+
   Lyapunov function (Christoffel C, ``"linear"`` switching with K_D):
   V = 1/2 s^T H s + 1/2 theta~^T Gamma^-1 theta~, dV/dt = -s^T K_D s
   - 2 xi |Y theta~|^2 for the gradient law (tests/test_control.py checks it).
@@ -55,8 +67,12 @@ from .adaptation_kernels import (
     slotine_li_kernel,
 )
 from .model import ArmParams
+from .prediction_filter import STATE_SHAPE, TAU_COLUMN, W_COLUMNS
 
 ADAPTATIONS = ("paper", "base", "none")
+#: The base law's prediction sample: the measured (or exact) acceleration, or
+#: the filtered regressor and torque (``biarticular.prediction_filter``).
+PREDICTIONS = ("acceleration", "filtered")
 
 #: The paper's gains (its §6.2, eq. 28): Gamma^-1 = 0.0015 I_10, Xi = 0.001 I_10.
 PAPER_GAMMA = 0.0015
@@ -132,6 +148,16 @@ def _period(dt) -> float:
     return dt
 
 
+def _bandwidth(value) -> float:
+    """The filter bandwidth as a float (rad/s), finite and > 0."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"filter_bandwidth must be a number of rad/s, got {value!r}")
+    value = float(value)
+    if not (value > 0.0 and math.isfinite(value)):
+        raise ValueError(f"filter_bandwidth must be a positive, finite number (rad/s), got {value}")
+    return value
+
+
 def _gain(name: str, value, k: int) -> np.ndarray:
     arr = np.broadcast_to(as_array(name, value), (k,)).astype(float)
     if np.any(arr < 0):
@@ -167,14 +193,16 @@ class AdaptationLaw:
             self._geometry_cache = (float(p.elbow_sign), float(p.gravity_angle))
         return self._geometry_cache
 
-    def _update(self, dt: float, Y_r: np.ndarray, s, sample: PredictionSample | None) -> None:
+    def _update(self, dt: float, q, v, Y_r: np.ndarray, s,
+                sample: PredictionSample | None) -> None:  # fmt: skip
         """``update`` given the regressor Y_r of the reference signals and a checked s."""
         dt = _period(dt)
         if sample is None:
-            self._step(dt, Y_r, s, False, NO_SAMPLE)
+            self._step(dt, q, v, Y_r, s, False, NO_SAMPLE)
         else:
-            self._step(dt, Y_r, s, True, (_vec2("sample.q", sample.q), _vec2("sample.v", sample.v),
-                       _vec2("sample.a", sample.a), _vec2("sample.tau", sample.tau)))  # fmt: skip
+            self._step(dt, q, v, Y_r, s, True, (_vec2("sample.q", sample.q),
+                       _vec2("sample.v", sample.v), _vec2("sample.a", sample.a),
+                       _vec2("sample.tau", sample.tau)))  # fmt: skip
 
     def control_step(self, ctrl, dt: float, q, v, des, measured: bool, sample) -> np.ndarray:
         """One control period in one compiled call: the control loop's fast path.
@@ -245,9 +273,9 @@ class PaperAdaptation(AdaptationLaw):
 
     def update(self, dt: float, q, v, v_r, a_r, s, sample: PredictionSample | None) -> None:
         """P^ += dt (-Gamma^-1 Y_r^T s - 2 Xi S^T (S P^ - tau)), eq. (18)."""
-        self._update(dt, paper_row(v_r, a_r), _vec2("s", s), sample)
+        self._update(dt, q, v, paper_row(v_r, a_r), _vec2("s", s), sample)
 
-    def _step(self, dt: float, Y_r, s, measured: bool, sample) -> None:
+    def _step(self, dt: float, q, v, Y_r, s, measured: bool, sample) -> None:
         """``_update`` with the sample's (2,) float64 fields (``measured`` False: none)."""
         self.estimate = paper_update(self.estimate, self._gains(), Y_r, s, dt, measured, sample)
 
@@ -280,6 +308,18 @@ class BaseAdaptation(AdaptationLaw):
             Forgetting is bounded: it stops while trace(P) >= trace(Gamma), since
             plain forgetting winds P up (docs/equations.md#bounded-gain-forgetting).
         lower, upper: (5,) projection box for theta^ (drift protection).
+        prediction: ``"acceleration"`` (the sample's Y(q, q', q'') and tau) or
+            ``"filtered"`` (W and tau_f from the sample's q, q' and held tau;
+            its q'' is ignored).
+        filter_bandwidth: lambda of the filtered prediction (rad/s), > 0 and
+            below the Nyquist rate pi / dt of the control period.
+        restart_on_change: restart the gain (P = Gamma) and the filter when the
+            change detector sees the prediction error jump (a new payload).
+
+    State besides ``estimate`` and ``gain``: ``filter_state`` (2, 11), the
+    filter's W, tau_f and carry (``filtered_regressor`` W (2, 5) and
+    ``filtered_torque`` tau_f (2,) N m, as of the last sample), and
+    ``monitor`` (5,), the change detector's (``restarts`` counts them).
     """
 
     params: ArmParams
@@ -292,6 +332,9 @@ class BaseAdaptation(AdaptationLaw):
     upper: np.ndarray | None = None
     name: str = "base"
     labels: tuple[str, ...] = BASE_LABELS
+    prediction: str = "acceleration"
+    filter_bandwidth: float = 10.0
+    restart_on_change: bool = False
     gain: np.ndarray = field(init=False)
 
     def __post_init__(self) -> None:
@@ -304,11 +347,32 @@ class BaseAdaptation(AdaptationLaw):
             raise ValueError(f"xi must be non-negative, got {self.xi}")
         if not 0.0 < self.forgetting <= 1.0:
             raise ValueError(f"forgetting must be in (0, 1], got {self.forgetting}")
+        if self.prediction not in PREDICTIONS:
+            raise ValueError(f"prediction must be one of {PREDICTIONS}, got {self.prediction!r}")
+        self.filter_bandwidth = _bandwidth(self.filter_bandwidth)
         self.lower = None if self.lower is None else as_array("lower", self.lower, (5,)).copy()
         self.upper = None if self.upper is None else as_array("upper", self.upper, (5,)).copy()
         self.gain = np.diag(self.gamma)
+        self._gain0 = self.gain.copy()  # the gain a restart returns to
         self._trace0 = float(np.sum(self.gamma))
         self.estimate = project(self.estimate, *self._bounds())
+        self.filter_state = np.zeros(STATE_SHAPE)
+        self.monitor = np.zeros(5)
+
+    @property
+    def filtered_regressor(self) -> np.ndarray:
+        """W (2, 5) of the last filtered sample (zeros before one, or unfiltered)."""
+        return self.filter_state[:, W_COLUMNS].copy()
+
+    @property
+    def filtered_torque(self) -> np.ndarray:
+        """tau_f (2,) N m of the last filtered sample (zeros before one, or unfiltered)."""
+        return self.filter_state[:, TAU_COLUMN].copy()
+
+    @property
+    def restarts(self) -> int:
+        """How many times the change detector has restarted the gain so far."""
+        return int(self.monitor[4])
 
     def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """The projection box as (5,) arrays for the kernels (an open side is +-inf),
@@ -326,33 +390,53 @@ class BaseAdaptation(AdaptationLaw):
 
     def _law_constants(self) -> tuple:
         """The law's kernel constants, one tuple: ((elbow sign, gravity angle), xi, rls,
-        forgetting, trace0, lo, hi), unpacked in one line by ``base_update``. Read at
-        each call, so that a knob set after construction takes effect (and one
-        float / bool type keeps one compiled kernel). A new gain is one more entry
-        here and in that line."""
+        forgetting, trace0, lo, hi, filtered, filter bandwidth, restart, Gamma),
+        unpacked in one line by ``base_update``. Read at each call, so that a knob
+        set after construction takes effect (and one float / bool type keeps one
+        compiled kernel). A new gain is one more entry here and in that line."""
         return (self._geometry(), float(self.xi), bool(self.rls), float(self.forgetting),
-                self._trace0, *self._bounds())  # fmt: skip
+                self._trace0, *self._bounds(), self.prediction == "filtered",
+                float(self.filter_bandwidth), bool(self.restart_on_change),
+                self._gain0)  # fmt: skip
 
     def feedforward(self, q, v, v_r, a_r) -> np.ndarray:
         """Y_r(q, q', q_r', q_r'') theta^ (N m)."""
         return slotine_li_row(self.params, q, v, v_r, a_r) @ self.estimate
 
     def update(self, dt: float, q, v, v_r, a_r, s, sample: PredictionSample | None) -> None:
-        """One control period of the composite law (module docstring)."""
-        self._update(dt, slotine_li_row(self.params, q, v, v_r, a_r), _vec2("s", s), sample)
+        """One control period of the composite law (module docstring).
 
-    def _step(self, dt: float, Y_r, s, measured: bool, sample) -> None:
+        With ``prediction="filtered"`` the filter takes the sample's q, q' and
+        tau (the torque held since the previous sample); without a sample it
+        (re)starts at q, v. Raises ``ValueError`` if ``filter_bandwidth`` is not
+        below the Nyquist rate pi / dt (rad/s).
+        """
+        Y_r = slotine_li_row(self.params, q, v, v_r, a_r)
+        if self.prediction == "filtered" and not self.filter_bandwidth * _period(dt) < math.pi:
+            raise ValueError(
+                f"filter_bandwidth = {self.filter_bandwidth:g} rad/s is not below the Nyquist "
+                f"rate pi / dt = {math.pi / _period(dt):g} rad/s of the control period dt"
+            )
+        self._update(dt, _vec2("q", q), _vec2("v", v), Y_r, _vec2("s", s), sample)
+
+    def _step(self, dt: float, q, v, Y_r, s, measured: bool, sample) -> None:
         """``_update`` with the sample's (2,) float64 fields (``measured`` False: none)."""
         self.estimate, self.gain = base_update(
-            self.estimate, self.gain, Y_r, s, dt, measured, sample, self._law_constants()
+            self.estimate, self.gain, Y_r, s, dt, q, v, measured, sample, self._law_constants(),
+            self.filter_state, self.monitor,
         )
 
     def control_step(self, ctrl, dt: float, q, v, des, measured: bool, sample) -> np.ndarray:
-        """``AdaptationLaw.control_step`` for this law: eq. (9)-(11), then its update."""
+        """``AdaptationLaw.control_step`` for this law: eq. (9)-(11), then its update.
+
+        With ``prediction="filtered"``, ``sample`` is (q, q', unused, tau held
+        over the last period) and, when not ``measured``, the filter (re)starts
+        at this call's q, v.
+        """
         out = np.empty((2, 2))
         self.estimate, self.gain = base_control_step(
             q, v, des, ctrl.kernel_constants, self.estimate, self.gain, float(dt), measured,
-            sample, self._law_constants(), out,
+            sample, self._law_constants(), self.filter_state, self.monitor, out,
         )
         return out
 
@@ -380,7 +464,7 @@ class NoAdaptation(AdaptationLaw):
     def update(self, dt: float, q, v, v_r, a_r, s, sample: PredictionSample | None) -> None:
         """Nothing: the estimates stay fixed."""
 
-    def _step(self, dt: float, Y_r, s, measured: bool, sample) -> None:
+    def _step(self, dt: float, q, v, Y_r, s, measured: bool, sample) -> None:
         """Nothing (see ``update``)."""
 
     def control_step(self, ctrl, dt: float, q, v, des, measured: bool, sample) -> np.ndarray:
@@ -402,6 +486,7 @@ __all__ = [
     "PAPER_GAMMA",
     "PAPER_LABELS",
     "PAPER_XI",
+    "PREDICTIONS",
     "AdaptationLaw",
     "BaseAdaptation",
     "NoAdaptation",

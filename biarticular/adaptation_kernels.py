@@ -11,8 +11,10 @@ one state at a time, where numpy's per-call cost would dominate).
 
 The laws' constants reach the kernels as one tuple each: the paper law's
 ``gains`` = (Gamma^-1, Xi) diagonals (10,); the base law's ``law`` =
-((elbow sign, gravity angle), xi, rls, forgetting, trace0, lo, hi), unpacked in
-one line by ``base_update``; the controller's ``ctrl`` =
+((elbow sign, gravity angle), xi, rls, forgetting, trace0, lo, hi, filtered,
+filter bandwidth, restart, Gamma), unpacked in one line by ``base_update``
+(the filtered prediction's kernels are ``biarticular.prediction_filter``'s);
+the controller's ``ctrl`` =
 ``SlidingModeController.kernel_constants``; a prediction sample = (q, q', q'',
 tau), four (2,) arrays.
 """
@@ -25,6 +27,7 @@ import numpy as np
 
 from ._jit import kernel
 from .control import sliding_rows, torque_one
+from .prediction_filter import filter_start, filter_step
 
 #: The prediction sample (q, q', q'', tau) of ``control_step`` when there is none.
 NO_SAMPLE = (np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2))
@@ -116,21 +119,133 @@ def project(theta, lo, hi) -> np.ndarray:
     return out
 
 
+#: The change detector of the base law (``restart_on_change``;
+#: docs/equations.md#restart-on-a-detected-change): time constants (s) of the
+#: short and the long mean of the squared prediction error, the ratio between
+#: them that counts as a change, the relative error below which nothing counts
+#: (a fraction of the torque's rms), and the time after a (re)start during
+#: which the detector only learns the error's level (the estimates converge).
+CHANGE_SHORT = 0.01
+CHANGE_LONG = 0.5
+CHANGE_RATIO = 100.0
+CHANGE_FLOOR = 1e-3
+CHANGE_HOLD = 0.5
+
+
 @kernel
-def base_update(est, gain, Y_r, s, dt: float, measured: bool, sample, law):
+def changed(monitor, e0: float, e1: float, tau, dt: float) -> bool:
+    """Update the change detector ``monitor`` (5,) in place; True: a change now.
+
+    monitor = [short mean of |e|^2, long mean of |e|^2, long mean of |tau|^2
+    (N^2 m^2), time since the last (re)start (s), restarts so far]; e the a
+    priori prediction error (N m), tau the sample's torque (N m). The long
+    mean (the error's usual level) learns from every sample during the
+    CHANGE_HOLD s after a (re)start, then only from samples below
+    CHANGE_RATIO x itself, so that a jump cannot raise it. A change is a short
+    mean above CHANGE_RATIO x the long one plus (CHANGE_FLOOR x the torque's
+    rms)^2, after the hold; the long mean then restarts from the short one.
+    """
+    eps = e0 * e0 + e1 * e1
+    short, long_ = min(1.0, dt / CHANGE_SHORT), min(1.0, dt / CHANGE_LONG)
+    learning = monitor[3] < CHANGE_HOLD
+    monitor[0] += short * (eps - monitor[0])
+    if learning or eps <= CHANGE_RATIO * monitor[1]:
+        monitor[1] += long_ * (eps - monitor[1])
+    monitor[2] += long_ * (tau[0] * tau[0] + tau[1] * tau[1] - monitor[2])
+    monitor[3] += dt
+    floor = CHANGE_FLOOR * CHANGE_FLOOR * monitor[2]
+    if not learning and monitor[0] > CHANGE_RATIO * monitor[1] + floor:
+        monitor[1] = monitor[0]
+        monitor[3] = 0.0
+        monitor[4] += 1.0
+        return True
+    return False
+
+
+@kernel
+def _rls_step(theta, gain, Y, e0: float, e1: float, w: float, forgetting: float,
+              trace0: float) -> np.ndarray:  # fmt: skip
+    """The discrete RLS step with measurement weight w = 2 xi dt: adds the gain
+    times the error (e0, e1) to ``theta`` in place, returns the new gain P."""
+    # The exact discretisation of P' = -2 xi P Y^T Y P, unconditionally stable
+    # whatever |Y|^2 dt (unlike the explicit gradient step).
+    n = theta.shape[0]
+    shift = 1.0 / w
+    PYt = np.empty((n, 2))
+    for i in range(n):
+        PYt[i, 0] = _row_dot(gain, i, Y[0])
+        PYt[i, 1] = _row_dot(gain, i, Y[1])
+    m00 = m01 = m10 = m11 = 0.0
+    for j in range(n):
+        m00 += Y[0, j] * PYt[j, 0]
+        m01 += Y[0, j] * PYt[j, 1]
+        m10 += Y[1, j] * PYt[j, 0]
+        m11 += Y[1, j] * PYt[j, 1]
+    m00 += shift
+    m11 += shift
+    det = m00 * m11 - m01 * m10
+    i00, i01, i10, i11 = m11 / det, -m01 / det, -m10 / det, m00 / det
+    K = np.empty((n, 2))
+    for i in range(n):
+        K[i, 0] = PYt[i, 0] * i00 + PYt[i, 1] * i10
+        K[i, 1] = PYt[i, 0] * i01 + PYt[i, 1] * i11
+        theta[i] += K[i, 0] * e0 + K[i, 1] * e1
+    P = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            P[i, j] = gain[i, j] - (K[i, 0] * PYt[j, 0] + K[i, 1] * PYt[j, 1])
+    trace = 0.0
+    for i in range(n):
+        trace += P[i, i]
+        for j in range(i):
+            sym = 0.5 * (P[i, j] + P[j, i])
+            P[i, j] = sym
+            P[j, i] = sym
+    # Bounded-gain forgetting (Slotine & Li 1991, §8.7): forget only while the
+    # gain is below its initial size, so that directions the trajectory does
+    # not excite cannot wind P up (docs/equations.md#bounded-gain-forgetting).
+    if forgetting < 1.0 and trace < trace0:
+        for i in range(n):
+            for j in range(n):
+                P[i, j] /= forgetting
+    return P
+
+
+@kernel
+def _prediction(state, q, v, measured: bool, sample, law, dt: float):
+    """(Y (2, 5), tau (2,)) of the prediction error at this sample: the sample's
+    Y(q, q', q'') and tau, or, ``filtered``, the filter stepped (or started, when
+    not ``measured``, at the measured q, v) and its W and tau_f."""
+    geometry, filtered, bandwidth = law[0], law[7], law[8]
+    if filtered:
+        if measured:
+            filter_step(state, geometry[0], geometry[1], sample[0], sample[1], sample[3],
+                        bandwidth, dt)  # fmt: skip
+        else:
+            filter_start(state, geometry[0], geometry[1], q, v, bandwidth, dt)
+        return state[:, 0:5].copy(), state[:, 5].copy()
+    return slotine_li_kernel(geometry[0], geometry[1], sample[0], sample[1], sample[1],
+                             sample[2]), sample[3]  # fmt: skip
+
+
+@kernel
+def base_update(est, gain, Y_r, s, dt: float, q, v, measured: bool, sample, law, state,
+                monitor):  # fmt: skip
     """One period of the composite base-parameter law (module docstring), compiled.
 
-    ``sample`` = (q, q', q'', tau) of the prediction sample, used if
-    ``measured``; ``law`` = ``BaseAdaptation._law_constants()``.
+    q, v (2,) the measured state; ``sample`` = (q, q', q'', tau) of the
+    prediction sample, used if ``measured``; ``law`` =
+    ``BaseAdaptation._law_constants()``; ``state`` (2, 11) the prediction
+    filter's and ``monitor`` (5,) the change detector's, both updated in place.
 
     Returns (theta^ (5,), gain (5, 5)): the tracking step -dt Gamma Y_r^T s, the
-    prediction-error step on the sample when ``measured`` (gradient, or the
-    discrete RLS with weight 2 xi dt and bounded forgetting), then the
-    projection onto [lo, hi].
+    prediction-error step when ``measured`` (gradient, or the discrete RLS
+    with weight 2 xi dt and bounded forgetting) on Y(q, q', q'') and tau, or,
+    with the ``filtered`` prediction, on the filtered W and tau_f; a detected
+    change (``restart_on_change``) instead restarts the gain at Gamma and the
+    filter at this sample; then the projection onto [lo, hi].
     """
-    geometry, xi, rls, forgetting, trace0, lo, hi = law
-    sign, gravity_angle = geometry
-    q, v, a, tau = sample
+    _, xi, rls, forgetting, trace0, lo, hi, filtered, _, restart, gain0 = law
     n = est.shape[0]
     ys = np.empty(n)
     for j in range(n):
@@ -139,59 +254,23 @@ def base_update(est, gain, Y_r, s, dt: float, measured: bool, sample, law):
     for i in range(n):
         theta[i] = est[i] - dt * _row_dot(gain, i, ys)
     P = gain
-    if measured and xi > 0.0:
-        Y = slotine_li_kernel(sign, gravity_angle, q, v, v, a)
-        e0 = tau[0] - _row_dot(Y, 0, est)  # a priori error: explicit Euler
-        e1 = tau[1] - _row_dot(Y, 1, est)
-        if rls:
-            # Discrete RLS with measurement weight w = 2 xi dt: the exact
-            # discretisation of P' = -2 xi P Y^T Y P, unconditionally stable
-            # whatever |Y|^2 dt (unlike the explicit gradient step).
-            shift = 1.0 / (2.0 * xi * dt)
-            PYt = np.empty((n, 2))
-            for i in range(n):
-                PYt[i, 0] = _row_dot(gain, i, Y[0])
-                PYt[i, 1] = _row_dot(gain, i, Y[1])
-            m00 = m01 = m10 = m11 = 0.0
-            for j in range(n):
-                m00 += Y[0, j] * PYt[j, 0]
-                m01 += Y[0, j] * PYt[j, 1]
-                m10 += Y[1, j] * PYt[j, 0]
-                m11 += Y[1, j] * PYt[j, 1]
-            m00 += shift
-            m11 += shift
-            det = m00 * m11 - m01 * m10
-            i00, i01, i10, i11 = m11 / det, -m01 / det, -m10 / det, m00 / det
-            K = np.empty((n, 2))
-            for i in range(n):
-                K[i, 0] = PYt[i, 0] * i00 + PYt[i, 1] * i10
-                K[i, 1] = PYt[i, 0] * i01 + PYt[i, 1] * i11
-                theta[i] += K[i, 0] * e0 + K[i, 1] * e1
-            P = np.empty((n, n))
-            for i in range(n):
+    if xi > 0.0 and (measured or filtered):
+        Y, tau = _prediction(state, q, v, measured, sample, law, dt)
+        if measured:
+            e0 = tau[0] - _row_dot(Y, 0, est)  # a priori error: explicit Euler
+            e1 = tau[1] - _row_dot(Y, 1, est)
+            if restart and changed(monitor, e0, e1, tau, dt):
+                P = gain0.copy()
+                if filtered:
+                    filter_start(state, law[0][0], law[0][1], q, v, law[8], dt)
+            elif rls:
+                P = _rls_step(theta, gain, Y, e0, e1, 2.0 * xi * dt, forgetting, trace0)
+            else:
+                ye = np.empty(n)
                 for j in range(n):
-                    P[i, j] = gain[i, j] - (K[i, 0] * PYt[j, 0] + K[i, 1] * PYt[j, 1])
-            trace = 0.0
-            for i in range(n):
-                trace += P[i, i]
-                for j in range(i):
-                    sym = 0.5 * (P[i, j] + P[j, i])
-                    P[i, j] = sym
-                    P[j, i] = sym
-            # Bounded-gain forgetting (Slotine & Li 1991, §8.7): forget only
-            # while the gain is below its initial size, so that directions the
-            # trajectory does not excite cannot wind P up
-            # (docs/equations.md#bounded-gain-forgetting).
-            if forgetting < 1.0 and trace < trace0:
+                    ye[j] = Y[0, j] * e0 + Y[1, j] * e1
                 for i in range(n):
-                    for j in range(n):
-                        P[i, j] /= forgetting
-        else:
-            ye = np.empty(n)
-            for j in range(n):
-                ye[j] = Y[0, j] * e0 + Y[1, j] * e1
-            for i in range(n):
-                theta[i] += dt * 2.0 * xi * _row_dot(gain, i, ye)
+                    theta[i] += dt * 2.0 * xi * _row_dot(gain, i, ye)
     return project(theta, lo, hi), P
 
 
@@ -212,17 +291,19 @@ def _command(Y_r, est, rows, ctrl, out) -> None:
 
 
 @kernel
-def base_control_step(q, v, des, ctrl, est, gain, dt: float, measured: bool, sample, law, out):
+def base_control_step(q, v, des, ctrl, est, gain, dt: float, measured: bool, sample, law,
+                      state, monitor, out):  # fmt: skip
     """Base law: command into ``out`` (2, 2), returns the updated (theta^, gain).
 
     ``ctrl`` = ``SlidingModeController.kernel_constants``, ``law`` =
-    ``BaseAdaptation._law_constants()``.
+    ``BaseAdaptation._law_constants()``, ``state`` and ``monitor`` the law's
+    prediction filter and change detector (updated in place).
     """
     rows = sliding_rows(q, v, des[0], des[1], des[2], ctrl[0])
     geometry = law[0]  # (elbow sign, gravity angle)
     Y_r = slotine_li_kernel(geometry[0], geometry[1], q, v, rows[3], rows[4])
     _command(Y_r, est, rows, ctrl, out)
-    return base_update(est, gain, Y_r, rows[2], dt, measured, sample, law)
+    return base_update(est, gain, Y_r, rows[2], dt, q, v, measured, sample, law, state, monitor)
 
 
 @kernel

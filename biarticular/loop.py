@@ -33,7 +33,6 @@ from .control import SlidingModeController, default_phi
 from .distribution import PseudoInverseDistributor, QPDistributor, RankDeficient
 from .errors import InfeasibleTorque
 from .scenario import Scenario
-from .trajectory import BendStretch
 
 
 def make_controller(scenario: Scenario, arm) -> SlidingModeController:
@@ -71,7 +70,20 @@ def make_adaptation(scenario: Scenario, arm) -> AdaptationLaw:
     return BaseAdaptation(
         p, est, gamma=scenario.gamma, xi=scenario.xi, rls=scenario.rls,
         forgetting=scenario.forgetting, lower=lower, upper=upper,
+        prediction=scenario.prediction, filter_bandwidth=scenario.filter_bandwidth,
+        restart_on_change=scenario.restart_on_change,
     )  # fmt: skip
+
+
+def make_trajectory(scenario: Scenario, arm):
+    """The scenario's desired motion (``Scenario.desired_motion``), checked against
+    the joint range of ``arm``: a multi-sine that leaves it is a ``ValueError``
+    naming ``Scenario.multisine_amplitudes`` (the bend-stretch is the paper's,
+    and starts at the elbow's limit, so it is not checked)."""
+    motion = scenario.desired_motion()
+    if scenario.trajectory == "multisine":
+        motion.check_range(arm.q_min, arm.q_max, "Scenario.multisine_amplitudes")
+    return motion
 
 
 class MuscleDrive:
@@ -153,7 +165,7 @@ class ControlLoop:
     def __init__(self, scenario: Scenario, arm, muscles=None) -> None:
         self.scenario = scenario
         self.dt = 1.0 / scenario.control_rate
-        self.trajectory = BendStretch(amplitude=scenario.amplitude, w=scenario.w)
+        self.trajectory = make_trajectory(scenario, arm)
         self.controller = make_controller(scenario, arm)
         self.law = make_adaptation(scenario, arm)
         self.drive = MuscleDrive(scenario, muscles) if muscles is not None else None
@@ -162,6 +174,7 @@ class ControlLoop:
         self.rng = np.random.default_rng(scenario.seed)
         self.sd_q, self.sd_v = scenario.noise["q"], scenario.noise["v"]
         self.exact_acceleration = scenario.measured_acceleration == "exact"
+        self.filtered = scenario.prediction == "filtered" and scenario.adaptation == "base"
         self.forces = np.zeros(self.n_muscles)
         self.infeasible = False
         # the previous period's measurement and applied torque (None: first step)
@@ -186,7 +199,11 @@ class ControlLoop:
         R_true = muscles.moment_arms_unchecked(q) if muscles is not None else None
         measured = self._tau_prev is not None
         if not measured:
-            sample = NO_SAMPLE
+            sample = NO_SAMPLE  # (the filtered law starts its filter at q_m, v_m)
+        elif self.filtered:
+            # the measurement and the torque the plant held over the last period;
+            # the law filters them (no acceleration: biarticular.prediction_filter)
+            sample = (q_m, v_m, NO_SAMPLE[2], self._tau_prev)
         elif self.exact_acceleration:
             tau_now = R_true.T @ self.forces if R_true is not None else self._tau_prev
             # Plant.acceleration, without its frame (this runs every period)
@@ -244,4 +261,4 @@ class ControlLoop:
         return f"{where}; {remedy}"
 
 
-__all__ = ["ControlLoop", "MuscleDrive", "make_adaptation", "make_controller"]
+__all__ = ["ControlLoop", "MuscleDrive", "make_adaptation", "make_controller", "make_trajectory"]

@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
+from . import dynamics
 from .errors import ModelError
 from .scenario import Scenario
-from .trajectory import BendStretch
 
 
 @dataclass
@@ -85,7 +85,11 @@ class Result:
         ``negative_force_share`` (fraction of (sample, muscle) forces below
         -1e-9 N), ``infeasible_steps``, ``limit_violation_steps``,
         ``undefined_activations``, ``parameter_error`` (|est - true| / |true|
-        at the end, 2-norm) and ``parameter_error_per_estimate`` (k,).
+        at the end, 2-norm) and ``parameter_error_per_estimate`` (k,), and the
+        identifiability of the run's motion (``information_report``):
+        ``information_condition``, ``weakest_eigenvalue`` and
+        ``weakest_direction`` (5,) of the normalised information matrix of the
+        five base parameters.
 
         Args:
             settle: start of the tracking-error window (s). None: after the
@@ -131,19 +135,21 @@ class Result:
                 np.linalg.norm(end_est - end_true) / max(np.linalg.norm(end_true), 1e-12)
             ),
             "parameter_error_per_estimate": (np.abs(end_est - end_true) / scale).tolist(),
+            **information_report(self.scenario.load_arm().params, self.q, self.v,
+                                 float(self.t[1] - self.t[0]) if len(self.t) > 1 else 1.0),
         }
 
     def check(self) -> dict:
         """Self-consistency of the record: returns the worst deviations.
 
-        ``"desired"``: max |q_des - BendStretch(t)| (rad), the trajectory
-        re-evaluated independently; ``"sliding"``: max |s - (q~' + Lambda q~)|
-        without noise (rad/s; meaningless with noise); ``"finite"``: all
+        ``"desired"``: max |q_des - q_d(t)| (rad), the scenario's desired motion
+        (``Scenario.desired_motion``) re-evaluated by its batched numpy form;
+        ``"sliding"``: max |s - (q~' + Lambda q~)| without noise (rad/s; meaningless
+        with noise); ``"finite"``: all
         state arrays finite.
         """
         sc = self.scenario
-        traj = BendStretch(amplitude=sc.amplitude, w=sc.w)
-        des = traj(self.t)
+        des = sc.desired_motion()(self.t)
         lam = np.asarray(sc.Lambda)
         e = self.tracking_error
         s = (self.v - self.v_des) + lam * e
@@ -206,6 +212,47 @@ class Result:
             muscle_names=tuple(str(x) for x in data["muscle_names"]),
             scenario=scenario,
         )
+
+
+def information_report(params, q, v, dt: float) -> dict:
+    """How well a motion identifies the five base parameters theta.
+
+    The information matrix G = sum_k Y_k^T Y_k of the base regressor (eq. in
+    docs/equations.md#base-parameters) over the motion's samples, at the
+    midpoints of consecutive samples of q, v (N, 2) (rad, rad/s) with the
+    acceleration (v_k+1 - v_k) / dt, normalised to a unit diagonal,
+    N_ij = G_ij / sqrt(G_ii G_jj) (the correlation of the regressor's
+    columns; independent of the parameters' units and values). ``params``:
+    the arm's ``ArmParams`` (geometry only).
+
+    Returns a dict: ``information_condition`` (largest / smallest eigenvalue
+    of N; inf if one is 0), ``weakest_eigenvalue`` (the smallest, in [0, 1];
+    the eigenvalues sum to 5) and ``weakest_direction`` (its unit eigenvector
+    (5,), in theta_i scaled by sqrt(G_ii), the largest component positive):
+    the combination of parameters the motion tells least about. A parameter
+    the motion does not excite at all (a zero column) is that direction, with
+    eigenvalue 0.
+    """
+    q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+    q_mid, v_mid = 0.5 * (q[1:] + q[:-1]), 0.5 * (v[1:] + v[:-1])
+    Y = dynamics.base_regressor(params, q_mid, v_mid, np.diff(v, axis=0) / dt)
+    G = np.einsum("nij,nik->jk", Y, Y)
+    diag = np.diag(G).copy()
+    if not np.all(diag > 0.0):
+        direction = np.zeros(5)
+        direction[int(np.argmin(diag))] = 1.0
+        return {"information_condition": math.inf, "weakest_eigenvalue": 0.0,
+                "weakest_direction": direction.tolist()}  # fmt: skip
+    scale = np.sqrt(diag)
+    eigenvalues, vectors = np.linalg.eigh(G / np.outer(scale, scale))
+    weakest = max(float(eigenvalues[0]), 0.0)
+    direction = vectors[:, 0]
+    direction = direction if direction[np.argmax(np.abs(direction))] > 0 else -direction
+    return {
+        "information_condition": float(eigenvalues[-1]) / weakest if weakest > 0 else math.inf,
+        "weakest_eigenvalue": weakest,
+        "weakest_direction": direction.tolist(),
+    }
 
 
 #: Version of the .npz layout written by ``Result.save``; ``Result.load`` reads
@@ -278,4 +325,4 @@ def _check_shapes(path: Path, data: dict) -> None:
             )
 
 
-__all__ = ["RESULT_FORMAT_VERSION", "Result"]
+__all__ = ["RESULT_FORMAT_VERSION", "Result", "information_report"]

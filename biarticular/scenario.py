@@ -29,10 +29,11 @@ from pathlib import Path
 import numpy as np
 import tomli_w
 
-from .adaptation import ADAPTATIONS, PAPER_GAMMA, PAPER_XI
+from .adaptation import ADAPTATIONS, PAPER_GAMMA, PAPER_XI, PREDICTIONS
 from .control import DEFAULT_K, DEFAULT_LAMBDA, DEFAULT_PHI_MARGIN, SWITCHING
 from .errors import ModelError
 from .muscles import MUSCLE_NAMES, PRESETS
+from .trajectory import BendStretch, MultiSine
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -41,6 +42,7 @@ else:  # pragma: no cover - exercised on 3.10 only
 
 DISTRIBUTIONS = ("pinv", "qp", "none")
 MEASURED_ACCELERATION = ("exact", "difference")
+TRAJECTORIES = ("bend_stretch", "multisine")
 
 
 @dataclass
@@ -95,6 +97,24 @@ class Scenario:
             no force, and the QP distributor is told to leave it out.
         noise: {"q": std rad, "v": std rad/s} of Gaussian measurement noise.
         seed: random seed of the noise, an integer >= 0.
+        prediction: the base law's prediction error: ``"acceleration"`` (Y at
+            the measured acceleration, ``measured_acceleration``) or
+            ``"filtered"`` (filtered regressor and torque from q, q' and the
+            applied torque; no acceleration; ``adaptation="base"`` only).
+        filter_bandwidth: lambda of the filtered prediction (rad/s), > 0 and,
+            with ``"filtered"``, below the loop's Nyquist rate pi x control_rate.
+        restart_on_change: the base law restarts its gain (and filter) when a
+            change detector sees the prediction error jump (a payload), so
+            no forgetting factor is needed.
+        trajectory: ``"bend_stretch"`` (the paper's, ``amplitude`` and ``w``)
+            or ``"multisine"`` (the three fields below).
+        multisine_period: T (s) of the multi-sine; its terms are at whole
+            multiples of 1 / T Hz.
+        multisine_harmonics: per joint, the multiples k >= 1 (2 lists of
+            distinct integers).
+        multisine_amplitudes: per joint, the peak-to-peak amplitude of each
+            term (rad; one per harmonic). ``simulate`` refuses a multi-sine
+            that leaves the arm's joint range.
 
     Numbers are real numbers, never bools (numpy scalars are fine and stored
     as Python floats / ints); flags are real bools. ``validate`` says which
@@ -129,6 +149,15 @@ class Scenario:
     muscle_failures: dict[str, float] = field(default_factory=dict)
     noise: dict[str, float] = field(default_factory=lambda: {"q": 0.0, "v": 0.0})
     seed: int = 0
+    prediction: str = "acceleration"
+    filter_bandwidth: float = 10.0
+    restart_on_change: bool = False
+    trajectory: str = "bend_stretch"
+    multisine_period: float = 5.0
+    multisine_harmonics: list[list[int]] = field(default_factory=lambda: [[1, 3, 5], [2, 4, 7]])
+    multisine_amplitudes: list[list[float]] = field(
+        default_factory=lambda: [[0.8, 0.4, 0.3], [1.2, 0.8, 0.5]]
+    )
 
     def __post_init__(self) -> None:
         self.validate()
@@ -190,6 +219,7 @@ class Scenario:
             )
         self.noise = _noise(self.noise)
         self.seed = _integer("seed", self.seed, minimum=0)
+        self._validate_identification()
         for t, m in self.payload:
             if t > self.duration:
                 _warn(
@@ -202,6 +232,43 @@ class Scenario:
                     f"Scenario.muscle_failures[{name!r}] at {t} s is after the end of the run "
                     f"(duration = {self.duration} s): it will not happen"
                 )
+
+    def _validate_identification(self) -> None:
+        """The prediction error's and the desired motion's fields (the last block)."""
+        _choice("prediction", self.prediction, PREDICTIONS)
+        if self.prediction == "filtered" and self.adaptation == "paper":
+            raise ValueError(
+                "Scenario.prediction = 'filtered' needs adaptation = 'base' (the paper law's "
+                "entries move with the posture, so they have no filtered form), got "
+                "adaptation = 'paper'; use prediction = 'acceleration'"
+            )
+        self.filter_bandwidth = _number("filter_bandwidth", self.filter_bandwidth, "rad/s",
+                                        low=0.0)  # fmt: skip
+        nyquist = math.pi * self.control_rate
+        if self.prediction == "filtered" and not self.filter_bandwidth < nyquist:
+            raise ValueError(
+                f"Scenario.filter_bandwidth must be below the control loop's Nyquist rate "
+                f"pi x control_rate = {nyquist:g} rad/s, got {self.filter_bandwidth!r} rad/s"
+            )
+        self.restart_on_change = _flag("restart_on_change", self.restart_on_change)
+        _choice("trajectory", self.trajectory, TRAJECTORIES)
+        try:  # MultiSine's checks, whose messages start with the attribute's name
+            motion = MultiSine(self.multisine_period, self.multisine_harmonics,
+                               self.multisine_amplitudes)  # fmt: skip
+        except ValueError as exc:
+            raise ValueError(f"Scenario.multisine_{exc}") from None
+        self.multisine_period = motion.period
+        self.multisine_harmonics = [list(h) for h in motion.harmonics]
+        self.multisine_amplitudes = [list(a) for a in motion.amplitudes]
+
+    def desired_motion(self) -> BendStretch | MultiSine:
+        """The desired joint motion of ``trajectory``: ``BendStretch(amplitude, w)`` or
+        ``MultiSine(multisine_period, multisine_harmonics, multisine_amplitudes)``,
+        both starting at q = 0 (the joint range is checked by ``simulate``)."""
+        if self.trajectory == "multisine":
+            return MultiSine(self.multisine_period, self.multisine_harmonics,
+                             self.multisine_amplitudes)  # fmt: skip
+        return BendStretch(amplitude=self.amplitude, w=self.w)
 
     def _per_estimate(self, name: str, value, k: int, low: float | None = None):
         """A scalar (float) or exactly ``k`` values (list), k set by the adaptation law."""
@@ -245,13 +312,18 @@ class Scenario:
 
     @classmethod
     def recommended(cls, **changes) -> Scenario:
-        """What reaches the paper's +-6e-6 rad (docs/control.md).
+        """What reaches the paper's +-6e-6 rad (docs/control.md) without measuring
+        the acceleration, and absorbs a payload without a forgetting factor.
 
         Base parameters with the Slotine-Li regressor, the composite term with
-        an RLS gain, a boundary layer 1.5 x the discrete bound, 10 kHz control,
-        QP distribution.
+        an RLS gain on the filtered prediction error (``prediction="filtered"``)
+        restarted on a detected change (``restart_on_change``) and weighted
+        xi = 1e4 (so that the initial gain's prior fades within a second), a
+        boundary layer 1.5 x the discrete bound, 10 kHz control, QP
+        distribution.
         """
-        return replace(cls(control_rate=10000.0), **changes)
+        base = cls(control_rate=10000.0, xi=1e4, prediction="filtered", restart_on_change=True)
+        return replace(base, **changes)
 
     def replace(self, **changes) -> Scenario:
         """A copy with some fields changed (validated)."""
@@ -590,4 +662,4 @@ def _warn(message: str) -> None:
     warnings.warn(message, UserWarning, stacklevel=level)
 
 
-__all__ = ["DISTRIBUTIONS", "MEASURED_ACCELERATION", "Scenario"]
+__all__ = ["DISTRIBUTIONS", "MEASURED_ACCELERATION", "TRAJECTORIES", "Scenario"]
