@@ -119,6 +119,36 @@ def project(theta, lo, hi) -> np.ndarray:
     return out
 
 
+@kernel
+def project_in_gain_metric(theta, P, lo, hi) -> np.ndarray:
+    """theta moved onto the box [lo, hi] along the gain P's metric, then clipped.
+
+    For each bound theta violates (the worst first, at most once each), the
+    step theta -= P[:, i] (theta_i - bound_i) / P_ii: the point of the bound's
+    face nearest in the norm of P^-1, the least-squares information, so that
+    the other estimates move as the data correlate them with theta_i (a plain
+    clip of theta_i leaves them where the unclipped theta_i put them). The
+    final clip keeps the box exact where several bounds interact.
+    """
+    out = theta.copy()
+    n = out.shape[0]
+    done = np.zeros(n, dtype=np.bool_)
+    for _ in range(n):
+        worst, excess = -1, 0.0
+        for i in range(n):
+            over = max(lo[i] - out[i], out[i] - hi[i])
+            if not done[i] and over > excess and P[i, i] > 0.0:
+                worst, excess = i, over
+        if worst < 0:
+            break
+        bound = lo[worst] if out[worst] < lo[worst] else hi[worst]
+        step = (out[worst] - bound) / P[worst, worst]
+        for j in range(n):
+            out[j] -= P[j, worst] * step
+        done[worst] = True
+    return project(out, lo, hi)
+
+
 #: The change detector of the base law (``restart_on_change``;
 #: docs/equations.md#restart-on-a-detected-change): time constants (s) of the
 #: short and the long mean of the squared prediction error, the ratio between
@@ -271,6 +301,8 @@ def base_update(est, gain, Y_r, s, dt: float, q, v, measured: bool, sample, law,
                     ye[j] = Y[0, j] * e0 + Y[1, j] * e1
                 for i in range(n):
                     theta[i] += dt * 2.0 * xi * _row_dot(gain, i, ye)
+    if filtered:
+        return project_in_gain_metric(theta, P, lo, hi), P
     return project(theta, lo, hi), P
 
 
