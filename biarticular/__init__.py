@@ -29,7 +29,7 @@ from .model import Arm, ArmParams, default_urdf, example_robot_urdf, load_arm
 from .muscles import MuscleSet, load_muscles
 from .scenario import Scenario
 from .simulation import Result, simulate
-from .trajectory import BendStretch
+from .trajectory import BendStretch, MultiSine
 from .verification import VerificationReport, verify
 
 __version__ = "0.1.0"
@@ -45,6 +45,7 @@ __all__ = [
     "Distributor",
     "InfeasibleTorque",
     "ModelError",
+    "MultiSine",
     "MuscleSet",
     "NoAdaptation",
     "PaperAdaptation",

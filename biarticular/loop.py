@@ -7,7 +7,9 @@ control period dt = 1 / control_rate (docs/control.md, "The simulation loop"):
    ``seed``), and the prediction sample of the previous period: the
    acceleration (exact from the plant's ABA, or the finite difference of the
    measured velocity) and the torque the muscles actually produce, R(q)^T F,
-   not the commanded one;
+   not the commanded one; with ``prediction="filtered"`` no acceleration: the
+   measured q, q' and the torque the plant held over the last period, which
+   the law filters (``biarticular.prediction_filter``);
 2. the desired sample and eq. (9)-(11) with the current estimates, then the
    adaptation law's update: one compiled call (``AdaptationLaw.control_step``);
 3. the moment arms at the measured posture and the distribution of the

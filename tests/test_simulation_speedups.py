@@ -84,7 +84,13 @@ def reference_scenarios() -> dict[str, Scenario]:
             distribution="qp", qp_solver="osqp", adaptation="none", switching="sgn", duration=0.2,
             noise=NOISE,
         ),
-        "qp_recommended_10khz": Scenario.recommended(duration=0.05, qp_solver="osqp"),
+        # the preset as it was when the reference was written (since then it
+        # also filters the prediction error, weighs it xi = 1e4 and restarts on
+        # a change: tests/test_identification.py)
+        "qp_recommended_10khz": Scenario.recommended(
+            duration=0.05, qp_solver="osqp", xi=100.0, prediction="acceleration",
+            restart_on_change=False,
+        ),
         "paper_sgn_diverges": Scenario.paper(distribution="none", duration=0.05),
     }  # fmt: skip
 
