@@ -1,11 +1,12 @@
-"""The three experiments of docs/experiments.md: payload, muscle failure, measurement noise.
+"""The experiments of docs/experiments.md: payload, muscle failure, measurement noise,
+identification without acceleration.
 
-    python -m benchmarks.experiments            # full runs, about 2 minutes
+    python -m benchmarks.experiments            # full runs, about 5 minutes
     python -m benchmarks.experiments --quick    # shorter runs, same comparisons
 
 Each experiment loads its shipped scenario (``benchmarks/scenarios/*.toml``),
 runs it and the comparison runs that make its point, prints a table and writes
-a figure (``docs/figures/experiment_{payload,failure,noise}.png``):
+a figure (``docs/figures/experiment_{payload,failure,noise,identification}.png``):
 
 (a) payload.toml: 1 kg at the hand from t = 5 s, base law with bounded
     forgetting. Compared with the same law without forgetting, with fixed
@@ -17,7 +18,15 @@ a figure (``docs/figures/experiment_{payload,failure,noise}.png``):
     distributions without a failure.
 (c) noise.toml: Gaussian noise on q, q' with sigma_v = 10 sigma_q; a sweep of
     sigma_q in {0, 1e-5, 1e-4, 1e-3} rad with the measured acceleration
-    ``"exact"`` (from the plant) and ``"difference"`` (of measured velocities).
+    ``"exact"`` (from the plant) and ``"difference"`` (of measured velocities),
+    and with no acceleration at all: the filtered prediction error
+    (``"filtered"``: the recommended identifier, ``FILTERED``); the shipped
+    level also on the multi-sine.
+(d) identification: ``Scenario.recommended()`` (10 kHz, filtered) on the
+    bend-stretch and the multi-sine, noise-free and with noise.toml's noise,
+    and a 1 kg payload at 5 s absorbed without a forgetting factor
+    (``restart_on_change``), against the same without the restart and the
+    known-loaded-arm floor.
 
 Tracking errors are max |q - q_d| over both joints in a time window (rad);
 parameter errors are max_i |theta^_i - theta_i| / |theta_i| against the true
@@ -55,6 +64,15 @@ VELOCITY_RATIO = 10.0
 RECOVERED = 1e-3
 #: Relative parameter error below which theta counts as re-identified.
 IDENTIFIED = 0.01
+#: The recommended identifier (``Scenario.recommended()``'s prediction error) at
+#: any rate: filtered regressor and torque, xi = 1e4, restart on a change.
+FILTERED = {"prediction": "filtered", "xi": 1e4, "restart_on_change": True}
+#: The acceleration modes of the noise sweep: (label, scenario changes).
+MODES = (
+    ("exact", {"measured_acceleration": "exact"}),
+    ("difference", {"measured_acceleration": "difference"}),
+    ("filtered", FILTERED),
+)
 
 
 @dataclass
@@ -143,6 +161,7 @@ def payload_experiment(quick: bool, out: Path) -> list[Run]:
         run("none, loaded arm known from t = 0", sc.replace(
             adaptation="none", initial_estimates=theta_loaded.tolist(),
             payload=[(0.0, mass)])),
+        run("filtered, restart on change, no forgetting", sc.replace(forgetting=1.0, **FILTERED)),
     ]
     T = sc.duration
     rows = []
@@ -168,7 +187,7 @@ def payload_experiment(quick: bool, out: Path) -> list[Run]:
          f"t to <{IDENTIFIED:.0%}", "infeas.", "max F (N)", "wall s"],
         rows,
     )
-    _plot_payload(runs, t_event, out / "experiment_payload.png")
+    _plot_payload(runs[:4], t_event, out / "experiment_payload.png")
     return runs
 
 
@@ -215,24 +234,24 @@ def failure_experiment(quick: bool, out: Path) -> list[Run]:
 
 
 def noise_experiment(quick: bool, out: Path) -> dict[tuple[str, float], Run]:
-    """(c) Gaussian noise on q, q': a sweep, exact vs finite-difference acceleration."""
+    """(c) Gaussian noise on q, q': a sweep, exact vs finite-difference acceleration
+    vs none (the filtered prediction error); the shipped level on the multi-sine."""
     sc = Scenario.load(SCENARIOS / "noise.toml")
     if quick:
         sc = sc.replace(duration=4.0)
     runs: dict[tuple[str, float], Run] = {}
-    for acc in ("exact", "difference"):
+    for mode, changes in MODES:
         for level in NOISE_LEVELS:
-            shipped = (acc == sc.measured_acceleration and level == sc.noise["q"]
+            shipped = (mode == sc.measured_acceleration and level == sc.noise["q"]
                        and VELOCITY_RATIO * level == sc.noise["v"])
-            label = f"{acc}, sigma_q = {level:g}" + (" (noise.toml)" if shipped else "")
-            runs[acc, level] = run(label, sc.replace(
-                measured_acceleration=acc,
-                noise={"q": level, "v": VELOCITY_RATIO * level}))
+            label = f"{mode}, sigma_q = {level:g}" + (" (noise.toml)" if shipped else "")
+            runs[mode, level] = run(label, sc.replace(
+                noise={"q": level, "v": VELOCITY_RATIO * level}, **changes))
     rows = []
-    for (acc, level), r in runs.items():
+    for (mode, level), r in runs.items():
         s = r.result.summary()
         eiv = (np.abs(errors_in_variables_bias(r.result.scenario, r.result)).max()
-               if acc == "difference" else "-")
+               if mode == "difference" else "-")
         rows.append([
             r.label, level, VELOCITY_RATIO * level, s["max_tracking_error"],
             s["rms_tracking_error"], max(s["parameter_error_per_estimate"]), eiv,
@@ -249,13 +268,90 @@ def noise_experiment(quick: bool, out: Path) -> dict[tuple[str, float], Run]:
     res = runs["difference", level].result
     measured = res.estimates[-1] / res.true_values[-1] - 1.0
     predicted = errors_in_variables_bias(sc, res)
+    filtered = runs["filtered", level].result
     print_table(
-        f"(c) parameter bias, difference acceleration, sigma_q = {level:g}: measured "
-        "vs the errors-in-variables prediction (G + N)^-1 G theta",
+        f"(c) parameter bias at sigma_q = {level:g}: difference acceleration measured vs "
+        "the errors-in-variables prediction (G + N)^-1 G theta, and the filtered law",
         ["", *res.labels],
-        [["measured", *measured], ["predicted", *predicted]],
+        [["difference, measured", *measured], ["difference, predicted", *predicted],
+         ["filtered", *(filtered.estimates[-1] / filtered.true_values[-1] - 1.0)]],
+    )
+    multi = {mode: run(f"{mode}, multisine", sc.replace(trajectory="multisine", **changes))
+             for mode, changes in MODES}
+    rows = []
+    for r in multi.values():
+        s = r.result.summary()
+        rows.append([r.label, s["max_tracking_error"], s["rms_tracking_error"],
+                     max(s["parameter_error_per_estimate"]), s["information_condition"],
+                     s["infeasible_steps"], r.seconds])
+    print_table(
+        f"(c) the shipped noise on the multi-sine ({sc.duration:g} s, errors after 1 s)",
+        ["run", "max|e|", "rms|e|", "theta err end", "condition", "infeas.", "wall s"], rows,
     )
     _plot_noise(runs, out / "experiment_noise.png")
+    return runs
+
+
+def identification_experiment(quick: bool, out: Path) -> dict[str, Run]:
+    """(d) ``Scenario.recommended()`` (10 kHz, no acceleration measured): accuracy and
+    identifiability on both motions, with and without noise, and a 1 kg payload
+    absorbed by the restart on a detected change (no forgetting factor)."""
+    T = 4.0 if quick else 10.0
+    noise = Scenario.load(SCENARIOS / "noise.toml").noise
+    rec = Scenario.recommended(duration=T)
+    runs = {
+        "bend-stretch": run("recommended, bend-stretch", rec),
+        "multisine": run("recommended, multisine", rec.replace(trajectory="multisine")),
+        "bend-stretch, noise": run("recommended, bend-stretch, noise.toml's noise",
+                                   rec.replace(noise=noise)),
+        "multisine, noise": run("recommended, multisine, noise.toml's noise",
+                                rec.replace(noise=noise, trajectory="multisine")),
+    }
+    rows = []
+    for r in runs.values():
+        s = r.result.summary()
+        perr = parameter_error(r.result)
+        rows.append([r.label, s["max_tracking_error"], s["rms_tracking_error"],
+                     max(s["parameter_error_per_estimate"]),
+                     settle_time(perr, r.result.t, 0.0, 1e-3), s["information_condition"],
+                     s["weakest_eigenvalue"], s["infeasible_steps"], r.seconds])
+    print_table(
+        f"(d) Scenario.recommended() (filtered, {rec.control_rate:g} Hz, {T:g} s, "
+        "errors after 1 s)",
+        ["run", "max|e|", "rms|e|", "theta err end", "t to theta < 1e-3", "condition",
+         "weakest eig.", "infeas.", "wall s"],
+        rows,
+    )
+
+    t_event, mass = 5.0, 1.0
+    pay = rec.replace(payload=[(t_event, mass)], duration=8.0 if quick else 10.0)
+    p = pay.load_arm().params
+    theta_loaded = dynamics.base_parameters(params_with_payload(p, mass, p.d2))
+    runs["payload"] = run("recommended, restart on change (the default)", pay)
+    runs["payload, no restart"] = run("recommended without the restart",
+                                      pay.replace(restart_on_change=False))
+    runs["floor"] = run("none, loaded arm known from t = 0", pay.replace(
+        adaptation="none", initial_estimates=theta_loaded.tolist(), payload=[(0.0, mass)],
+        prediction="acceleration"))
+    floor = window_max(runs["floor"].result, 1.0)
+    rows = []
+    for key in ("payload", "payload, no restart", "floor"):
+        res = runs[key].result
+        perr = parameter_error(res)
+        rows.append([runs[key].label, window_max(res, 1.0, t_event),
+                     window_max(res, t_event, t_event + 1.0),
+                     window_max(res, t_event + 2.0) / floor,
+                     settle_time(tracking_norm(res), res.t, t_event, 1.2 * floor),
+                     float(perr[-1]), settle_time(perr, res.t, t_event, IDENTIFIED),
+                     runs[key].seconds])
+    print_table(
+        f"(d) {mass:g} kg at the hand at t = {t_event:g} s, Scenario.recommended() "
+        f"({pay.control_rate:g} Hz, forgetting {pay.forgetting:g}; floor {floor:.3g} rad)",
+        ["run", "max|e| 1-5 s", "5-6 s", "after 7 s / floor", "t to < 1.2 floor",
+         "theta err end", f"t to <{IDENTIFIED:.0%}", "wall s"],
+        rows,
+    )
+    _plot_identification(runs, t_event, floor, out / "experiment_identification.png")
     return runs
 
 
@@ -343,17 +439,18 @@ def _plot_failure(runs: list[Run], name: str, t_fail: float, path: Path) -> None
 
 
 def _plot_noise(runs: dict[tuple[str, float], Run], path: Path) -> None:
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2), constrained_layout=True)
+    fig, axes = plt.subplots(1, 4, figsize=(18, 4.2), constrained_layout=True)
     x = np.arange(len(NOISE_LEVELS))
     ticks = ["0" if s == 0 else f"{s:g}" for s in NOISE_LEVELS]
-    for acc, marker in (("exact", "o"), ("difference", "s")):
-        summ = [runs[acc, s].result.summary() for s in NOISE_LEVELS]
+    for (mode, _), marker in zip(MODES, ("o", "s", "^"), strict=True):
+        summ = [runs[mode, s].result.summary() for s in NOISE_LEVELS]
         axes[0].semilogy(x, [d["max_tracking_error"] for d in summ], marker=marker,
-                         label=f"max, {acc}")
+                         label=f"max, {mode}")
         axes[0].semilogy(x, [d["rms_tracking_error"] for d in summ], marker=marker, ls="--",
-                         label=f"rms, {acc}")
+                         label=f"rms, {mode}")
         axes[1].semilogy(x, [max(d["parameter_error_per_estimate"]) for d in summ],
-                         marker=marker, label=f"{acc} acceleration")
+                         marker=marker, label=f"{mode}" + (" acceleration" if mode != "filtered"
+                                                           else " (no acceleration)"))
     predicted = [
         np.abs(errors_in_variables_bias(runs["difference", s].result.scenario,
                                         runs["difference", s].result)).max()
@@ -364,29 +461,63 @@ def _plot_noise(runs: dict[tuple[str, float], Run], path: Path) -> None:
     for ax in axes[:2]:
         ax.set_xticks(x, ticks)
         ax.set_xlabel(r"$\sigma_q$ (rad), $\sigma_v$ = 10 $\sigma_q$ (rad/s)")
-        ax.legend(frameon=False, fontsize=8)
+        ax.legend(frameon=False, fontsize=7)
     axes[0].set(ylabel="tracking error after 1 s (rad)", title="(c) tracking vs noise")
     axes[1].set(ylabel=r"max$_i$ |$\hat\theta_i/\theta_i$ - 1| at the end",
                 title="parameter error vs noise")
+    level = NOISE_LEVELS[-2]
+    for ax, mode in zip(axes[2:], ("difference", "filtered"), strict=True):
+        res = runs[mode, level].result
+        for i, label in enumerate(res.labels):
+            ax.plot(res.t, res.estimates[:, i] / res.true_values[:, i], color=f"C{i}", lw=1,
+                    label=label)
+        ax.axhline(1.0, color="k", ls="--", lw=0.8)
+        ax.set(xlabel="t (s)", ylabel=r"$\hat\theta_i / \theta_i$", ylim=(0.5, 1.6),
+               title=rf"estimates, {mode}, $\sigma_q$ = {level:g}")
+        ax.legend(frameon=False, fontsize=7)
+    _save(fig, path)
+
+
+def _plot_identification(runs: dict[str, Run], t_event: float, floor: float,
+                         path: Path) -> None:
+    fig, axes = plt.subplots(3, 1, figsize=(9, 10), constrained_layout=True)
+    ax = axes[0]
+    for key in ("bend-stretch", "multisine", "bend-stretch, noise", "multisine, noise"):
+        res = runs[key].result
+        ax.semilogy(res.t, parameter_error(res), lw=1, label=runs[key].label)
+    ax.set(ylabel=r"max$_i$ |$\hat\theta_i/\theta_i$ - 1|", ylim=(1e-7, 1),
+           title="(d) Scenario.recommended(): no acceleration measured (filtered, 10 kHz)")
+    ax.legend(frameon=False, fontsize=8)
+    ax = axes[1]
+    for key in ("payload", "payload, no restart", "floor"):
+        res = runs[key].result
+        ax.semilogy(res.t, tracking_norm(res), lw=0.8, label=runs[key].label)
+    ax.axhline(1.2 * floor, color="0.5", ls="--", lw=1, label="1.2 x the loaded floor")
+    ax.axvline(t_event, color="0.5", ls=":", lw=1)
+    ax.set(ylabel="max$_j$ |q$_j$ - q$_{d,j}$| (rad)", ylim=(1e-7, 1e-1),
+           title="1 kg picked up at t = 5 s: restart on a detected change, no forgetting")
+    ax.legend(frameon=False, fontsize=8, loc="upper left")
     ax = axes[2]
-    res = runs["difference", NOISE_LEVELS[-2]].result
+    res = runs["payload"].result
+    theta0 = res.true_values[0]
     for i, label in enumerate(res.labels):
-        ax.plot(res.t, res.estimates[:, i] / res.true_values[:, i], color=f"C{i}", lw=1,
-                label=label)
-    ax.axhline(1.0, color="k", ls="--", lw=0.8)
-    ax.set(xlabel="t (s)", ylabel=r"$\hat\theta_i / \theta_i$",
-           title=rf"estimates, difference acceleration, $\sigma_q$ = {NOISE_LEVELS[-2]:g}")
-    ax.legend(frameon=False, fontsize=7)
+        ax.plot(res.t, res.estimates[:, i] / theta0[i], color=f"C{i}", lw=1, label=label)
+        ax.plot(res.t, res.true_values[:, i] / theta0[i], color=f"C{i}", ls="--", lw=1)
+    ax.axvline(t_event, color="0.5", ls=":", lw=1)
+    ax.set(xlabel="t (s)", ylabel=r"$\hat\theta_i$ / $\theta_i$(unloaded)",
+           title="estimates with the restart (dashed: true values)")
+    ax.legend(frameon=False, fontsize=7, ncol=3, loc="upper left")
     _save(fig, path)
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true",
-                        help="shorter runs (payload 8 s, failure 5 s, noise 4 s)")
+                        help="shorter runs (payload 8 s, failure 5 s, noise 4 s, "
+                             "identification 4 s / 8 s)")
     parser.add_argument("--out", type=Path, default=FIGURES, help="figure directory")
-    parser.add_argument("--only", choices=("payload", "failure", "noise"), default=None,
-                        help="run one experiment")
+    parser.add_argument("--only", choices=("payload", "failure", "noise", "identification"),
+                        default=None, help="run one experiment")
     args = parser.parse_args(argv)
     t0 = time.perf_counter()
     if args.only in (None, "payload"):
@@ -395,6 +526,8 @@ def main(argv: list[str] | None = None) -> None:
         failure_experiment(args.quick, args.out)
     if args.only in (None, "noise"):
         noise_experiment(args.quick, args.out)
+    if args.only in (None, "identification"):
+        identification_experiment(args.quick, args.out)
     print(f"\ntotal {time.perf_counter() - t0:.0f} s")
 
 

@@ -41,8 +41,9 @@ def test_single_time_rows_are_the_batched_motion(rng):
         d = MOTION(t)
         np.testing.assert_allclose(MOTION.sample_rows(float(t)), np.array([d.q, d.v, d.a]),
                                    rtol=1e-13, atol=1e-12)  # fmt: skip
-        q_d, v_d, a_d = MOTION.sample(t)
-        np.testing.assert_array_equal(q_d, MOTION.sample_rows(float(t))[0])
+        rows = MOTION.sample_rows(float(t))
+        for got, want in zip(MOTION.sample(t), rows, strict=True):
+            np.testing.assert_array_equal(got, want)
 
 
 def test_starts_at_rest_and_is_periodic():
