@@ -273,7 +273,8 @@ def base_update(est, gain, Y_r, s, dt: float, q, v, measured: bool, sample, law,
     with weight 2 xi dt and bounded forgetting) on Y(q, q', q'') and tau, or,
     with the ``filtered`` prediction, on the filtered W and tau_f; a detected
     change (``restart_on_change``) instead restarts the gain at Gamma and the
-    filter at this sample; then the projection onto [lo, hi].
+    filter at this sample; then the projection onto [lo, hi] (in the gain's
+    metric when ``filtered``).
     """
     _, xi, rls, forgetting, trace0, lo, hi, filtered, _, restart, gain0 = law
     n = est.shape[0]
