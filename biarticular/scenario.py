@@ -4,8 +4,9 @@
 (docs/equations.md#bend-stretch-experiment): sgn switching, the ten-entry law
 with Gamma^-1 = 0.0015 I and Xi = 0.001 I, 1 kHz. It does not work in a sampled
 loop (docs/control.md). ``Scenario.recommended()`` is the configuration that
-reaches the paper's tracking error: base parameters, RLS composite term,
-boundary layer just above the discrete bound, 10 kHz.
+reaches the paper's tracking error: base parameters, RLS composite term on the
+filtered prediction error (no acceleration measured) restarted on a detected
+change, boundary layer just above the discrete bound, 10 kHz.
 
 TOML: ``Scenario.load(path)`` / ``scenario.save(path)`` /
 ``Scenario.from_toml(text)`` / ``scenario.to_toml()``. Field names are the
@@ -97,24 +98,18 @@ class Scenario:
             no force, and the QP distributor is told to leave it out.
         noise: {"q": std rad, "v": std rad/s} of Gaussian measurement noise.
         seed: random seed of the noise, an integer >= 0.
-        prediction: the base law's prediction error: ``"acceleration"`` (Y at
-            the measured acceleration, ``measured_acceleration``) or
-            ``"filtered"`` (filtered regressor and torque from q, q' and the
-            applied torque; no acceleration; ``adaptation="base"`` only).
+        prediction: the base law's prediction error, ``"acceleration"`` (at
+            ``measured_acceleration``) or ``"filtered"`` (no acceleration;
+            not with ``adaptation="paper"``).
         filter_bandwidth: lambda of the filtered prediction (rad/s), > 0 and,
-            with ``"filtered"``, below the loop's Nyquist rate pi x control_rate.
-        restart_on_change: the base law restarts its gain (and filter) when a
-            change detector sees the prediction error jump (a payload), so
-            no forgetting factor is needed.
-        trajectory: ``"bend_stretch"`` (the paper's, ``amplitude`` and ``w``)
-            or ``"multisine"`` (the three fields below).
-        multisine_period: T (s) of the multi-sine; its terms are at whole
-            multiples of 1 / T Hz.
-        multisine_harmonics: per joint, the multiples k >= 1 (2 lists of
-            distinct integers).
-        multisine_amplitudes: per joint, the peak-to-peak amplitude of each
-            term (rad; one per harmonic). ``simulate`` refuses a multi-sine
-            that leaves the arm's joint range.
+            if ``"filtered"``, below the loop's Nyquist rate pi x control_rate.
+        restart_on_change: restart the base law's gain and filter when the
+            prediction error jumps (a payload) instead of forgetting.
+        trajectory: ``"bend_stretch"`` (``amplitude``, ``w``) or ``"multisine"``.
+        multisine_period: T (s); the terms are at whole multiples of 1 / T Hz.
+        multisine_harmonics: per joint, the multiples k >= 1 (distinct ints).
+        multisine_amplitudes: per joint, each term's peak-to-peak amplitude
+            (rad); ``simulate`` refuses a motion leaving the joint range.
 
     Numbers are real numbers, never bools (numpy scalars are fine and stored
     as Python floats / ints); flags are real bools. ``validate`` says which
