@@ -89,7 +89,7 @@ class Result:
         identifiability of the run's motion (``information_report``):
         ``information_condition``, ``weakest_eigenvalue`` and
         ``weakest_direction`` (5,) of the normalised information matrix of the
-        five base parameters.
+        five base parameters (None if the scenario's arm cannot be loaded).
 
         Args:
             settle: start of the tracking-error window (s). None: after the
@@ -135,9 +135,20 @@ class Result:
                 np.linalg.norm(end_est - end_true) / max(np.linalg.norm(end_true), 1e-12)
             ),
             "parameter_error_per_estimate": (np.abs(end_est - end_true) / scale).tolist(),
-            **information_report(self.scenario.load_arm().params, self.q, self.v,
-                                 float(self.t[1] - self.t[0]) if len(self.t) > 1 else 1.0),
+            **self._identifiability(),
         }
+
+    def _identifiability(self) -> dict:
+        """``information_report`` of the recorded motion, with the scenario's arm
+        geometry; None values if that arm can no longer be loaded (a result file
+        whose URDF is not on this machine)."""
+        try:
+            params = self.scenario.load_arm().params
+        except (ModelError, OSError):
+            return dict.fromkeys(("information_condition", "weakest_eigenvalue",
+                                  "weakest_direction"))  # fmt: skip
+        dt = float(self.t[1] - self.t[0]) if len(self.t) > 1 else 1.0
+        return information_report(params, self.q, self.v, dt)
 
     def check(self) -> dict:
         """Self-consistency of the record: returns the worst deviations.

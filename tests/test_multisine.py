@@ -205,3 +205,15 @@ def test_a_parameter_the_motion_never_excites_is_the_weakest_direction(arm):
     assert report["information_condition"] == math.inf
     assert report["weakest_eigenvalue"] == 0.0
     assert report["weakest_direction"] == [1.0, 0.0, 0.0, 0.0, 0.0]
+
+
+def test_identifiability_is_none_when_the_arm_is_gone(two_runs, tmp_path):
+    """A result whose URDF is not on this machine still has a summary."""
+    r = two_runs["multisine"]
+    r.scenario = r.scenario.replace(arm=str(tmp_path / "gone.urdf"))
+    try:
+        s = r.summary()
+    finally:
+        r.scenario = r.scenario.replace(arm=None)
+    assert s["information_condition"] is None and s["weakest_direction"] is None
+    assert s["max_tracking_error"] > 0
