@@ -228,8 +228,8 @@ class Result:
 def information_report(params, q, v, dt: float) -> dict:
     """How well a motion identifies the five base parameters theta.
 
-    The information matrix G = sum_k Y_k^T Y_k of the base regressor (eq. in
-    docs/equations.md#base-parameters) over the motion's samples, at the
+    The information matrix G = sum_k Y_k^T Y_k of the base regressor
+    (docs/equations.md#base-parameters) over the motion's samples, at the
     midpoints of consecutive samples of q, v (N, 2) (rad, rad/s) with the
     acceleration (v_k+1 - v_k) / dt, normalised to a unit diagonal,
     N_ij = G_ij / sqrt(G_ii G_jj) (the correlation of the regressor's
