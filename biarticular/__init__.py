@@ -39,7 +39,7 @@ from .muscles import MuscleSet, load_muscles
 from .scenario import Scenario
 from .simulation import Result, simulate
 from .static_optimization import StaticOptimization
-from .trajectory import BendStretch
+from .trajectory import BendStretch, MultiSine
 from .verification import VerificationReport, verify
 
 __version__ = "0.1.0"
@@ -55,6 +55,7 @@ __all__ = [
     "Distributor",
     "InfeasibleTorque",
     "ModelError",
+    "MultiSine",
     "MuscleSet",
     "NoAdaptation",
     "PaperAdaptation",
