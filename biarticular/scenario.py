@@ -20,9 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
-import itertools
 import math
-import numbers
 import os
 import sys
 import warnings
@@ -33,11 +31,12 @@ from pathlib import Path
 import numpy as np
 import tomli_w
 
+from . import scenario_fields as check
 from ._files import write_text
 from .adaptation import ADAPTATIONS, PAPER_GAMMA, PAPER_XI, PREDICTIONS
 from .control import DEFAULT_K, DEFAULT_LAMBDA, DEFAULT_PHI_MARGIN, SWITCHING
 from .errors import ModelError
-from .muscles import MUSCLE_NAMES, PRESETS
+from .muscles import PRESETS
 from .static_optimization import CRITERIA
 from .trajectory import BendStretch, MultiSine
 
@@ -186,56 +185,56 @@ class Scenario:
                 is often shortened with ``replace(duration=...)``).
         """
         if self.arm is not None:
-            self.arm = _path_text("arm", self.arm, "a URDF path (str) or None")
-        self.gravity = _flag("gravity", self.gravity)
-        self.muscle_preset = _muscle_preset(self.muscle_preset)
-        self.amplitude = _pair("amplitude", self.amplitude, "rad")
-        self.w = _number("w", self.w, "rad/s", low=0.0)
+            self.arm = check.path_text("arm", self.arm, "a URDF path (str) or None")
+        self.gravity = check.flag("gravity", self.gravity)
+        self.muscle_preset = check.muscle_preset(self.muscle_preset)
+        self.amplitude = check.pair("amplitude", self.amplitude, "rad")
+        self.w = check.number("w", self.w, "rad/s", low=0.0)
         if self.q0 is not None:
-            self.q0 = _pair("q0", self.q0, "rad")
-        self.duration = _number("duration", self.duration, "s", low=0.0)
-        self.control_rate = _number("control_rate", self.control_rate, "Hz", low=0.0)
-        self.substeps = _integer("substeps", self.substeps, minimum=1)
-        self.Lambda = _pair("Lambda", self.Lambda, "1/s", low=0.0)
-        self.K = _pair("K", self.K, "N m", low=0.0, low_inclusive=True)
-        _choice("switching", self.switching, SWITCHING)
+            self.q0 = check.pair("q0", self.q0, "rad")
+        self.duration = check.number("duration", self.duration, "s", low=0.0)
+        self.control_rate = check.number("control_rate", self.control_rate, "Hz", low=0.0)
+        self.substeps = check.integer("substeps", self.substeps, minimum=1)
+        self.Lambda = check.pair("Lambda", self.Lambda, "1/s", low=0.0)
+        self.K = check.pair("K", self.K, "N m", low=0.0, low_inclusive=True)
+        check.choice("switching", self.switching, SWITCHING)
         if self.phi is not None:
-            self.phi = _pair("phi", self.phi, "rad/s", low=0.0)
-        self.phi_margin = _number("phi_margin", self.phi_margin, "", low=1.0)
-        _choice("adaptation", self.adaptation, ADAPTATIONS)
+            self.phi = check.pair("phi", self.phi, "rad/s", low=0.0)
+        self.phi_margin = check.number("phi_margin", self.phi_margin, "", low=1.0)
+        check.choice("adaptation", self.adaptation, ADAPTATIONS)
         k = 10 if self.adaptation == "paper" else 5
         self.gamma = self._per_estimate("gamma", self.gamma, k, low=0.0)
         if self.adaptation == "paper":
             self.xi = self._per_estimate("xi", self.xi, k, low=0.0)
         else:  # the base law weighs the prediction error with one scalar
             what = f"a number >= 0 (one weight for adaptation={self.adaptation!r})"
-            self.xi = _number("xi", self.xi, "", low=0.0, low_inclusive=True, what=what)
-        self.rls = _flag("rls", self.rls)
-        self.forgetting = _number("forgetting", self.forgetting, "", low=0.0, high=1.0)
-        self.theta_bounds = _theta_bounds(self.theta_bounds)
+            self.xi = check.number("xi", self.xi, "", low=0.0, low_inclusive=True, what=what)
+        self.rls = check.flag("rls", self.rls)
+        self.forgetting = check.number("forgetting", self.forgetting, "", low=0.0, high=1.0)
+        self.theta_bounds = check.theta_bounds(self.theta_bounds)
         self.initial_estimates = self._per_estimate("initial_estimates", self.initial_estimates, k)
-        _choice("measured_acceleration", self.measured_acceleration, MEASURED_ACCELERATION)
-        _choice("distribution", self.distribution, DISTRIBUTIONS)
+        check.choice("measured_acceleration", self.measured_acceleration, MEASURED_ACCELERATION)
+        check.choice("distribution", self.distribution, DISTRIBUTIONS)
         if not (isinstance(self.qp_solver, str) and self.qp_solver):
             raise ValueError(
                 f"Scenario.qp_solver must be a qpsolvers solver name (str), got {self.qp_solver!r}"
             )
-        _choice("criterion", self.criterion, CRITERIA)
-        self.reserves = _reserves(self.reserves)
+        check.choice("criterion", self.criterion, CRITERIA)
+        self.reserves = check.reserves(self.reserves)
         if self.reserves and self.distribution != "so":
             raise ValueError(
                 f"Scenario.reserves {self.reserves!r} are reserve actuators of the static "
                 f"optimization: they need distribution='so', got {self.distribution!r}"
             )
-        self.payload = _payload(self.payload)
-        self.muscle_failures = _muscle_failures(self.muscle_failures)
+        self.payload = check.payload(self.payload)
+        self.muscle_failures = check.muscle_failures(self.muscle_failures)
         if self.muscle_failures and self.distribution == "none":
             raise ValueError(
                 f"Scenario.muscle_failures {self.muscle_failures!r} needs muscles "
                 "(distribution 'pinv', 'qp' or 'so'), got distribution='none'"
             )
-        self.noise = _noise(self.noise)
-        self.seed = _integer("seed", self.seed, minimum=0)
+        self.noise = check.noise(self.noise)
+        self.seed = check.integer("seed", self.seed, minimum=0)
         self._validate_identification()
         for t, m in self.payload:
             if t > self.duration:
@@ -252,14 +251,14 @@ class Scenario:
 
     def _validate_identification(self) -> None:
         """The prediction error's and the desired motion's fields (the last block)."""
-        _choice("prediction", self.prediction, PREDICTIONS)
+        check.choice("prediction", self.prediction, PREDICTIONS)
         if self.prediction == "filtered" and self.adaptation == "paper":
             raise ValueError(
                 "Scenario.prediction = 'filtered' needs adaptation = 'base' (the paper law's "
                 "entries move with the posture, so they have no filtered form), got "
                 "adaptation = 'paper'; use prediction = 'acceleration'"
             )
-        self.filter_bandwidth = _number("filter_bandwidth", self.filter_bandwidth, "rad/s",
+        self.filter_bandwidth = check.number("filter_bandwidth", self.filter_bandwidth, "rad/s",
                                         low=0.0)  # fmt: skip
         nyquist = math.pi * self.control_rate
         if self.prediction == "filtered" and not self.filter_bandwidth < nyquist:
@@ -267,8 +266,8 @@ class Scenario:
                 f"Scenario.filter_bandwidth must be below the control loop's Nyquist rate "
                 f"pi x control_rate = {nyquist:g} rad/s, got {self.filter_bandwidth!r} rad/s"
             )
-        self.restart_on_change = _flag("restart_on_change", self.restart_on_change)
-        _choice("trajectory", self.trajectory, TRAJECTORIES)
+        self.restart_on_change = check.flag("restart_on_change", self.restart_on_change)
+        check.choice("trajectory", self.trajectory, TRAJECTORIES)
         try:  # MultiSine's checks, whose messages start with the attribute's name
             motion = MultiSine(self.multisine_period, self.multisine_harmonics,
                                self.multisine_amplitudes)  # fmt: skip
@@ -289,13 +288,13 @@ class Scenario:
 
     def _per_estimate(self, name: str, value, k: int, low: float | None = None):
         """A scalar (float) or exactly ``k`` values (list), k set by the adaptation law."""
-        bound = _range_text(low, None, True)
+        bound = check.range_text(low, None, True)
         per = f"one per estimate of adaptation={self.adaptation!r}"
         what = f"a number or {k} numbers{bound} ({per})"
-        if _is_real(value) or (isinstance(value, np.ndarray) and value.ndim == 0):
-            return _number(name, value.item() if isinstance(value, np.ndarray) else value,
+        if check.is_real(value) or (isinstance(value, np.ndarray) and value.ndim == 0):
+            return check.number(name, value.item() if isinstance(value, np.ndarray) else value,
                            "", low=low, low_inclusive=True, what=what)  # fmt: skip
-        values = _real_sequence(name, value, what)
+        values = check.real_sequence(name, value, what)
         if len(values) != k:
             raise ValueError(
                 f"Scenario.{name} must be a number or {k} numbers: adaptation="
@@ -512,245 +511,6 @@ def asdict_safe(data: dict) -> dict:
         return x
 
     return clean(data)
-
-
-# --------------------------------------------------------------- field checks
-# Each returns the normalised value or raises a ValueError that names the field
-# as ``Scenario.<field>``, shows the value and says what is expected.
-
-
-def _is_real(value) -> bool:
-    """A real number that is not a bool (``numbers.Real`` counts True as 1)."""
-    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
-
-
-def _range_text(low, high, low_inclusive: bool) -> str:
-    if low is not None and high is not None:
-        return f" in {'[' if low_inclusive else '('}{low:g}, {high:g}]"
-    if low is not None:
-        return f" {'>=' if low_inclusive else '>'} {low:g}"
-    return ""
-
-
-def _number(
-    name: str,
-    value,
-    unit: str,
-    *,
-    low: float | None = None,
-    high: float | None = None,
-    low_inclusive: bool = False,
-    what: str | None = None,
-) -> float:
-    """A finite real in ``(low, high]`` (``[low, high]`` if ``low_inclusive``) as float."""
-    expected = what or "a number" + _range_text(low, high, low_inclusive)
-    if unit:
-        expected += f" ({unit})"
-    if not (_is_real(value) and math.isfinite(value)):
-        raise ValueError(f"Scenario.{name} must be {expected}, got {value!r}")
-    x = float(value)
-    too_low = low is not None and (x < low if low_inclusive else x <= low)
-    if too_low or (high is not None and x > high):
-        raise ValueError(f"Scenario.{name} must be {expected}, got {value!r}")
-    return x
-
-
-def _real_sequence(name: str, value, what: str) -> list[float]:
-    """A list / tuple / 1-D array of finite reals (no bools, no strings) as floats."""
-    if isinstance(value, np.ndarray) and value.ndim == 1:
-        items = value.tolist()
-    elif isinstance(value, (list, tuple)):
-        items = list(value)
-    else:
-        raise ValueError(f"Scenario.{name} must be {what}, got {value!r}")
-    for x in items:
-        if not (_is_real(x) and math.isfinite(x)):
-            raise ValueError(f"Scenario.{name} must be {what}, got {value!r} (entry {x!r})")
-    return [float(x) for x in items]
-
-
-def _pair(
-    name: str, value, unit: str, *, low: float | None = None, low_inclusive: bool = False
-) -> list[float]:
-    """One value per joint: a scalar (broadcast) or exactly 2 values, as 2 floats."""
-    bound = _range_text(low, None, low_inclusive)
-    what = f"a number or 2 numbers{bound} ({unit}, one per joint)"
-    if _is_real(value) or (isinstance(value, np.ndarray) and value.ndim == 0):
-        x = value.item() if isinstance(value, np.ndarray) else value
-        values = [_number(name, x, unit, low=low, low_inclusive=low_inclusive, what=what)] * 2
-    else:
-        values = _real_sequence(name, value, what)
-        if len(values) != 2:
-            raise ValueError(
-                f"Scenario.{name} must be {what}, got {len(values)} values: {value!r}"
-            )
-    for x in values:
-        if low is not None and (x < low if low_inclusive else x <= low):
-            raise ValueError(f"Scenario.{name} must be {what}, got {value!r}")
-    return values
-
-
-def at_least_one_period(duration: float, control_rate: float) -> None:
-    """A run of N = round(duration x control_rate) + 1 samples needs N >= 2.
-
-    Checked by ``simulate`` (a scenario that is never run may have any
-    duration), not by ``validate``.
-
-    Raises:
-        ValueError: naming Scenario.duration and control_rate.
-    """
-    periods = duration * control_rate
-    if not math.isfinite(periods):
-        raise ValueError(
-            f"Scenario.duration x control_rate = {duration!r} s x {control_rate!r} Hz is not "
-            "a finite number of control periods"
-        )
-    if round(periods) < 1:
-        raise ValueError(
-            f"Scenario.duration = {duration!r} s is shorter than one control period "
-            f"(1 / control_rate = {1.0 / control_rate:.6g} s at control_rate = {control_rate!r} "
-            "Hz): the run would have no step; lengthen duration or raise control_rate"
-        )
-
-
-def _integer(name: str, value, *, minimum: int) -> int:
-    if not (isinstance(value, numbers.Integral) and not isinstance(value, (bool, np.bool_))):
-        raise ValueError(f"Scenario.{name} must be an integer >= {minimum}, got {value!r}")
-    if value < minimum:
-        raise ValueError(f"Scenario.{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
-
-
-def _flag(name: str, value) -> bool:
-    # Only real booleans: "no" or "false" (a typo in a TOML file) are truthy.
-    if not isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"Scenario.{name} must be True or False (a bool), got {value!r}")
-    return bool(value)
-
-
-def _choice(name: str, value, options: tuple[str, ...]) -> None:
-    if not (isinstance(value, str) and value in options):
-        close = difflib.get_close_matches(value, options, n=1) if isinstance(value, str) else []
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
-        raise ValueError(f"Scenario.{name} must be one of {options}, got {value!r}{hint}")
-
-
-def _path_text(name: str, value, what: str) -> str:
-    if isinstance(value, os.PathLike):
-        value = os.fspath(value)  # stored as str: TOML has no path type
-    if not (isinstance(value, str) and value):
-        raise ValueError(f"Scenario.{name} must be {what}, got {value!r}")
-    return value
-
-
-def _muscle_preset(value) -> str:
-    what = f"one of {tuple(PRESETS)} or the path of an existing .toml muscle file"
-    value = _path_text("muscle_preset", value, what)
-    if value in PRESETS:
-        return value
-    if not value.endswith(".toml"):
-        close = difflib.get_close_matches(value, tuple(PRESETS), n=1)
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
-        raise ValueError(f"Scenario.muscle_preset must be {what}, got {value!r}{hint}")
-    if not Path(value).is_file():
-        raise ValueError(f"Scenario.muscle_preset: no such muscle file {value!r} ({what})")
-    return value
-
-
-def _theta_bounds(value) -> list[float] | None:
-    what = "[lower, upper] factors of the URDF's theta (lower <= upper), or None / []"
-    if value is None:
-        return None
-    bounds = _real_sequence("theta_bounds", value, what)
-    if not bounds:
-        return None  # TOML spelling of "no projection"
-    if len(bounds) != 2 or not bounds[0] <= bounds[1]:
-        raise ValueError(f"Scenario.theta_bounds must be {what}, got {value!r}")
-    return bounds
-
-
-def _payload(value) -> list[tuple[float, float]]:
-    what = "a list of (time s, mass kg) pairs with time >= 0 and mass >= 0"
-    if isinstance(value, np.ndarray):
-        value = value.tolist()
-    if not isinstance(value, (list, tuple)):
-        raise ValueError(f"Scenario.payload must be {what}, got {value!r}")
-    events = []
-    for i, item in enumerate(value):
-        ok = isinstance(item, (list, tuple, np.ndarray)) and len(item) == 2
-        t, m = (item[0], item[1]) if ok else (None, None)
-        ok = ok and all(_is_real(x) and math.isfinite(x) and x >= 0 for x in (t, m))
-        if not ok:
-            raise ValueError(f"Scenario.payload[{i}] = {item!r}: payload must be {what}")
-        events.append((float(t), float(m)))
-    events.sort()
-    for (t0, m0), (t1, m1) in itertools.pairwise(events):
-        if t0 == t1:
-            # Both would be applied in the same step and only one would count.
-            raise ValueError(
-                f"Scenario.payload has two masses at t = {t0} s ({m0} kg and {m1} kg); "
-                "give one (time s, mass kg) pair per time"
-            )
-    return events
-
-
-def _muscle_failures(value) -> dict[str, float]:
-    what = "a {muscle name: time s} mapping, time >= 0"
-    if not isinstance(value, Mapping):
-        raise ValueError(f"Scenario.muscle_failures must be {what}, got {value!r}")
-    failures = {}
-    for name, t in value.items():
-        if name not in MUSCLE_NAMES:
-            close = (
-                difflib.get_close_matches(name, MUSCLE_NAMES, n=2) if isinstance(name, str) else []
-            )
-            hint = f" (did you mean {' or '.join(map(repr, close))}?)" if close else ""
-            raise ValueError(
-                f"Scenario.muscle_failures names an unknown muscle {name!r}{hint}; "
-                f"muscles: {', '.join(MUSCLE_NAMES)}"
-            )
-        if not (_is_real(t) and math.isfinite(t) and t >= 0):
-            raise ValueError(
-                f"Scenario.muscle_failures[{name!r}] must be a time >= 0 s, got {t!r}"
-            )
-        failures[name] = float(t)
-    return failures
-
-
-def _reserves(value) -> dict[str, float]:
-    what = ("a {joint name: optimal torque N m} mapping, torques > 0 (the joint names are "
-            "checked against the arm when the run starts)")
-    if not isinstance(value, Mapping):
-        raise ValueError(f"Scenario.reserves must be {what}, got {value!r}")
-    reserves = {}
-    for joint, torque in value.items():
-        if not (isinstance(joint, str) and joint):
-            raise ValueError(f"Scenario.reserves must be {what}, got the key {joint!r}")
-        if not (_is_real(torque) and math.isfinite(torque) and torque > 0):
-            raise ValueError(
-                f"Scenario.reserves[{joint!r}] must be an optimal torque > 0 (N m), got {torque!r}"
-            )
-        reserves[joint] = float(torque)
-    return reserves
-
-
-def _noise(value) -> dict[str, float]:
-    if not isinstance(value, Mapping):
-        raise ValueError(
-            f"Scenario.noise must be a mapping {{'q': std rad, 'v': std rad/s}}, got {value!r}"
-        )
-    unknown = sorted(set(value) - {"q", "v"}, key=repr)
-    if unknown:
-        raise ValueError(f"Scenario.noise keys are 'q' and 'v', got {unknown} in {value!r}")
-    noise = {}
-    for key, unit in (("q", "rad"), ("v", "rad/s")):
-        x = value.get(key, 0.0)
-        if not (_is_real(x) and math.isfinite(x) and x >= 0):
-            raise ValueError(
-                f"Scenario.noise[{key!r}] must be a standard deviation >= 0 ({unit}), got {x!r}"
-            )
-        noise[key] = float(x)
-    return noise
 
 
 def _warn(message: str) -> None:

@@ -50,7 +50,8 @@ from .errors import SimulationDiverged, SimulationInterrupted
 from .loop import ControlLoop, make_adaptation, make_controller
 from .plant import Plant, params_with_payload, plant_with_payload, point_mass_inertia, rk4_step
 from .result import RESULT_FORMAT_VERSION, Result
-from .scenario import Scenario, at_least_one_period
+from .scenario import Scenario
+from .scenario_fields import at_least_one_period
 
 #: A run is declared diverged when a joint speed exceeds this (rad/s) ...
 MAX_SPEED = 100.0

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..box_qp import DEFAULT_MAX_ITER, DEFAULT_TOL, STATUSES, dual_newton_kernel
+from ..box_qp_newton import DEFAULT_MAX_ITER, DEFAULT_TOL, STATUSES, dual_newton_kernel
 from .backend import QPAnswer, QPBackend
 from .osqp_backend import cold_solve
 

@@ -38,7 +38,7 @@ import math
 
 import numpy as np
 
-from ..box_qp import bounded_dual_newton_kernel
+from ..box_qp_newton import bounded_dual_newton_kernel
 
 __all__ = ["PEAK_SLACK", "peak_activation", "solve_minmax"]
 

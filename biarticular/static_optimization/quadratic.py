@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import kernel
-from ..box_qp import DEFAULT_MAX_ITER, DEFAULT_TOL, bounded_dual_newton_kernel
+from ..box_qp_newton import DEFAULT_MAX_ITER, DEFAULT_TOL, bounded_dual_newton_kernel
 from ..muscle_kernel import one_posture_geometry
 from .hill_terms import hill_terms_kernel
 from .problem import fill_problem, recover
