@@ -58,6 +58,7 @@ from ._validation import as_array, as_flag, as_number, as_per, as_vector
 from .adaptation_kernels import (
     NO_SAMPLE,
     base_control_step,
+    base_law_constants,
     base_update,
     fixed_control_step,
     paper_control_step,
@@ -73,6 +74,10 @@ ADAPTATIONS = ("paper", "base", "none")
 #: The base law's prediction sample: the measured (or exact) acceleration, or
 #: the filtered regressor and torque (``biarticular.prediction_filter``).
 PREDICTIONS = ("acceleration", "filtered")
+
+# The base law's fields its kernels read as constants (rebinding one rebuilds them).
+_LAW_KNOBS = frozenset(("params", "xi", "rls", "forgetting", "lower", "upper", "prediction",
+                        "filter_bandwidth", "restart_on_change"))  # fmt: skip
 
 #: The paper's gains (its §6.2, eq. 28): Gamma^-1 = 0.0015 I_10, Xi = 0.001 I_10.
 PAPER_GAMMA = 0.0015
@@ -341,6 +346,7 @@ class BaseAdaptation(AdaptationLaw):
     filter_bandwidth: float = 10.0
     restart_on_change: bool = False
     gain: np.ndarray = field(init=False)
+    _constants = None  # not a field: the kernels' constants (``_law_constants``)
 
     def __post_init__(self) -> None:
         self.estimate = as_array("initial estimate (base law)", self.estimate, (5,)).copy()
@@ -397,16 +403,26 @@ class BaseAdaptation(AdaptationLaw):
             self._bounds_of, self._bounds_cache = (self.lower, self.upper), (lo, hi)
         return self._bounds_cache
 
-    def _law_constants(self) -> tuple:
-        """The law's kernel constants, one tuple: ((elbow sign, gravity angle), xi, rls,
-        forgetting, trace0, lo, hi, filtered, filter bandwidth, restart, Gamma),
-        unpacked in one line by ``base_update``. Read at each call, so that a knob
-        set after construction takes effect (and one float / bool type keeps one
-        compiled kernel). A new gain is one more entry here and in that line."""
-        return (self._geometry(), float(self.xi), bool(self.rls), float(self.forgetting),
+    def __setattr__(self, name: str, value) -> None:
+        # A knob rebound after construction takes effect at the next call: the
+        # kernels' constants are rebuilt then (``_law_constants``), not every period.
+        object.__setattr__(self, name, value)
+        if name in _LAW_KNOBS:
+            object.__setattr__(self, "_constants", None)
+
+    def _law_constants(self) -> np.ndarray:
+        """The law's kernel constants, the (44,) array of ``base_law_constants``:
+        (elbow sign, gravity angle), xi, rls, forgetting, trace0, lo, hi, filtered,
+        filter bandwidth, restart, Gamma. Built once and again only after a knob
+        (``_LAW_KNOBS``) was rebound. A new gain is one more entry there."""
+        if self._constants is None:
+            sign, gravity = self._geometry()
+            self._constants = base_law_constants(
+                sign, gravity, float(self.xi), bool(self.rls), float(self.forgetting),
                 self._trace0, *self._bounds(), self.prediction == "filtered",
-                float(self.filter_bandwidth), bool(self.restart_on_change),
-                self._gain0)  # fmt: skip
+                float(self.filter_bandwidth), bool(self.restart_on_change), self._gain0,
+            )
+        return self._constants
 
     def feedforward(self, q, v, v_r, a_r) -> np.ndarray:
         """Y_r(q, q', q_r', q_r'') theta^ (N m)."""

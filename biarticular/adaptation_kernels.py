@@ -9,12 +9,13 @@ The batched forms of the regressors are ``dynamics.slotine_li_regressor`` and
 ``dynamics.paper_regressor`` (numpy over leading batch dimensions; these are
 one state at a time, where numpy's per-call cost would dominate).
 
-The laws' constants reach the kernels as one tuple each: the paper law's
-``gains`` = (Gamma^-1, Xi) diagonals (10,); the base law's ``law`` =
-((elbow sign, gravity angle), xi, rls, forgetting, trace0, lo, hi, filtered,
-filter bandwidth, restart, Gamma), unpacked in one line by ``base_update``
-(the filtered prediction's kernels are ``biarticular.prediction_filter``'s);
-the controller's ``ctrl`` =
+The laws' constants reach the kernels as one argument each: the paper law's
+``gains`` = (Gamma^-1, Xi) diagonals (10,); the base law's ``law``, one flat
+float64 array built by ``base_law_constants`` (its layout lives here, beside
+the kernel that reads it: one array is one argument for numba's dispatcher to
+type at every call, where a tuple of floats and arrays cost about a
+microsecond more per control period) (the filtered prediction's kernels are
+``biarticular.prediction_filter``'s); the controller's ``ctrl`` =
 ``SlidingModeController.kernel_constants``; a prediction sample = (q, q', q'',
 tau), four (2,) arrays.
 """
@@ -31,6 +32,30 @@ from .prediction_filter import filter_start, filter_step
 
 #: The prediction sample (q, q', q'', tau) of ``control_step`` when there is none.
 NO_SAMPLE = (np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2))
+
+# Layout of the base law's constants (``base_law_constants``): scalars, then the
+# projection box (lo, hi) and the restart gain Gamma (5, 5), row-major.
+_SIGN, _GRAVITY, _XI, _RLS, _FORGETTING, _TRACE0, _FILTERED, _BANDWIDTH, _RESTART = range(9)
+_LO, _HI, _GAIN0, _LAW_SIZE = 9, 14, 19, 44
+
+
+def base_law_constants(sign: float, gravity_angle: float, xi: float, rls: bool,
+                       forgetting: float, trace0: float, lo, hi, filtered: bool,
+                       bandwidth: float, restart: bool, gain0) -> np.ndarray:  # fmt: skip
+    """The base law's constants as the one (44,) float64 array its kernels read.
+
+    sign, gravity_angle: the arm's elbow sign (+-1) and gravity angle (rad);
+    xi: prediction weight (1 / (N m)^2 s); rls, filtered, restart: flags;
+    forgetting in (0, 1]; trace0: trace of Gamma; lo, hi (5,): projection box
+    (+-inf for an open side); bandwidth: the prediction filter's lambda
+    (rad/s); gain0 (5, 5): Gamma, the gain a restart returns to.
+    """
+    law = np.empty(_LAW_SIZE)
+    law[:_LO] = (sign, gravity_angle, xi, float(rls), forgetting, trace0, float(filtered),
+                 bandwidth, float(restart))  # fmt: skip
+    law[_LO:_HI], law[_HI:_GAIN0] = lo, hi
+    law[_GAIN0:] = np.asarray(gain0, dtype=np.float64).reshape(25)
+    return law
 
 
 @kernel
@@ -246,15 +271,14 @@ def _prediction(state, q, v, measured: bool, sample, law, dt: float):
     """(Y (2, 5), tau (2,)) of the prediction error at this sample: the sample's
     Y(q, q', q'') and tau, or, ``filtered``, the filter stepped (or started, when
     not ``measured``, at the measured q, v) and its W and tau_f."""
-    geometry, filtered, bandwidth = law[0], law[7], law[8]
-    if filtered:
+    sign, gravity, bandwidth = law[_SIGN], law[_GRAVITY], law[_BANDWIDTH]
+    if law[_FILTERED] != 0.0:
         if measured:
-            filter_step(state, geometry[0], geometry[1], sample[0], sample[1], sample[3],
-                        bandwidth, dt)  # fmt: skip
+            filter_step(state, sign, gravity, sample[0], sample[1], sample[3], bandwidth, dt)
         else:
-            filter_start(state, geometry[0], geometry[1], q, v, bandwidth, dt)
+            filter_start(state, sign, gravity, q, v, bandwidth, dt)
         return state[:, 0:5].copy(), state[:, 5].copy()
-    return slotine_li_kernel(geometry[0], geometry[1], sample[0], sample[1], sample[1],
+    return slotine_li_kernel(sign, gravity, sample[0], sample[1], sample[1],
                              sample[2]), sample[3]  # fmt: skip
 
 
@@ -264,8 +288,8 @@ def base_update(est, gain, Y_r, s, dt: float, q, v, measured: bool, sample, law,
     """One period of the composite base-parameter law (module docstring), compiled.
 
     q, v (2,) the measured state; ``sample`` = (q, q', q'', tau) of the
-    prediction sample, used if ``measured``; ``law`` =
-    ``BaseAdaptation._law_constants()``; ``state`` (2, 11) the prediction
+    prediction sample, used if ``measured``; ``law`` the (44,) array of
+    ``base_law_constants``; ``state`` (2, 11) the prediction
     filter's and ``monitor`` (5,) the change detector's, both updated in place.
 
     Returns (theta^ (5,), gain (5, 5)): the tracking step -dt Gamma Y_r^T s, the
@@ -276,7 +300,9 @@ def base_update(est, gain, Y_r, s, dt: float, q, v, measured: bool, sample, law,
     filter at this sample; then the projection onto [lo, hi] (in the gain's
     metric when ``filtered``).
     """
-    _, xi, rls, forgetting, trace0, lo, hi, filtered, _, restart, gain0 = law
+    xi, rls, forgetting, trace0 = law[_XI], law[_RLS] != 0.0, law[_FORGETTING], law[_TRACE0]
+    filtered, restart = law[_FILTERED] != 0.0, law[_RESTART] != 0.0
+    lo, hi = law[_LO:_HI], law[_HI:_GAIN0]
     n = est.shape[0]
     ys = np.empty(n)
     for j in range(n):
@@ -291,9 +317,9 @@ def base_update(est, gain, Y_r, s, dt: float, q, v, measured: bool, sample, law,
             e0 = tau[0] - _row_dot(Y, 0, est)  # a priori error: explicit Euler
             e1 = tau[1] - _row_dot(Y, 1, est)
             if restart and changed(monitor, e0, e1, tau, dt):
-                P = gain0.copy()
+                P = law[_GAIN0:].copy().reshape((5, 5))
                 if filtered:
-                    filter_start(state, law[0][0], law[0][1], q, v, law[8], dt)
+                    filter_start(state, law[_SIGN], law[_GRAVITY], q, v, law[_BANDWIDTH], dt)
             elif rls:
                 P = _rls_step(theta, gain, Y, e0, e1, 2.0 * xi * dt, forgetting, trace0)
             else:
@@ -328,13 +354,12 @@ def base_control_step(q, v, des, ctrl, est, gain, dt: float, measured: bool, sam
                       state, monitor, out):  # fmt: skip
     """Base law: command into ``out`` (2, 2), returns the updated (theta^, gain).
 
-    ``ctrl`` = ``SlidingModeController.kernel_constants``, ``law`` =
-    ``BaseAdaptation._law_constants()``, ``state`` and ``monitor`` the law's
+    ``ctrl`` = ``SlidingModeController.kernel_constants``, ``law`` the (44,)
+    array of ``base_law_constants``, ``state`` and ``monitor`` the law's
     prediction filter and change detector (updated in place).
     """
     rows = sliding_rows(q, v, des[0], des[1], des[2], ctrl[0])
-    geometry = law[0]  # (elbow sign, gravity angle)
-    Y_r = slotine_li_kernel(geometry[0], geometry[1], q, v, rows[3], rows[4])
+    Y_r = slotine_li_kernel(law[_SIGN], law[_GRAVITY], q, v, rows[3], rows[4])
     _command(Y_r, est, rows, ctrl, out)
     return base_update(est, gain, Y_r, rows[2], dt, q, v, measured, sample, law, state, monitor)
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 
 import numpy as np
 import pytest
@@ -15,6 +16,14 @@ import biarticular
 settings.register_profile("ci", derandomize=True, deadline=None)
 if os.environ.get("CI", "").lower() == "true":
     settings.load_profile("ci")
+
+# A shell without job control starts background commands (``pytest ... &``) with
+# SIGINT ignored, and Python then installs no KeyboardInterrupt handler: the
+# tests that press Ctrl-C with a real signal would see nothing happen. They test
+# our handling of Ctrl-C, not the launcher's, so the default is restored here
+# (and inherited by the subprocesses those tests start).
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture(scope="session")
