@@ -294,6 +294,24 @@ def test_rebinding_bounds_and_params_takes_effect(arm, rng):
     np.testing.assert_allclose(fixed.estimate, est - 1e-3 * fixed.gamma * (Y_r.T @ s), rtol=1e-14)
 
 
+def test_rebinding_gains_after_a_step_takes_effect(arm, rng):
+    """The base law builds its kernels' constants once: rebinding xi, rls or
+    forgetting after the first step must rebuild them (as if built with them)."""
+    theta = dynamics.base_parameters(arm.params)
+    built = BaseAdaptation(arm.params, 0.8 * theta, xi=2.0, rls=True, forgetting=0.99)
+    rebound = BaseAdaptation(arm.params, 0.8 * theta, xi=0.0)
+    q, v, vr, ar, s = rng.normal(size=(5, 2))
+    for law in (built, rebound):  # no sample: xi, rls and forgetting play no part yet
+        law.update(1e-3, q, v, vr, ar, s, None)
+    np.testing.assert_array_equal(rebound.estimate, built.estimate)
+    rebound.xi, rebound.rls, rebound.forgetting = 2.0, True, 0.99
+    sample = PredictionSample(q, v, ar, rng.normal(size=2))
+    for law in (built, rebound):
+        law.update(1e-3, q, v, vr, ar, s, sample)
+    np.testing.assert_array_equal(rebound.estimate, built.estimate)
+    np.testing.assert_array_equal(rebound.gain, built.gain)
+
+
 def test_period_of_any_float_type_gives_the_same_update(arm, rng):
     theta = dynamics.base_parameters(arm.params)
     results = []
