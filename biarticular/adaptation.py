@@ -143,24 +143,25 @@ def _vec2(name: str, x) -> np.ndarray:
     return np.ascontiguousarray(arr)
 
 
+def _positive_finite(name: str, value, units: str) -> float:
+    """``value`` as a float, finite and > 0 (one float type keeps one compiled
+    kernel); else a ``ValueError`` naming ``name`` and its ``units``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a number of {units}, got {value!r}")
+    x = float(value)
+    if not (x > 0.0 and math.isfinite(x)):
+        raise ValueError(f"{name} must be a positive, finite number of {units}, got {x}")
+    return x
+
+
 def _period(dt) -> float:
-    """The control period as a float (s), > 0; one float type keeps one compiled kernel."""
-    if isinstance(dt, bool) or not isinstance(dt, (int, float, np.integer, np.floating)):
-        raise ValueError(f"dt must be a number of seconds, got {dt!r}")
-    dt = float(dt)
-    if not (dt > 0.0 and math.isfinite(dt)):
-        raise ValueError(f"dt must be a positive, finite number of seconds, got {dt}")
-    return dt
+    """The control period as a float (s), > 0."""
+    return _positive_finite("dt", dt, "seconds")
 
 
 def _bandwidth(value) -> float:
-    """The filter bandwidth as a float (rad/s), finite and > 0."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"filter_bandwidth must be a number of rad/s, got {value!r}")
-    value = float(value)
-    if not (value > 0.0 and math.isfinite(value)):
-        raise ValueError(f"filter_bandwidth must be a positive, finite number (rad/s), got {value}")
-    return value
+    """The filter bandwidth as a float (rad/s), > 0."""
+    return _positive_finite("filter_bandwidth", value, "rad/s")
 
 
 def _gain(name: str, value, k: int) -> np.ndarray:
