@@ -10,7 +10,7 @@ table with each module's concept is docs/architecture.md):
     -> static_optimization (package)
     -> trajectory, control, adaptation_kernels, adaptation -> scenario
     -> result, loop, simulation -> reproduce -> viz (package) -> export (package)
-    -> cli (package)
+    -> sweep (package) -> cli (package)
 
 Units are SI and radians everywhere.
 """
@@ -39,6 +39,7 @@ from .muscles import MuscleSet, load_muscles
 from .scenario import Scenario
 from .simulation import Result, simulate
 from .static_optimization import StaticOptimization
+from .sweep import Sweep, SweepReport, run_sweep
 from .trajectory import BendStretch, MultiSine
 from .verification import VerificationReport, verify
 
@@ -67,6 +68,8 @@ __all__ = [
     "SimulationInterrupted",
     "SlidingModeController",
     "StaticOptimization",
+    "Sweep",
+    "SweepReport",
     "VerificationReport",
     "__version__",
     "default_urdf",
@@ -79,6 +82,7 @@ __all__ = [
     "hill",
     "load_arm",
     "load_muscles",
+    "run_sweep",
     "simulate",
     "verify",
 ]

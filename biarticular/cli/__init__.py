@@ -1,4 +1,4 @@
-"""Command-line interface: ``biarticular verify | reproduce | simulate | view | export``.
+"""Command-line interface: ``biarticular verify | reproduce | simulate | view | export | sweep``.
 
 This module parses the arguments, dispatches to the sub-command's handler and
 maps errors to exit status 1 with a one-line message (``biarticular CMD:
@@ -6,7 +6,8 @@ error: ...``, naming the file or the argument; every ``OSError`` included, so
 an unwritable output path is one line, not a traceback), and Ctrl-C to exit
 status 130 with one line. Each handler has its own
 file (``cli/verify.py``, ``cli/reproduce.py``, ``cli/simulate.py``,
-``cli/view.py``, ``cli/export.py``) and calls the library modules that own the work; a handler
+``cli/view.py``, ``cli/export.py``, ``cli/sweep.py``) and calls the library
+modules that own the work; a handler
 is imported only when its sub-command runs (``view`` loads meshcat, which the
 others do not need).
 """
@@ -76,6 +77,20 @@ def _build_parser() -> argparse.ArgumentParser:
         help="OpenSim only: a CoordinateActuator per joint, optimal force N N m (default 1)",
     )
     p.set_defaults(handler=_export)
+
+    p = sub.add_parser("sweep", help="run a sweep file (many scenarios) into a resumable table")
+    p.add_argument("sweep", help="sweep TOML file (docs/sweeps.md)")
+    p.add_argument("--out", required=True, help="output directory (DIR/runs.csv, figures)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="local worker processes (default: one per CPU)")  # fmt: skip
+    p.add_argument("--scheduler", default=None,
+                   help="run on Dask: 'local' (a LocalCluster) or tcp://host:port")  # fmt: skip
+    p.add_argument("--force", action="store_true", help="start afresh if DIR holds another sweep")
+    p.add_argument("--save-results", action="store_true",
+                   help="also save each run's result.npz in DIR/results/")  # fmt: skip
+    p.add_argument("--no-figures", action="store_true", help="no figures")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(handler=_sweep)
     return parser
 
 
@@ -107,6 +122,12 @@ def _export(args: argparse.Namespace) -> int:
     from .export import cli_export
 
     return cli_export(args)
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from .sweep import cli_sweep
+
+    return cli_sweep(args)
 #: Exit status after Ctrl-C (128 + SIGINT), as shells report it.
 EXIT_INTERRUPTED = 130
 
