@@ -25,6 +25,9 @@ import numpy as np
 from .._files import staged
 
 FIGURES = "figures"
+#: Rows drawn: a run with infeasible steps ran to the end (its metrics are whole);
+#: a diverged run's metrics cover only its start, an error has none.
+DRAWN = ("ok", "infeasible")
 
 
 def draw(sweep, rows: list[dict], directory) -> list[Path]:
@@ -42,7 +45,7 @@ def draw(sweep, rows: list[dict], directory) -> list[Path]:
         values = np.full(len(combos), np.nan)
         for i in range(len(combos)):
             row = by_run.get(i)
-            if row is not None and row["status"] == "ok":
+            if row is not None and row["status"] in DRAWN:
                 values[i] = _scalar(row.get(metric))
         if not np.any(np.isfinite(values)):
             continue
@@ -83,7 +86,7 @@ def _histogram(ax, axis, values, label) -> None:
     ax.hist(finite, bins=max(5, min(30, int(math.sqrt(len(finite))) + 1)), color="C0")
     ax.set_xlabel(label)
     ax.set_ylabel("runs")
-    ax.set_title(f"{label}: {len(finite)} samples of {axis.field} (ok runs)")
+    ax.set_title(f"{label}: {len(finite)} samples of {axis.field}")
 
 
 def _curve(ax, axis, values, label) -> None:
@@ -127,7 +130,7 @@ def _heat_map(fig, ax, sweep, combos, values, label) -> None:
     ax.set_xlabel(first.field)
     ax.set_ylabel(second.field)
     more = " (worst over the other axes)" if len(sweep.axes) > 2 else ""
-    ax.set_title(f"{label}{more}; grey: not ok")
+    ax.set_title(f"{label}{more}; grey: diverged / error")
     fig.colorbar(image, ax=ax, label=label)
     for j in range(grid.shape[0]):
         for i in range(grid.shape[1]):
