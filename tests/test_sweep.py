@@ -8,6 +8,7 @@ numbers written out; the metric names against a real ``Result.summary()``.
 from __future__ import annotations
 
 import itertools
+import json
 import math
 import textwrap
 
@@ -84,7 +85,7 @@ def test_spaced_and_random_values(tmp_path):
     random = {low = 0.99, high = 1.0, n = 4, seed = 7}
     """))  # fmt: skip
     xi, forgetting = sweep.axes
-    np.testing.assert_allclose(xi.values, [1.0, 10.0, 100.0], rtol=1e-15)
+    assert xi.values == (1.0, 10.0, 100.0)
     assert len(forgetting.values) == 4 and all(0.99 <= f < 1.0 for f in forgetting.values)
     assert forgetting.random and len(set(forgetting.values)) == 4
     again = Sweep.load(write(tmp_path, BASE + """
@@ -241,3 +242,15 @@ def test_table_columns_and_figures(tmp_path):
     assert all(math.isfinite(r["wall_s"]) for r in rows)
     assert sorted(p.name for p in report.figures) == ["max_tracking_error.png", "peak_torque.png"]
     assert all(p.stat().st_size > 1000 for p in report.figures)
+
+
+def test_parquet_beside_the_csv_when_pyarrow_is_installed(tmp_path):
+    pq = pytest.importorskip("pyarrow.parquet")
+    sweep = Sweep.load(write(tmp_path, 'metrics = ["max_tracking_error", "peak_torque"]\n'
+                             + BASE + '[[axis]]\nfield = "K"\nvalues = [10.0, 20.0]'))  # fmt: skip
+    run_sweep(sweep, tmp_path / "out", workers=1, progress=False, figures=False)
+    table = pq.read_table(tmp_path / "out" / "runs.parquet").to_pydict()
+    rows = read_table(tmp_path / "out" / TABLE)
+    assert table["run"] == [0, 1] and table["status"] == ["ok", "ok"]
+    assert table["max_tracking_error"] == [r["max_tracking_error"] for r in rows]
+    assert [json.loads(t) for t in table["peak_torque"]] == [r["peak_torque"] for r in rows]

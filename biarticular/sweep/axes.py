@@ -9,7 +9,8 @@ An axis of a sweep file is a ``[[axis]]`` table with ``field`` (any
 * ``linspace = [a, b, n]``: n evenly spaced numbers from a to b, both
   included (``numpy.linspace``);
 * ``logspace = [a, b, n]``: n numbers from a to b (the values, not their
-  exponents: a, b > 0) evenly spaced in log10;
+  exponents: a, b > 0) evenly spaced in log10, rounded to 15 significant
+  digits (so that [2.5, 80, 6] is 2.5, 5, 10, 20, 40, 80);
 * ``random = {low = a, high = b, n = n, seed = s}``: n numbers drawn
   uniformly in [a, b) by ``numpy.random.default_rng(s)`` (seed 0 if left
   out): the same file gives the same samples on every machine.
@@ -185,10 +186,9 @@ def _spaced(where: str, how: str, spec) -> tuple[float, ...]:
         if a <= 0 or b <= 0:
             raise ValueError(f"{where}: {form}: first and last must be > 0 (values), got {spec!r}")
         points = np.logspace(math.log10(a), math.log10(b), n)
-        points[0], points[-1] = a, b  # exactly the end points written
-    else:
-        points = np.linspace(a, b, n)
-    return tuple(float(x) for x in points)
+        # 15 significant digits: logspace [2.5, 80, 6] gives 5.0, not 4.999999999999999
+        return tuple(float(f"{x:.15g}") for x in points)
+    return tuple(float(x) for x in np.linspace(a, b, n))
 
 
 def _random(where: str, spec) -> tuple[float, ...]:

@@ -206,6 +206,8 @@ class RunTable:
                 v is None or isinstance(v, (int, float)) for v in values
             ):
                 data[name] = [r[j] for r in rows]  # text (JSON for lists)
+            elif all(isinstance(v, int) for v in values):
+                data[name] = values  # run, step counts
             else:
                 data[name] = [math.nan if v is None else float(v) for v in values]
         target = self.directory / PARQUET

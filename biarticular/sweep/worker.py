@@ -82,9 +82,9 @@ def run_one(index: int, scenario: Scenario, metrics: tuple[str, ...],
     except SimulationDiverged as exc:
         status, message = "diverged", str(exc)
         if exc.result is not None and len(exc.result.t) > 1:
-            try:
+            try:  # the samples up to the divergence
                 summary = exc.result.summary()
-            except ValueError:
+            except Exception:  # a record too short or too broken to summarise
                 summary = {}
     except InfeasibleTorque as exc:
         status, message = "infeasible", str(exc)
