@@ -79,13 +79,15 @@ def _lines(path: Path) -> list[str]:
 
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
 def test_killed_sweep_resumes_with_only_the_missing_runs(tmp_path, sig):
+    # 3 s runs (about 0.15 s each on an idle core, with the summary): long enough
+    # that the sweep is still running when the third row appears
     n = 10
     path = tmp_path / "sweep.toml"
     path.write_text(textwrap.dedent(f"""
         metrics = ["max_tracking_error"]
         [base]
         control_rate = 1000.0
-        duration = 0.5
+        duration = 3.0
         [[axis]]
         field = "K"
         linspace = [10.0, 40.0, {n}]
