@@ -254,3 +254,17 @@ def test_parquet_beside_the_csv_when_pyarrow_is_installed(tmp_path):
     assert table["run"] == [0, 1] and table["status"] == ["ok", "ok"]
     assert table["max_tracking_error"] == [r["max_tracking_error"] for r in rows]
     assert [json.loads(t) for t in table["peak_torque"]] == [r["peak_torque"] for r in rows]
+
+
+def test_random_axis_draws_a_histogram_and_zip_runs_side_by_side(tmp_path):
+    sweep = Sweep.load(write(tmp_path, 'mode = "zip"\nmetrics = ["max_tracking_error"]\n'
+                             + BASE.replace("0.2", "0.05") + """
+    [[axis]]
+    field = "K"
+    random = {low = 10.0, high = 30.0, n = 3, seed = 1}
+    """))  # fmt: skip
+    report = run_sweep(sweep, tmp_path / "out", workers=2, progress=False)
+    rows = read_table(tmp_path / "out" / TABLE)
+    assert [r["K"] for r in rows] == list(sweep.axes[0].values)
+    assert [p.name for p in report.figures] == ["max_tracking_error.png"]
+    assert report.figures[0].stat().st_size > 1000
