@@ -20,7 +20,19 @@ control period dt = 1 / control_rate (docs/control.md, "The loop"):
    torques of any reserve actuators, which are applied with the muscles'.
 
 It returns the joint torque the muscles apply at the true posture, which the
-plant holds over the period. ``simulate`` owns the rest: events, the plant,
+plant holds over the period.
+
+With ``actuation="muscle"`` (docs/control.md, "Muscle mode") step 3 ends in
+excitations instead of forces: the static optimization's activations at the
+measured state are the targets, and the inverse of the activation dynamics
+over one control period (``activation_dynamics.excitation_kernel``, from the
+controller's own model of the activations, which it advances with the
+excitations it sends) gives the excitations u in [0, 1] that the plant holds
+over the period. The plant's muscles (``muscle_plant.PlantMuscles``, the
+plant's own parameters) then make the forces: the torque returned and recorded
+is theirs at the true state, R(q)^T F_hill(q, q', a), and so is the torque of
+the prediction sample (over the last period the torque varied: its mean of
+the two ends). ``simulate`` owns the rest: events, the plant,
 the records. Both ``simulate`` and ``benchmarks/control_loop.py`` run this one
 step, so there is no second copy of the loop.
 """
@@ -33,6 +45,7 @@ import numpy as np
 import pinocchio as pin
 
 from . import dynamics
+from .activation_dynamics import SMOOTHING, excitation_kernel
 from .adaptation import NO_SAMPLE, AdaptationLaw, BaseAdaptation, NoAdaptation, PaperAdaptation
 from .control import SlidingModeController, default_phi
 from .distribution import PseudoInverseDistributor, QPDistributor, RankDeficient
@@ -197,9 +210,17 @@ class ControlLoop:
             without reserves).
         infeasible: the distributor could not produce ``tau_cmd``.
         estimate_used: the estimates the command used (the law's before its update).
+
+    Muscle mode (``plant_muscles`` given, ``actuation="muscle"``): ``forces``
+    are the plant's muscles' Hill forces at t_k, ``activations`` their
+    activation states, and also ``excitations`` (n,) (held over the next
+    period), ``desired_activations`` (n,) (the static optimization's),
+    ``fiber_lengths`` (n,) m, ``fiber_velocities`` (n,) m/s and
+    ``saturated`` (n,) bool (an excitation at 0 or 1 whose target activation
+    was out of reach in one period).
     """
 
-    def __init__(self, scenario: Scenario, arm, muscles=None) -> None:
+    def __init__(self, scenario: Scenario, arm, muscles=None, plant_muscles=None) -> None:
         self.scenario = scenario
         self.dt = 1.0 / scenario.control_rate
         self.trajectory = make_trajectory(scenario, arm)
@@ -220,10 +241,28 @@ class ControlLoop:
         self.infeasible = False
         # the previous period's measurement and applied torque (None: first step)
         self._q_prev = self._v_prev = self._tau_prev = None
+        self.plant_muscles = plant_muscles
+        self.muscle_mode = plant_muscles is not None
+        if self.muscle_mode:
+            n = self.n_muscles
+            self._h = self.dt / scenario.substeps
+            self._substeps = scenario.substeps
+            # the controller's model of its muscles' activation dynamics (its own muscles)
+            self._t_act = np.ascontiguousarray(muscles.activation_time_constant, dtype=float)
+            self._t_deact = np.ascontiguousarray(muscles.deactivation_time_constant, dtype=float)
+            self._a_model = np.zeros(n)
+            self.excitations = np.zeros(n)
+            self.desired_activations = np.zeros(n)
+            self.fiber_lengths = np.zeros(n)
+            self.fiber_velocities = np.zeros(n)
+            self.saturated = np.zeros(n, dtype=bool)
 
     def fail(self, name: str) -> None:
-        """Muscle ``name`` fails now (see ``MuscleDrive.fail``)."""
+        """Muscle ``name`` fails now (see ``MuscleDrive.fail``; in muscle mode the
+        plant's muscle too)."""
         self.drive.fail(name)
+        if self.muscle_mode:
+            self.plant_muscles.fail(name)
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray, plant) -> np.ndarray:
         """One control period at time t (s) from the true state q, v (2,) (rad, rad/s).
@@ -234,6 +273,8 @@ class ControlLoop:
         next step's finite difference reads this step's measurement; a noise-free
         measurement is q, v themselves). Returns the applied torque (2,) (N m).
         """
+        if self.muscle_mode:
+            return self._muscle_step(t, q, v, plant)
         q_m = q + self.rng.normal(0.0, self.sd_q, 2) if self.sd_q > 0 else q
         v_m = v + self.rng.normal(0.0, self.sd_v, 2) if self.sd_v > 0 else v
         muscles = self.muscles
@@ -276,6 +317,58 @@ class ControlLoop:
             tau = R_true.T @ F
         else:
             tau = tau_cmd
+        self.desired, self.s, self.tau_cmd, self.tau = des, s, tau_cmd, tau
+        self._q_prev, self._v_prev, self._tau_prev = q_m, v_m, tau
+        return tau
+
+    def _muscle_step(self, t: float, q: np.ndarray, v: np.ndarray, plant) -> np.ndarray:
+        """``step`` in muscle mode (module docstring): the torque returned is the
+        plant's muscles' at (q, v) and their activations now; ``excitations`` are
+        what the plant holds over the next period."""
+        q_m = q + self.rng.normal(0.0, self.sd_q, 2) if self.sd_q > 0 else q
+        v_m = v + self.rng.normal(0.0, self.sd_v, 2) if self.sd_v > 0 else v
+        pm = self.plant_muscles
+        first = self._tau_prev is None
+        now = None
+        if first:
+            sample = NO_SAMPLE
+        else:
+            now = pm.sample(q, v)
+            tau_now = now.tau
+            if self.filtered:
+                sample = (q_m, v_m, NO_SAMPLE[2], 0.5 * (tau_now + self._tau_prev))
+            elif self.exact_acceleration:
+                sample = (q_m, v_m, pin.aba(plant.model, plant.data, q, v, tau_now), tau_now)
+            else:
+                sample = (0.5 * (q_m + self._q_prev), 0.5 * (v_m + self._v_prev),
+                          (v_m - self._v_prev) / self.dt,
+                          0.5 * (tau_now + self._tau_prev))  # fmt: skip
+        des = self.trajectory.sample_rows(t)
+        law = self.law
+        self.estimate_used = law.estimate
+        tau_cmd, s = law.control_step(self.controller, self.dt, q_m, v_m, des, not first, sample)
+        _, a_des, reserve, self.infeasible = self.drive.optimize(q_m, v_m, tau_cmd)
+        if self._reserves:
+            self.reserve_torque = reserve
+        if first:  # at rest, the muscles already at the activations that make tau_cmd
+            self._a_model = a_des.copy()
+            pm.start(a_des)
+            pm.reserve = reserve if self._reserves else pm.reserve
+            now = pm.sample(q, v)
+        u, a_next = np.empty(self.n_muscles), np.empty(self.n_muscles)
+        self._saturated_count = excitation_kernel(
+            self._a_model, a_des, self._t_act, self._t_deact, SMOOTHING, self._h, self._substeps,
+            self.drive.alive, u, a_next)  # fmt: skip
+        self.saturated = ((u <= 0.0) & (a_next > a_des + 1e-12)) | (
+            (u >= 1.0) & (a_next < a_des - 1e-12))
+        if self._reserves:
+            pm.reserve = reserve  # held over the next period, like the excitations
+        self._a_model = a_next
+        self.excitations, self.desired_activations = u, a_des
+        self.activations = pm.activations
+        self.forces = now.forces
+        self.fiber_lengths, self.fiber_velocities = now.fiber_lengths, now.fiber_velocities
+        tau = now.tau
         self.desired, self.s, self.tau_cmd, self.tau = des, s, tau_cmd, tau
         self._q_prev, self._v_prev, self._tau_prev = q_m, v_m, tau
         return tau

@@ -40,7 +40,12 @@ _SIDES = ("flexion", "extension")
 _FIELDS = {
     "name", "f_max", "optimal_fiber_length", "tendon_slack_length",
     "max_contraction_velocity", "points", "wraps", "note", "pennation",
+    "activation_time_constant", "deactivation_time_constant",
 }
+#: The activation dynamics' time constants (s) of a muscle that gives none
+#: (De Groote et al. 2016; ``biarticular.activation_dynamics``).
+DEFAULT_ACTIVATION_TIME_CONSTANT = 0.015
+DEFAULT_DEACTIVATION_TIME_CONSTANT = 0.060
 _WRAP_FIELDS = {"segment", "joint", "radius", "side"}
 
 
@@ -78,6 +83,9 @@ class MuscleSpec:
 
     ``pennation`` is the pennation angle at the optimal fibre length (rad,
     in [0, pi/2); optional in the file, 0 for parallel fibres).
+    ``activation_time_constant`` and ``deactivation_time_constant`` are the
+    activation dynamics' tau_act and tau_deact (s, > 0; optional in the file,
+    15 ms and 60 ms).
     """
 
     name: str
@@ -89,6 +97,8 @@ class MuscleSpec:
     max_contraction_velocity: float
     note: str = ""
     pennation: float = 0.0
+    activation_time_constant: float = DEFAULT_ACTIVATION_TIME_CONSTANT
+    deactivation_time_constant: float = DEFAULT_DEACTIVATION_TIME_CONSTANT
 
 
 def muscle_file_path(preset: str | Path) -> Path:
@@ -168,7 +178,19 @@ def _parse_muscle(path: Path, name: str, entry: dict, arm: Arm) -> MuscleSpec:
     points = _parse_points(path, name, entry.get("points"), arm)
     wraps = _parse_wraps(path, name, entry.get("wraps", []), len(points), arm)
     note = entry.get("note", "")
-    return MuscleSpec(name, points, wraps, f_max, l_opt, l_slack, v_max, str(note), pennation)
+    t_act = _optional_time(path, name, entry, "activation_time_constant",
+                           DEFAULT_ACTIVATION_TIME_CONSTANT)
+    t_deact = _optional_time(path, name, entry, "deactivation_time_constant",
+                             DEFAULT_DEACTIVATION_TIME_CONSTANT)
+    return MuscleSpec(name, points, wraps, f_max, l_opt, l_slack, v_max, str(note), pennation,
+                      t_act, t_deact)
+
+
+def _optional_time(path: Path, name: str, entry: dict, key: str, default: float) -> float:
+    """Optional time-constant field ``key`` (s): a finite number > 0, ``default`` when absent."""
+    if key not in entry:
+        return default
+    return _number(path, name, entry, key, positive=True)
 
 
 def _pennation(path: Path, name: str, entry: dict) -> float:

@@ -85,6 +85,9 @@ class MuscleSet:
             optional ``pennation``, 0 by default); read by ``biarticular.hill``.
         passive_form: the Hill passive curve, "degroote2016" (published) or
             "opensim" (``hill.passive_force_length``).
+        activation_time_constant, deactivation_time_constant: (6,) s, the
+            activation dynamics' tau_act and tau_deact (the file's optional
+            fields; 15 ms and 60 ms by default).
         crosses: (6, 2) bool: does muscle i cross joint j.
         roles: (6,) +1 flexor, -1 extensor (from the name).
         source: the muscle file.
@@ -111,6 +114,10 @@ class MuscleSet:
         self.tendon_slack_length = np.array([s.tendon_slack_length for s in specs])
         self.max_contraction_velocity = np.array([s.max_contraction_velocity for s in specs])
         self.pennation_angle = np.array([s.pennation for s in specs], dtype=float)
+        self.activation_time_constant = np.array(
+            [s.activation_time_constant for s in specs], dtype=float)
+        self.deactivation_time_constant = np.array(
+            [s.deactivation_time_constant for s in specs], dtype=float)
         self.roles = np.array([1.0 if n.endswith("_flexor") else -1.0 for n in self.names])
         self._elbow_sign = float(arm.params.elbow_sign)
         self._elbow0 = plane_position(arm, arm.model.getJointId(arm.joint_names[1]))

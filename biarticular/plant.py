@@ -81,9 +81,14 @@ def params_with_payload(p: ArmParams, mass: float, d2: float) -> ArmParams:
 
 
 def rk4_step(
-    model: pin.Model, data: pin.Data, q, v, h: float, torque, steps: int = 1
-) -> tuple[np.ndarray, np.ndarray]:
+    model: pin.Model, data: pin.Data, q, v, h: float, torque, steps: int = 1, *,
+    activations=None,
+) -> tuple[np.ndarray, ...]:
     """``steps`` classical RK4 steps of q'' = ABA(q, q', tau) over h (s) each.
+
+    With ``activations`` the state is x = (q, q', a): the muscles' activations
+    a (n,) are integrated in the same stages, f = (q', ABA(q, q', tau), a')
+    with (tau, a') = torque(q, q', a) (muscle mode, ``biarticular.muscle_plant``).
 
     Args:
         model, data: the plant (Pinocchio).
@@ -91,11 +96,14 @@ def rk4_step(
         h: step (s).
         torque: the joint torque (N m): a (2,) array held constant over the
             steps (the control loop's zero-order hold), or a callable
-            q (2,) -> (2,) evaluated at each stage.
+            q (2,) -> (2,) evaluated at each stage; with ``activations``, a
+            callable (q (2,), q' (2,), a (n,)) -> (tau (2,) N m, da/dt (n,) 1/s),
+            returning fresh arrays.
         steps: number of steps (>= 1).
+        activations: (n,) activations at the start, or None (no muscle states).
 
     Returns:
-        (q, v) after the steps, new (2,) arrays.
+        (q, v) after the steps, new (2,) arrays; (q, v, a) with ``activations``.
     """
     # The state lives in plain floats between the ABA calls: numpy's per-call
     # cost on (2,) arrays would be most of a step's time (this runs 4 x substeps
@@ -107,24 +115,36 @@ def rk4_step(
     v1, v2 = np.asarray(v, dtype=float).tolist()
     hh, h6 = 0.5 * h, h / 6.0
 
-    def accel(x1: float, x2: float, w1: float, w2: float) -> list[float]:
+    carried = activations is not None
+    b = np.array(activations, dtype=float) if carried else None
+    rate = [None] * 4  # the activations' rates at the four stages (muscle mode)
+
+    def accel(x1: float, x2: float, w1: float, w2: float, stage: int, c=None) -> list[float]:
         x = np.array((x1, x2))
+        if carried:
+            w = np.array((w1, w2))
+            t, rate[stage] = torque(x, w, c)
+            return aba(model, data, x, w, t).tolist()
         return aba(model, data, x, np.array((w1, w2)), tau if held else torque(x)).tolist()
 
     for _ in range(steps):
-        a11, a12 = accel(q1, q2, v1, v2)
+        a11, a12 = accel(q1, q2, v1, v2, 0, b)
         x1, x2, w1, w2 = q1 + hh * v1, q2 + hh * v2, v1 + hh * a11, v2 + hh * a12
-        a21, a22 = accel(x1, x2, w1, w2)
+        a21, a22 = accel(x1, x2, w1, w2, 1, b + hh * rate[0] if carried else None)
         y1, y2, u1, u2 = q1 + hh * w1, q2 + hh * w2, v1 + hh * a21, v2 + hh * a22
-        a31, a32 = accel(y1, y2, u1, u2)
+        a31, a32 = accel(y1, y2, u1, u2, 2, b + hh * rate[1] if carried else None)
         z1, z2, r1, r2 = q1 + h * u1, q2 + h * u2, v1 + h * a31, v2 + h * a32
-        a41, a42 = accel(z1, z2, r1, r2)
+        a41, a42 = accel(z1, z2, r1, r2, 3, b + h * rate[2] if carried else None)
         q1, q2, v1, v2 = (
             q1 + h6 * (v1 + 2.0 * w1 + 2.0 * u1 + r1),
             q2 + h6 * (v2 + 2.0 * w2 + 2.0 * u2 + r2),
             v1 + h6 * (a11 + 2.0 * a21 + 2.0 * a31 + a41),
             v2 + h6 * (a12 + 2.0 * a22 + 2.0 * a32 + a42),
         )
+        if carried:
+            b = b + h6 * (rate[0] + 2.0 * rate[1] + 2.0 * rate[2] + rate[3])
+    if carried:
+        return np.array((q1, q2)), np.array((v1, v2)), b
     return np.array((q1, q2)), np.array((v1, v2))
 
 

@@ -64,6 +64,17 @@ class Result:
         sources: the files the run used, ``{"arm": {"path": absolute path,
             "sha256": hex digest}, "muscles": {...}}`` ("muscles" absent
             without muscles; empty for a result of format_version 1).
+
+    Muscle mode (``scenario.actuation == "muscle"``; None otherwise):
+    ``forces`` are the Hill forces the plant's muscles applied at t_k,
+    ``activations`` their activation states, ``tau`` = R(q)^T forces, and
+
+        excitations: (N, 6) the excitations u sent at t_k, held until t_k+1.
+        desired_activations: (N, 6) the static optimization's activations at t_k.
+        fiber_lengths: (N, 6) the plant's fibre lengths l_M (m).
+        fiber_velocities: (N, 6) their lengthening speeds v_M (m/s).
+        saturated: (N, 6) bool, an excitation at 0 or 1 whose target was out
+            of reach in one period.
     """
 
     t: np.ndarray
@@ -87,6 +98,15 @@ class Result:
     status: str = "ok"
     message: str = ""
     sources: dict = field(default_factory=dict)
+    excitations: np.ndarray | None = None
+    desired_activations: np.ndarray | None = None
+    fiber_lengths: np.ndarray | None = None
+    fiber_velocities: np.ndarray | None = None
+    saturated: np.ndarray | None = None
+
+    #: The muscle-mode records, in the file only when present.
+    _MUSCLE_ARRAYS = ("excitations", "desired_activations", "fiber_lengths", "fiber_velocities",
+                      "saturated")
 
     _ARRAYS = (
         "t", "q", "v", "q_des", "v_des", "s", "tau_cmd", "tau", "forces", "activations",
@@ -160,6 +180,23 @@ class Result:
             ),
             "parameter_error_per_estimate": (np.abs(end_est - end_true) / scale).tolist(),
             **self._identifiability(),
+            **self._muscle_summary(),
+        }
+
+    def _muscle_summary(self) -> dict:
+        """Muscle mode's headline numbers ({} in force mode): ``peak_excitation``
+        (max u), ``saturated_excitation_share`` (fraction of (sample, muscle)
+        excitations at 0 or 1 with their target out of reach), ``max_torque_gap``
+        (N m, max |tau_cmd - tau| over the run, both joints) and
+        ``max_torque_gap_per_joint`` (2,)."""
+        if self.excitations is None:
+            return {}
+        gap = np.abs(self.tau_cmd - self.tau)
+        return {
+            "peak_excitation": float(self.excitations.max()),
+            "saturated_excitation_share": float(np.mean(self.saturated)),
+            "max_torque_gap": float(gap.max()),
+            "max_torque_gap_per_joint": gap.max(axis=0).tolist(),
         }
 
     def _identifiability(self) -> dict:
@@ -251,6 +288,8 @@ class Result:
             "message": np.array(self.message),
             "sources_json": np.array(json.dumps(self.sources)),
             **{name: getattr(self, name) for name in self._ARRAYS},
+            **{name: getattr(self, name) for name in self._MUSCLE_ARRAYS
+               if getattr(self, name) is not None},
         }
 
     @classmethod
@@ -293,6 +332,7 @@ class Result:
                 f"adaptation={scenario.adaptation!r} has {k_law}"
             )
         kwargs = {n: data[n] for n in cls._ARRAYS}
+        kwargs.update({n: data[n] for n in cls._MUSCLE_ARRAYS if n in data})
         return cls(
             **kwargs,
             labels=tuple(str(x) for x in data["labels"]),
@@ -497,6 +537,8 @@ def _check_shapes(path: Path, data: dict) -> None:
         "infeasible": ((n,), "(N,)"),
         "limit_violation": ((n,), "(N,)"),
         "phi": ((2,), "(2,): one per joint"),
+        **{f: ((n, m), f"(N, {m}): one column per muscle")
+           for f in Result._MUSCLE_ARRAYS if f in data},
     }
     for name, (shape, why) in expected.items():
         got = data[name]
@@ -505,7 +547,7 @@ def _check_shapes(path: Path, data: dict) -> None:
                 f"{path}: array {name!r} has shape {got.shape}, expected {shape} "
                 f"({why}, N = {n} samples of 't')"
             )
-        kind = "b" if name in ("infeasible", "limit_violation") else "f"
+        kind = "b" if name in ("infeasible", "limit_violation", "saturated") else "f"
         if got.dtype.kind != kind:
             what = "bool" if kind == "b" else "float"
             raise ModelError(

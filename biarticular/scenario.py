@@ -18,6 +18,7 @@ the same arm from any working directory.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import difflib
 import math
@@ -48,6 +49,7 @@ else:  # pragma: no cover - exercised on 3.10 only
 DISTRIBUTIONS = ("pinv", "qp", "so", "none")
 MEASURED_ACCELERATION = ("exact", "difference")
 TRAJECTORIES = ("bend_stretch", "multisine")
+ACTUATIONS = ("force", "muscle")
 
 
 @dataclass
@@ -122,6 +124,18 @@ class Scenario:
         multisine_harmonics: per joint, the multiples k >= 1 (distinct ints).
         multisine_amplitudes: per joint, each term's peak-to-peak amplitude
             (rad); ``simulate`` refuses a motion leaving the joint range.
+        actuation: ``"force"`` (the muscles are ideal force sources: the
+            distributed forces are applied exactly, the paper's set-up) or
+            ``"muscle"`` (the static optimization's activations become
+            excitations through the inverse of the activation dynamics, and
+            the plant integrates its muscles' activations and applies their
+            Hill forces; needs ``distribution="so"``; docs/control.md,
+            "Muscle mode").
+        plant_muscles: with ``actuation="muscle"``, the plant's own muscles
+            when they differ from the controller's (who is not told): the path
+            of a muscle file, or {parameter: scale} of the controller's (e.g.
+            ``{"f_max": 0.9}``; ``scenario_fields.PLANT_MUSCLE_PARAMETERS``);
+            None for the same muscles.
 
     Numbers are real numbers, never bools (numpy scalars are fine and stored
     as Python floats / ints); flags are real bools. ``validate`` says which
@@ -167,6 +181,8 @@ class Scenario:
     multisine_amplitudes: list[list[float]] = field(
         default_factory=lambda: [[0.8, 0.4, 0.3], [1.2, 0.8, 0.5]]
     )
+    actuation: str = "force"
+    plant_muscles: str | dict[str, float] | None = None
 
     def __post_init__(self) -> None:
         self.validate()
@@ -236,6 +252,7 @@ class Scenario:
         self.noise = check.noise(self.noise)
         self.seed = check.integer("seed", self.seed, minimum=0)
         self._validate_identification()
+        self._validate_actuation()
         for t, m in self.payload:
             if t > self.duration:
                 _warn(
@@ -276,6 +293,30 @@ class Scenario:
         self.multisine_period = motion.period
         self.multisine_harmonics = [list(h) for h in motion.harmonics]
         self.multisine_amplitudes = [list(a) for a in motion.amplitudes]
+
+    def _validate_actuation(self) -> None:
+        """``actuation`` and ``plant_muscles`` (muscle mode needs the static optimization)."""
+        check.choice("actuation", self.actuation, ACTUATIONS)
+        self.plant_muscles = check.plant_muscles(self.plant_muscles)
+        if self.actuation == "muscle" and self.distribution != "so":
+            why = {
+                "pinv": "the pseudo-inverse's forces can be negative or exceed F_max, so they "
+                        "have no activations in [0, 1]",
+                "qp": "the force QP knows no Hill model, so its forces have no activations "
+                      "in [0, 1] at the muscles' fibre state",
+                "none": "there are no muscles",
+            }[self.distribution]
+            raise ValueError(
+                f"Scenario.actuation = 'muscle' needs distribution = 'so' (the static "
+                f"optimization's activations drive the muscles), got Scenario.distribution = "
+                f"{self.distribution!r}: {why}"
+            )
+        if self.plant_muscles is not None and self.actuation != "muscle":
+            raise ValueError(
+                f"Scenario.plant_muscles {self.plant_muscles!r} sets the plant's own muscles, "
+                f"which only muscle mode has: it needs actuation = 'muscle', got "
+                f"Scenario.actuation = {self.actuation!r}"
+            )
 
     def desired_motion(self) -> BendStretch | MultiSine:
         """The desired joint motion of ``trajectory``: ``BendStretch(amplitude, w)`` or
@@ -357,6 +398,20 @@ class Scenario:
         from .muscles import load_muscles
 
         return load_muscles(arm, preset=self.muscle_preset)
+
+    def load_plant_muscles(self, arm, muscles):
+        """The plant's ``MuscleSet`` in muscle mode: ``muscles`` (the controller's),
+        another muscle file, or ``muscles`` with scaled parameters (``plant_muscles``)."""
+        from .muscles import load_muscles
+
+        if self.plant_muscles is None:
+            return muscles
+        if isinstance(self.plant_muscles, str):
+            return load_muscles(arm, preset=self.plant_muscles)
+        plant = copy.copy(muscles)
+        for name, scale in self.plant_muscles.items():
+            setattr(plant, name, np.asarray(getattr(muscles, name), dtype=float) * scale)
+        return plant
 
     # ------------------------------------------------------------------ TOML
     def to_dict(self) -> dict:
@@ -489,7 +544,7 @@ def _relative_to(data: dict, folder: Path) -> dict:
     """``data`` with a relative ``arm`` / ``muscle_preset`` path made absolute
     against ``folder`` (a preset name and absolute paths are kept)."""
     data = dict(data)
-    for key in ("arm", "muscle_preset"):
+    for key in ("arm", "muscle_preset", "plant_muscles"):
         value = data.get(key)
         if not isinstance(value, str) or not value or (key == "muscle_preset" and value in PRESETS):
             continue
@@ -525,4 +580,4 @@ def _warn(message: str) -> None:
     warnings.warn(message, UserWarning, stacklevel=level)
 
 
-__all__ = ["DISTRIBUTIONS", "MEASURED_ACCELERATION", "TRAJECTORIES", "Scenario"]
+__all__ = ["ACTUATIONS", "DISTRIBUTIONS", "MEASURED_ACCELERATION", "TRAJECTORIES", "Scenario"]

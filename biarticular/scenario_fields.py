@@ -258,7 +258,45 @@ def noise(value) -> dict[str, float]:
     return noise
 
 
+#: What ``Scenario.plant_muscles`` may scale: the muscle file's Hill and
+#: activation-dynamics parameters.
+PLANT_MUSCLE_PARAMETERS = (
+    "f_max", "optimal_fiber_length", "tendon_slack_length", "max_contraction_velocity",
+    "activation_time_constant", "deactivation_time_constant",
+)
+
+
+def plant_muscles(value) -> str | dict[str, float] | None:
+    """The plant's own muscles: None (the controller's), a muscle file's path, or
+    {parameter: scale > 0} applied to every muscle of the controller's set."""
+    what = (f"None, the path of an existing .toml muscle file, or a {{parameter: scale > 0}} "
+            f"mapping with parameters {', '.join(PLANT_MUSCLE_PARAMETERS)}")
+    if value is None:
+        return None
+    if isinstance(value, (str, os.PathLike)):
+        text = path_text("plant_muscles", value, what)
+        if not text.endswith(".toml") or not Path(text).is_file():
+            raise ValueError(f"Scenario.plant_muscles: no such muscle file {text!r} ({what})")
+        return text
+    if not isinstance(value, Mapping):
+        raise ValueError(f"Scenario.plant_muscles must be {what}, got {value!r}")
+    scales = {}
+    for key, x in value.items():
+        if key not in PLANT_MUSCLE_PARAMETERS:
+            close = difflib.get_close_matches(str(key), PLANT_MUSCLE_PARAMETERS, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ValueError(
+                f"Scenario.plant_muscles names an unknown muscle parameter {key!r}{hint}; "
+                f"parameters: {', '.join(PLANT_MUSCLE_PARAMETERS)}"
+            )
+        if not (is_real(x) and math.isfinite(x) and x > 0):
+            raise ValueError(f"Scenario.plant_muscles[{key!r}] must be a scale > 0, got {x!r}")
+        scales[key] = float(x)
+    return scales or None
+
+
 __all__ = [
+    "PLANT_MUSCLE_PARAMETERS",
     "at_least_one_period",
     "choice",
     "flag",
@@ -271,6 +309,7 @@ __all__ = [
     "pair",
     "path_text",
     "payload",
+    "plant_muscles",
     "range_text",
     "real_sequence",
     "reserves",

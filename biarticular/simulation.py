@@ -48,6 +48,7 @@ from ._validation import format_bytes
 from ._validation import memory_limit as memory_limit_of
 from .errors import SimulationDiverged, SimulationInterrupted
 from .loop import ControlLoop, make_adaptation, make_controller
+from .muscle_plant import PlantMuscles
 from .plant import Plant, params_with_payload, plant_with_payload, point_mass_inertia, rk4_step
 from .result import RESULT_FORMAT_VERSION, Result
 from .scenario import Scenario
@@ -62,6 +63,9 @@ MAX_ESTIMATE = 1e6
 
 #: The joint-vector records of a sample, in the order ``simulate`` stores them.
 JOINT_RECORDS = ("q", "v", "q_des", "v_des", "s", "tau_cmd", "tau")
+#: The per-muscle records of muscle mode (``ControlLoop`` attributes, ``Result`` fields).
+MUSCLE_RECORDS = ("excitations", "desired_activations", "fiber_lengths", "fiber_velocities",
+                  "saturated")
 
 
 def simulate(
@@ -129,7 +133,10 @@ def _run(scenario: Scenario, n: int, size: float, progress: bool, ctrl_c: _CtrlC
     try:
         arm = scenario.load_arm()
         muscles = scenario.load_muscles(arm) if scenario.distribution != "none" else None
-        loop = ControlLoop(scenario, arm, muscles)
+        plant_muscles = None
+        if scenario.actuation == "muscle":  # the plant's own muscles (docs/control.md)
+            plant_muscles = PlantMuscles(scenario.load_plant_muscles(arm, muscles))
+        loop = ControlLoop(scenario, arm, muscles, plant_muscles)
         if ctrl_c:
             raise KeyboardInterrupt
     except KeyboardInterrupt as exc:
@@ -139,6 +146,8 @@ def _run(scenario: Scenario, n: int, size: float, progress: bool, ctrl_c: _CtrlC
     sources = {"arm": _source(arm.urdf_path)}
     if muscles is not None:
         sources["muscles"] = _source(muscles.source)
+    if isinstance(scenario.plant_muscles, str):
+        sources["plant_muscles"] = _source(scenario.plant_muscles)
     plant = Plant(arm)
     dt = loop.dt
     h = dt / scenario.substeps
@@ -155,6 +164,9 @@ def _run(scenario: Scenario, n: int, size: float, progress: bool, ctrl_c: _CtrlC
     # distributions' are the Hill inverse of their forces, computed after the run
     if loop.optimizing:
         out["activations"] = np.zeros((n, n_m))
+    if plant_muscles is not None:
+        for name in MUSCLE_RECORDS:
+            out[name] = np.zeros((n, n_m), dtype=bool if name == "saturated" else float)
     # The joint-vector records, 14 raw doubles per step made arrays after the
     # run: cheaper than seven (2,) row assignments per step, and compact.
     joint_rows = array.array("d")
@@ -196,12 +208,18 @@ def _run(scenario: Scenario, n: int, size: float, progress: bool, ctrl_c: _CtrlC
                 infeasible[k] = loop.infeasible
                 if loop.optimizing:
                     out["activations"][k] = loop.activations
+                if plant_muscles is not None:
+                    for name in MUSCLE_RECORDS:
+                        out[name][k] = getattr(loop, name)
             limit_violation[k] = q1 < qmin1 or q2 < qmin2 or q1 > qmax1 or q2 > qmax2
             done = k + 1
             check_divergence(t, q, v, law.estimate, tau_cmd, law.labels)
             if k == n - 1:
                 break
-            q, v = plant.step(q, v, tau, h, scenario.substeps)
+            if plant_muscles is None:
+                q, v = plant.step(q, v, tau, h, scenario.substeps)
+            else:  # (q, q', a) in the same RK4 steps, the excitations held
+                q, v = plant_muscles.advance(plant, q, v, loop.excitations, h, scenario.substeps)
             if k % step_report == 0:
                 bar.update(step_report)
     except KeyboardInterrupt as exc:
@@ -305,6 +323,9 @@ def _result(scenario, loop, muscles, rec: _Records, m: int, dt, status, message,
     rows = np.frombuffer(rec.joint_rows, dtype=float)[: m * 2 * len(JOINT_RECORDS)]
     rows = rows.reshape(m, len(JOINT_RECORDS), 2)
     out = {"forces": rec.out["forces"][:m], "estimates": rec.out["estimates"][:m]}
+    for name in MUSCLE_RECORDS:
+        if name in rec.out:
+            out[name] = rec.out[name][:m]
     if m < rec.out["forces"].shape[0]:  # a partial record: compact copies
         out = {k: v.copy() for k, v in out.items()}
     for i, name in enumerate(JOINT_RECORDS):
