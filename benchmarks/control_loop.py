@@ -297,6 +297,93 @@ def control_steps(repeats: int, baseline=None) -> tuple[dict, dict]:
     return median, {key: statistics.median(acc) for key, acc in times_old.items()}
 
 
+# ---------------------------------------------------------------- muscle mode
+GOAL_MUSCLE_STEP_US = 40.0  # one muscle-mode control step, median (us)
+GOAL_MUSCLE_RATIO = 2.0  # a muscle-mode run's wall time over force mode's, at most
+
+
+def muscle_scenario(actuation: str, duration: float, rate: float = 1000.0):
+    """The paper's motion in the recommended configuration with the static
+    optimization ("activation2"), at ``rate``, in force or muscle mode."""
+    return biarticular.Scenario.recommended(distribution="so", criterion="activation2",
+                                            actuation=actuation, control_rate=rate,
+                                            duration=duration)  # fmt: skip
+
+
+class MuscleStepReplay(StepReplay):
+    """``StepReplay`` of a muscle-mode run: the recorded states and the plant's
+    recorded activations, through ``ControlLoop.step`` (the controller, the
+    adaptation, the bounded static optimization, the excitation inverse, and
+    the plant muscles' forces at the state for the record)."""
+
+    def __init__(self, duration: float = 1.0) -> None:
+        from biarticular.muscle_plant import PlantMuscles
+
+        sc = muscle_scenario("muscle", duration)
+        self.scenario = sc
+        self.result = biarticular.simulate(sc, progress=False)
+        self.arm = sc.load_arm()
+        self.muscles = sc.load_muscles(self.arm)
+        self.plant = Plant(self.arm)
+        self._plant_muscles = lambda: PlantMuscles(sc.load_plant_muscles(self.arm, self.muscles))
+
+    def fresh(self) -> ControlLoop:
+        return ControlLoop(self.scenario, self.arm, self.muscles, self._plant_muscles())
+
+    def run(self, loop: ControlLoop | None = None) -> np.ndarray:
+        loop = self.fresh() if loop is None else loop
+        r, plant, pm = self.result, self.plant, loop.plant_muscles
+        out = np.empty((len(r.t), 2))
+        for k in range(len(r.t)):
+            if k > 0:  # the plant's activations at t_k, as the run had them
+                pm.activations = r.activations[k]
+            loop.step(float(r.t[k]), r.q[k], r.v[k], plant)
+            out[k] = loop.tau_cmd
+        return out
+
+
+def muscle_mode(repeats: int, duration: float) -> tuple[list[list[str]], dict]:
+    """Muscle mode's rows: one control step (us) and whole runs, force vs muscle
+    mode of the same scenario, interleaved in this process."""
+    replay = MuscleStepReplay()
+    replay.check()
+    force_replay = StepReplay.__new__(StepReplay)
+    sc_force = muscle_scenario("force", 1.0)
+    force_replay.scenario, force_replay.result = sc_force, biarticular.simulate(sc_force,
+                                                                               progress=False)
+    force_replay.arm = sc_force.load_arm()
+    force_replay.muscles = sc_force.load_muscles(force_replay.arm)
+    force_replay.plant = Plant(force_replay.arm)
+    force_replay.check()
+    n = len(replay.result.t)
+    step = {"muscle": [], "force": []}
+    for _ in range(3 * repeats):
+        step["muscle"].append(replay.timed() / n * 1e6)
+        step["force"].append(force_replay.timed() / n * 1e6)
+    step = {k: statistics.median(v) for k, v in step.items()}
+    walls = {"force": [], "muscle": []}
+    results = {}
+    for act in walls:  # warm-up
+        time_run(biarticular, muscle_scenario(act, 0.05))
+    for _ in range(repeats):
+        for act in walls:
+            wall, results[act] = time_run(biarticular, muscle_scenario(act, duration))
+            walls[act].append(wall)
+    wall = {k: statistics.median(v) for k, v in walls.items()}
+    rows = []
+    for act in ("force", "muscle"):
+        s = results[act].summary(settle=1.0 if duration > 1.0 else None)
+        rows.append([act, f"{step[act]:.0f}", f"{wall[act]:.2f}",
+                     f"{s['max_tracking_error']:.2e}", str(s["infeasible_steps"]),
+                     f"{s.get('peak_excitation', float('nan')):.3f}" if act == "muscle" else "",
+                     f"{s['saturated_excitation_share']:.2%}" if act == "muscle" else "",
+                     f"{s['max_torque_gap']:.3g}" if act == "muscle" else ""])  # fmt: skip
+    verdicts = {
+        "step_us": step["muscle"], "ratio": wall["muscle"] / wall["force"],
+    }
+    return rows, verdicts
+
+
 # ---------------------------------------------------------------- whole runs
 def whole_runs(baseline, rate: float, duration: float, repeats: int) -> list[dict]:
     """One dict per configuration: medians (s) now and before, and the run's summary."""
@@ -657,6 +744,23 @@ def main(argv=None) -> None:
 
     print("\n### Goals\n")
     print(markdown(["goal", "measured", "target", ""], goals(step_us, runs_1k, runs_10k)))
+
+    print("muscle mode ...", file=sys.stderr)
+    rows, v = muscle_mode(args.repeats, args.duration)
+    print(f"\n### Muscle mode (the paper's motion, recommended configuration at 1 kHz with "
+          f"distribution so, activation2; {args.duration:g} s runs, median of {args.repeats}, "
+          "force and muscle mode interleaved)\n")
+    print(markdown(["actuation", "control step (us)", "wall s", "max error after 1 s (rad)",
+                    "infeasible steps", "peak excitation", "saturated excitations",
+                    "max torque gap (N m)"], rows))  # fmt: skip
+    print()
+    print(markdown(["goal", "measured", "target", ""], [
+        ["muscle-mode control step (median)", f"{v['step_us']:.0f} us",
+         f"<= {GOAL_MUSCLE_STEP_US:g} us",
+         "PASS" if v["step_us"] <= GOAL_MUSCLE_STEP_US else "MISS"],
+        ["muscle-mode run / force-mode run (wall)", f"{v['ratio']:.2f}",
+         f"<= {GOAL_MUSCLE_RATIO:g}", "PASS" if v["ratio"] <= GOAL_MUSCLE_RATIO else "MISS"],
+    ]))  # fmt: skip
 
     if not args.no_stages:
         print("stages ...", file=sys.stderr)

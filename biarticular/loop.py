@@ -30,11 +30,15 @@ controller's own model of the activations, which it advances with the
 excitations it sends) gives the excitations u in [0, 1] that the plant holds
 over the period. The plant's muscles (``muscle_plant.PlantMuscles``, the
 plant's own parameters) then make the forces: the torque returned and recorded
-is theirs at the true state, R(q)^T F_hill(q, q', a), and so is the torque of
-the prediction sample (over the last period the torque varied: its mean of
-the two ends). ``simulate`` owns the rest: events, the plant,
-the records. Both ``simulate`` and ``benchmarks/control_loop.py`` run this one
-step, so there is no second copy of the loop.
+is theirs at the true state, R(q)^T F_hill(q, q', a). The torque of the
+prediction sample is what the controller believes its muscles make: its own
+muscle model at the measured state and its model of the activations (no
+force sensors; over the last period the torque varied: the mean of its two
+ends), so that the adaptation absorbs a plant whose muscles differ.
+
+``simulate`` owns the rest: events, the plant, the records. Both ``simulate``
+and ``benchmarks/control_loop.py`` run this one step, so there is no second
+copy of the loop.
 """
 
 from __future__ import annotations
@@ -50,8 +54,20 @@ from .adaptation import NO_SAMPLE, AdaptationLaw, BaseAdaptation, NoAdaptation, 
 from .control import SlidingModeController, default_phi
 from .distribution import PseudoInverseDistributor, QPDistributor, RankDeficient
 from .errors import InfeasibleTorque
+from .muscle_command import bounded_step_kernel
 from .scenario import Scenario
 from .static_optimization import StaticOptimization
+from .static_optimization.quadratic import SOLVED
+
+#: Muscle mode: the static optimization's torque for the end of a period is
+#: tau_cmd + LEAD (tau_cmd - tau_now). The torque ramps from tau_now to its end
+#: value over the period, so its mean is (tau_now + tau_end) / 2: LEAD = 1 would
+#: make the mean the command but puts the loop's pole of that ramp at -1
+#: (an undamped alternation, measured: the run chatters and diverges in
+#: tracking); LEAD = 1/2 puts it at -1/2 and makes the mean 3/4 of the way to
+#: the command from tau_now (measured on the paper's motion at 1 kHz: max
+#: tracking error 4.9e-4 rad with LEAD = 0, 3.3e-4 rad with 1/2).
+LEAD = 0.5
 
 
 def make_controller(scenario: Scenario, arm) -> SlidingModeController:
@@ -256,6 +272,9 @@ class ControlLoop:
             self.fiber_lengths = np.zeros(n)
             self.fiber_velocities = np.zeros(n)
             self.saturated = np.zeros(n, dtype=bool)
+            self._bounded_out = np.empty(2 * n + 2)
+            # the controller's muscles evaluated as the plant's are (its model of them)
+            self._model = type(plant_muscles)(muscles)
 
     def fail(self, name: str) -> None:
         """Muscle ``name`` fails now (see ``MuscleDrive.fail``; in muscle mode the
@@ -263,6 +282,7 @@ class ControlLoop:
         self.drive.fail(name)
         if self.muscle_mode:
             self.plant_muscles.fail(name)
+            self._model.fail(name)
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray, plant) -> np.ndarray:
         """One control period at time t (s) from the true state q, v (2,) (rad, rad/s).
@@ -334,7 +354,11 @@ class ControlLoop:
             sample = NO_SAMPLE
         else:
             now = pm.sample(q, v)
-            tau_now = now.tau
+            # the torque the controller believes its muscles make now: its own muscle
+            # model at the measured state and its model of the activations (it has no
+            # force sensors, and is not told how the plant's muscles differ)
+            self._model.activations = self._a_model
+            tau_now = self._model.sample(q_m, v_m).tau
             if self.filtered:
                 sample = (q_m, v_m, NO_SAMPLE[2], 0.5 * (tau_now + self._tau_prev))
             elif self.exact_acceleration:
@@ -347,7 +371,22 @@ class ControlLoop:
         law = self.law
         self.estimate_used = law.estimate
         tau_cmd, s = law.control_step(self.controller, self.dt, q_m, v_m, des, not first, sample)
-        _, a_des, reserve, self.infeasible = self.drive.optimize(q_m, v_m, tau_cmd)
+        a_des = None
+        fused = self.drive.distributor.fused_problem if not first else None
+        if fused is not None:  # within the activations one period can reach
+            geometry, table, flags, state = fused
+            out = self._bounded_out
+            # the activations ramp over the period, and so does the torque: aim its end
+            # beyond the command by LEAD x the gap now (docs/control.md, "Muscle mode")
+            t0, t1 = (tau_cmd + LEAD * (tau_cmd - tau_now)).tolist()
+            code = bounded_step_kernel(q_m[0], q_m[1], v_m[0], v_m[1], t0, t1, *geometry, table,
+                                       flags, state, self._a_model, self._t_act, self._t_deact,
+                                       SMOOTHING, self._h, self._substeps, out)  # fmt: skip
+            if code == SOLVED:
+                n = self.n_muscles
+                a_des, reserve, self.infeasible = out[n:2 * n].copy(), out[2 * n:].copy(), False
+        if a_des is None:  # the plain static optimization in [0, 1]: targets may be out of reach
+            _, a_des, reserve, self.infeasible = self.drive.optimize(q_m, v_m, tau_cmd)
         if self._reserves:
             self.reserve_torque = reserve
         if first:  # at rest, the muscles already at the activations that make tau_cmd
@@ -355,6 +394,9 @@ class ControlLoop:
             pm.start(a_des)
             pm.reserve = reserve if self._reserves else pm.reserve
             now = pm.sample(q, v)
+            self._model.start(a_des)
+            self._model.reserve = pm.reserve
+            tau_now = self._model.sample(q_m, v_m).tau
         u, a_next = np.empty(self.n_muscles), np.empty(self.n_muscles)
         self._saturated_count = excitation_kernel(
             self._a_model, a_des, self._t_act, self._t_deact, SMOOTHING, self._h, self._substeps,
@@ -363,6 +405,7 @@ class ControlLoop:
             (u >= 1.0) & (a_next < a_des - 1e-12))
         if self._reserves:
             pm.reserve = reserve  # held over the next period, like the excitations
+            self._model.reserve = reserve
         self._a_model = a_next
         self.excitations, self.desired_activations = u, a_des
         self.activations = pm.activations
@@ -370,7 +413,7 @@ class ControlLoop:
         self.fiber_lengths, self.fiber_velocities = now.fiber_lengths, now.fiber_velocities
         tau = now.tau
         self.desired, self.s, self.tau_cmd, self.tau = des, s, tau_cmd, tau
-        self._q_prev, self._v_prev, self._tau_prev = q_m, v_m, tau
+        self._q_prev, self._v_prev, self._tau_prev = q_m, v_m, tau_now
         return tau
 
     def _difference_sample(self, q_m, v_m, R_true) -> tuple:

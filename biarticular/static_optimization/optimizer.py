@@ -243,6 +243,16 @@ class StaticOptimization:
         return self._optimize(q, v, np.ascontiguousarray(R), tau, terms.gains, terms.passive,
                               t_start)
 
+    @property
+    def fused_problem(self):
+        """``(geometry tables, table, flags, warm-start state)``: the arguments of the
+        compiled quadratic step after the state (``quadratic_step_kernel``), for a
+        kernel that solves the same problem with other bounds (muscle mode's
+        ``muscle_command``); None when the criterion or solver has no fused step."""
+        if not self._fused:
+            return None
+        return self._geometry, self._loop_table, self._flags, self._warm.state
+
     def solve_unchecked(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray):
         """(forces (n,) N, activations (n,), reserve torques (2,) N m) of ``solve``, unchecked.
 
