@@ -151,3 +151,27 @@ def test_muscle_mode_scenario_round_trips_through_toml(tmp_path):
     back = Scenario.from_toml(sc.to_toml())
     assert (back.actuation, back.plant_muscles) == ("muscle", {"f_max": 0.9})
     assert Scenario.from_toml(Scenario().to_toml()).actuation == "force"
+
+
+def test_tracking_at_10khz_reaches_the_papers_order(tmp_path):
+    """The recommended configuration at 10 kHz: max error after 1 s <= 1e-5 rad (the
+    paper: 6e-6 rad with ideal actuators)."""
+    r = simulate(_scenario(actuation="muscle", control_rate=10000.0, duration=1.5),
+                 progress=False)  # fmt: skip
+    assert _error(r) <= 1e-5
+    assert r.summary()["infeasible_steps"] == 0
+    assert np.all((r.excitations >= 0) & (r.excitations <= 1))
+
+
+@pytest.mark.parametrize("name", ["payload", "muscle_failure", "noise", "reproduction"])
+def test_shipped_muscle_mode_scenarios(name):
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "scenarios" / f"{name}_muscle.toml"
+    sc = Scenario.load(path)
+    assert (sc.actuation, sc.distribution, sc.criterion) == ("muscle", "so", "activation2")
+    assert sc == Scenario.from_toml(sc.to_toml())
+    if name == "muscle_failure":
+        assert sc.muscle_failures == {"biarticular_flexor": 3.0}
+    if name == "reproduction":
+        assert sc.control_rate == 10000.0
