@@ -175,3 +175,24 @@ def test_shipped_muscle_mode_scenarios(name):
         assert sc.muscle_failures == {"biarticular_flexor": 3.0}
     if name == "reproduction":
         assert sc.control_rate == 10000.0
+
+
+def test_viewer_colours_a_muscle_mode_run_by_activation_and_says_so(arm, force_run):
+    viz = pytest.importorskip("biarticular.viz")
+    short = simulate(_scenario(actuation="muscle", duration=0.3), progress=False)
+    muscles = short.scenario.load_muscles(arm)
+    viewer = viz.show_arm(arm, legend=None)
+    try:
+        replay = viz.show_result(viewer, short, muscles, play=False)
+        assert replay.quantity == "activation"
+        k = len(replay.t) // 2
+        expected = [np.interp(replay.t[k], short.t, short.activations[:, i]) for i in range(6)]
+        np.testing.assert_allclose(replay.levels[k], expected, atol=1e-12)
+        assert "legend" in str(viewer["legend"].path)
+        replay = viz.show_result(viewer, short, muscles, color_by="excitation", play=False)
+        assert replay.quantity == "excitation"
+        with pytest.raises(ValueError, match="color_by='excitation' needs a muscle-mode result"):
+            viz.show_result(viewer, force_run, muscles, color_by="excitation", play=False)
+        assert viz.show_result(viewer, force_run, muscles, play=False).quantity == "force"
+    finally:
+        viewer.close()

@@ -21,6 +21,7 @@ import pinocchio as pin
 from .._validation import as_array
 from ..errors import ModelError
 from ._meshcat import Animation, SetAnimation, mtf
+from .legend import show_legend
 from .muscles import (
     _draw_muscles,
     _ensure_muscle_objects,
@@ -265,13 +266,29 @@ def animate(
     )
 
 
-def show_result(viewer: ArmViewer, result, muscles, *, color_by: str = "force", **kwargs) -> Replay:
+def show_result(viewer: ArmViewer, result, muscles, *, color_by: str | None = None,
+                **kwargs) -> Replay:
     """``animate`` a ``biarticular.Result`` (t, q, q_des, forces, activations).
 
     Args:
-        color_by: "force" (F / F_max) or "activation".
+        color_by: "force" (F / F_max), "activation" or, for a muscle-mode run,
+            "excitation"; None: "activation" for a muscle-mode run (its
+            activation states), "force" otherwise. A muscle-mode run also
+            draws the legend of what the colour shows (``show_legend``).
         kwargs: passed to ``animate`` (fps, play, repetitions).
     """
+    muscle_mode = getattr(result, "excitations", None) is not None
+    if color_by is None:
+        color_by = "activation" if muscle_mode else "force"
+    if color_by == "excitation":
+        if not muscle_mode:
+            raise ValueError("color_by='excitation' needs a muscle-mode result "
+                             "(Scenario.actuation='muscle'): this one has no excitations")
+        replay = animate(viewer, muscles, result.t, result.q, q_des=result.q_des,
+                         activations=result.excitations, **kwargs)  # fmt: skip
+        replay.quantity = "excitation"
+        show_legend(viewer, "excitation")
+        return replay
     if color_by not in _LEVEL_LABEL:
         raise ValueError(f"color_by must be one of {sorted(_LEVEL_LABEL)}, got {color_by!r}")
     if color_by == "activation":
@@ -284,7 +301,10 @@ def show_result(viewer: ArmViewer, result, muscles, *, color_by: str = "force", 
         levels = {"activations": result.activations}
     else:
         levels = {"forces": result.forces}
-    return animate(viewer, muscles, result.t, result.q, q_des=result.q_des, **levels, **kwargs)
+    replay = animate(viewer, muscles, result.t, result.q, q_des=result.q_des, **levels, **kwargs)
+    if muscle_mode:
+        show_legend(viewer, color_by)
+    return replay
 
 
 def load_result(path: str | Path):

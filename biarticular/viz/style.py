@@ -44,7 +44,8 @@ _PLASMA = np.array(
 )
 
 #: The quantity a level encodes -> its label in the legend.
-_LEVEL_LABEL = {"force": "muscle force F / F_max", "activation": "muscle activation a"}
+_LEVEL_LABEL = {"force": "muscle force F / F_max", "activation": "muscle activation a",
+                "excitation": "muscle excitation u"}
 
 
 def muscle_color(level) -> np.ndarray:
