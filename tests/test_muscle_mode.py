@@ -177,8 +177,15 @@ def test_shipped_muscle_mode_scenarios(name):
         assert sc.control_rate == 10000.0
 
 
-def test_viewer_colours_a_muscle_mode_run_by_activation_and_says_so(arm, force_run):
+def test_viewer_colours_a_muscle_mode_run_by_activation_and_says_so(arm, force_run,
+                                                                    monkeypatch):
     viz = pytest.importorskip("biarticular.viz")
+    import biarticular.viz.replay as replay_module
+
+    legends = []
+    real_legend = replay_module.show_legend
+    monkeypatch.setattr(replay_module, "show_legend",
+                        lambda v, q: (legends.append(q), real_legend(v, q)))
     short = simulate(_scenario(actuation="muscle", duration=0.3), progress=False)
     muscles = short.scenario.load_muscles(arm)
     viewer = viz.show_arm(arm, legend=None)
@@ -188,11 +195,12 @@ def test_viewer_colours_a_muscle_mode_run_by_activation_and_says_so(arm, force_r
         k = len(replay.t) // 2
         expected = [np.interp(replay.t[k], short.t, short.activations[:, i]) for i in range(6)]
         np.testing.assert_allclose(replay.levels[k], expected, atol=1e-12)
-        assert "legend" in str(viewer["legend"].path)
         replay = viz.show_result(viewer, short, muscles, color_by="excitation", play=False)
         assert replay.quantity == "excitation"
+        assert legends == ["activation", "excitation"]  # the legend says which it shows
         with pytest.raises(ValueError, match="color_by='excitation' needs a muscle-mode result"):
             viz.show_result(viewer, force_run, muscles, color_by="excitation", play=False)
         assert viz.show_result(viewer, force_run, muscles, play=False).quantity == "force"
+        assert legends == ["activation", "excitation"]  # a force-mode replay as before
     finally:
         viewer.close()
