@@ -56,8 +56,10 @@ def main(argv: list[str] | None = None) -> None:
         for mode, r in runs.items():
             s = r.result.summary(settle=1.0)
             after = window_max(r.result, event) if event is not None else None
+            later = window_max(r.result, event + 2.0) if event is not None else None
             rows.append([label, f"{sc.control_rate / 1000:g} kHz", mode,
                          _fmt(s["max_tracking_error"]), _fmt(after) if after is not None else "",
+                         _fmt(later) if later is not None else "",
                          str(s["infeasible_steps"]),
                          _fmt(s.get("peak_excitation", "")) if "peak_excitation" in s else "",
                          f"{s['saturated_excitation_share']:.2%}"
@@ -66,7 +68,8 @@ def main(argv: list[str] | None = None) -> None:
                          f"{r.seconds:.1f}"])  # fmt: skip
         panels.append((label, event, runs))
     header = ["experiment", "rate", "actuation", "max error t >= 1 s (rad)",
-              "max error after the event (rad)", "infeasible steps", "peak excitation",
+              "max error after the event (rad)", "from 2 s after it (rad)",
+              "infeasible steps", "peak excitation",
               "saturated excitations", "max torque gap (N m)", "wall s"]  # fmt: skip
     print("| " + " | ".join(header) + " |")
     print("|" + "---|" * len(header))
