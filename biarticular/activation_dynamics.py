@@ -157,7 +157,7 @@ def _rk4_with_du(a: float, u: float, t_act: float, t_deact: float, b: float, h: 
 
 @kernel
 def excitation_kernel(a0, target, t_act, t_deact, b: float, h: float, steps: int,
-                      alive, u_out, a_out) -> int:
+                      alive, u_out, a_out, saturated_out) -> int:
     """The excitations that bring activations a0 to ``target`` over one period (compiled).
 
     For each muscle i the u_i in [0, 1] with ``rk4_activation(a0_i, u_i, ...) ==
@@ -174,7 +174,8 @@ def excitation_kernel(a0, target, t_act, t_deact, b: float, h: float, steps: int
         h, steps: the plant's RK4 step (s) and steps per period.
         alive: (n,) bool.
         u_out: (n,) output excitations; a_out: (n,) output, the activations the
-            map gives for them (the plant's, after the period).
+            map gives for them (the plant's, after the period); saturated_out:
+            (n,) bool output, u at 0 or 1 with the target out of reach.
 
     Returns:
         the number of saturated excitations (u = 0 or 1 with the target out of reach).
@@ -182,6 +183,7 @@ def excitation_kernel(a0, target, t_act, t_deact, b: float, h: float, steps: int
     saturated = 0
     for i in range(a0.shape[0]):
         a, ta, td = a0[i], t_act[i], t_deact[i]
+        saturated_out[i] = False
         if not alive[i]:
             u_out[i] = 0.0
             a_out[i] = rk4_activation(a, 0.0, ta, td, b, h, steps)
@@ -190,12 +192,14 @@ def excitation_kernel(a0, target, t_act, t_deact, b: float, h: float, steps: int
         lo_a = rk4_activation(a, 0.0, ta, td, b, h, steps)
         if want <= lo_a:
             u_out[i], a_out[i] = 0.0, lo_a
-            saturated += want < lo_a - 1e-12
+            saturated_out[i] = want < lo_a - 1e-12
+            saturated += saturated_out[i]
             continue
         hi_a = rk4_activation(a, 1.0, ta, td, b, h, steps)
         if want >= hi_a:
             u_out[i], a_out[i] = 1.0, hi_a
-            saturated += want > hi_a + 1e-12
+            saturated_out[i] = want > hi_a + 1e-12
+            saturated += saturated_out[i]
             continue
         lo, hi = 0.0, 1.0
         u = (want - lo_a) / (hi_a - lo_a)  # the secant of the bracket: close already

@@ -272,7 +272,6 @@ class ControlLoop:
             self.fiber_lengths = np.zeros(n)
             self.fiber_velocities = np.zeros(n)
             self.saturated = np.zeros(n, dtype=bool)
-            self._bounded_out = np.empty(2 * n + 2)
             # the controller's muscles evaluated as the plant's are (its model of them)
             self._model = type(plant_muscles)(muscles)
 
@@ -375,16 +374,17 @@ class ControlLoop:
         fused = self.drive.distributor.fused_problem if not first else None
         if fused is not None:  # within the activations one period can reach
             geometry, table, flags, state = fused
-            out = self._bounded_out
+            out = np.empty(2 * self.n_muscles + 2)
             # the activations ramp over the period, and so does the torque: aim its end
             # beyond the command by LEAD x the gap now (docs/control.md, "Muscle mode")
-            t0, t1 = (tau_cmd + LEAD * (tau_cmd - tau_now)).tolist()
+            (c0, c1), (n0, n1) = tau_cmd.tolist(), tau_now.tolist()
+            t0, t1 = c0 + LEAD * (c0 - n0), c1 + LEAD * (c1 - n1)
             code = bounded_step_kernel(q_m[0], q_m[1], v_m[0], v_m[1], t0, t1, *geometry, table,
                                        flags, state, self._a_model, self._t_act, self._t_deact,
                                        SMOOTHING, self._h, self._substeps, out)  # fmt: skip
             if code == SOLVED:
                 n = self.n_muscles
-                a_des, reserve, self.infeasible = out[n:2 * n].copy(), out[2 * n:].copy(), False
+                a_des, reserve, self.infeasible = out[n:2 * n], out[2 * n:], False
         if a_des is None:  # the plain static optimization in [0, 1]: targets may be out of reach
             _, a_des, reserve, self.infeasible = self.drive.optimize(q_m, v_m, tau_cmd)
         if self._reserves:
@@ -397,12 +397,10 @@ class ControlLoop:
             self._model.start(a_des)
             self._model.reserve = pm.reserve
             tau_now = self._model.sample(q_m, v_m).tau
-        u, a_next = np.empty(self.n_muscles), np.empty(self.n_muscles)
-        self._saturated_count = excitation_kernel(
-            self._a_model, a_des, self._t_act, self._t_deact, SMOOTHING, self._h, self._substeps,
-            self.drive.alive, u, a_next)  # fmt: skip
-        self.saturated = ((u <= 0.0) & (a_next > a_des + 1e-12)) | (
-            (u >= 1.0) & (a_next < a_des - 1e-12))
+        n = self.n_muscles
+        u, a_next, self.saturated = np.empty(n), np.empty(n), np.empty(n, dtype=np.bool_)
+        excitation_kernel(self._a_model, a_des, self._t_act, self._t_deact, SMOOTHING, self._h,
+                          self._substeps, self.drive.alive, u, a_next, self.saturated)  # fmt: skip
         if self._reserves:
             pm.reserve = reserve  # held over the next period, like the excitations
             self._model.reserve = reserve

@@ -103,9 +103,11 @@ def test_excitation_inverse_reaches_its_target_in_a_forward_simulation(rng, subs
     a0 = rng.uniform(0, 1, n)
     lo, hi = (step_activation(a0, np.full(n, x), h, substeps) for x in (0.0, 1.0))
     target = lo + rng.uniform(0.01, 0.99, n) * (hi - lo)  # reachable in one period
-    u, reached = np.empty(n), np.empty(n)
+    u, reached, flags = np.empty(n), np.empty(n), np.empty(n, dtype=bool)
     saturated = excitation_kernel(a0, target, np.full(n, T_A), np.full(n, T_D), SMOOTHING, h,
-                                  substeps, np.ones(n, dtype=bool), u, reached)  # fmt: skip
+                                  substeps, np.ones(n, dtype=bool), u, reached,
+                                  flags)  # fmt: skip
+    assert not flags.any()
     assert saturated == 0
     assert np.all((u >= 0) & (u <= 1))
     np.testing.assert_allclose(_forward(a0, u, h, substeps), target, rtol=0, atol=1e-13)
@@ -116,11 +118,12 @@ def test_unreachable_targets_saturate_at_the_bounds(rng):
     n, h = 6, 1e-3
     a0 = rng.uniform(0.2, 0.8, n)
     target = np.where(np.arange(n) % 2 == 0, 1.0, 0.0)  # neither reachable in 1 ms
-    u, reached = np.empty(n), np.empty(n)
+    u, reached, flags = np.empty(n), np.empty(n), np.empty(n, dtype=bool)
     alive = np.ones(n, dtype=bool)
     alive[-1] = False
     count = excitation_kernel(a0, target, np.full(n, T_A), np.full(n, T_D), SMOOTHING, h, 1,
-                              alive, u, reached)  # fmt: skip
+                              alive, u, reached, flags)  # fmt: skip
+    np.testing.assert_array_equal(flags, alive)
     np.testing.assert_array_equal(u, np.where(target[:] > 0, 1.0, 0.0) * alive)
     assert count == n - 1
     np.testing.assert_allclose(reached, _forward(a0, u, h, 1), rtol=0, atol=1e-15)
