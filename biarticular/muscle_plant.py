@@ -43,27 +43,30 @@ __all__ = ["MuscleSample", "PlantMuscles", "plant_muscle_kernel"]
 
 
 @kernel
-def plant_muscle_kernel(q0: float, q1: float, v0: float, v1: float, a, u, elbow_sign: float,
-                        elbow0_x: float, elbow0_y: float, seg_int, seg_real, table, t_act,
-                        t_deact, b: float, r0: float, r1: float, forces, fiber_lengths,
-                        fiber_velocities, rates, tau) -> int:
+def plant_muscle_kernel(x, elbow_sign: float, elbow0_x: float, elbow0_y: float, seg_int,
+                        seg_real, table, b: float, out) -> int:
     """The plant's muscles at one state (q, q', a), compiled (module docstring).
 
+    Few arguments on purpose: numba's call overhead grows with their number, and
+    this runs at every RK4 stage.
+
     Args:
-        (q0, q1): q (rad); (v0, v1): q' (rad/s); a: (n,) activations;
-            u: (n,) excitations (held over the period).
+        x: (6 + 2n,) the state and inputs: q (rad), q' (rad/s), a torque added at
+            the joints (the reserve actuators', N m), the activations a (n,) and
+            the excitations u (n,) (held over the period).
         elbow_sign ... seg_real: ``MuscleSet.kernel_tables`` of the plant's muscles.
-        table: (6, n) ``hill_terms.muscle_table`` (F_max 0 for a failed muscle).
-        t_act, t_deact: (n,) time constants (s); b: the tanh switch's smoothness.
-        (r0, r1): a torque added at the joints (the reserve actuators', N m).
-        forces, fiber_lengths, fiber_velocities, rates: (n,) outputs: F (N),
-            l_M (m), v_M (m/s, lengthening positive), da/dt (1/s).
-        tau: (2,) output, R^T F + reserve (N m).
+        table: (8, n) the six rows of ``hill_terms.muscle_table`` (F_max 0 for a
+            failed muscle), then tau_act and tau_deact (s).
+        b: the tanh switch's smoothness.
+        out: (4n + 2,) output: forces F (N), fibre lengths l_M (m), fibre
+            velocities v_M (m/s, lengthening positive), da/dt (1/s), and the
+            torque R^T F + reserve (N m).
 
     Returns:
         -1, or the first muscle whose fibre length is <= 0 (outputs unset).
     """
-    n = a.shape[0]
+    n = table.shape[1]
+    q0, q1, v0, v1 = x[0], x[1], x[2], x[3]
     L = np.empty(n)
     R = np.empty((n, 2))
     one_posture_geometry(q0, q1, elbow_sign, elbow0_x, elbow0_y, seg_int, seg_real, L, R)
@@ -74,19 +77,21 @@ def plant_muscle_kernel(q0: float, q1: float, v0: float, v1: float, a, u, elbow_
     bad = hill_terms_kernel(L, R, v0, v1, table, True, True, g, p)
     if bad >= 0:
         return bad
-    t0, t1 = r0, r1
+    t0, t1 = x[4], x[5]
     for i in range(n):
-        f = a[i] * g[i] + p[i]
-        forces[i] = f
+        a = x[6 + i]
+        f = a * g[i] + p[i]
+        out[i] = f
         t0 += R[i, 0] * f
         t1 += R[i, 1] * f
         along = L[i] - table[2, i]
         height = table[4, i]
         l_m = math.sqrt(along * along + height * height)
-        fiber_lengths[i] = l_m
-        fiber_velocities[i] = -(R[i, 0] * v0 + R[i, 1] * v1) * (along / l_m)
-        rates[i] = rate_kernel(u[i], a[i], t_act[i], t_deact[i], b)
-    tau[0], tau[1] = t0, t1
+        out[n + i] = l_m
+        out[2 * n + i] = -(R[i, 0] * v0 + R[i, 1] * v1) * (along / l_m)
+        out[3 * n + i] = rate_kernel(x[6 + n + i], a, table[6, i], table[7, i], b)
+    out[4 * n] = t0
+    out[4 * n + 1] = t1
     return -1
 
 
@@ -120,9 +125,10 @@ class PlantMuscles:
         self.names = tuple(muscles.names)
         self.n = len(self.names)
         self._geometry = muscles.kernel_tables
-        self._table = muscle_table(muscles).copy()
         self.t_act = np.ascontiguousarray(muscles.activation_time_constant, dtype=float)
         self.t_deact = np.ascontiguousarray(muscles.deactivation_time_constant, dtype=float)
+        self._table = np.ascontiguousarray(np.vstack([muscle_table(muscles), self.t_act,
+                                                      self.t_deact]))  # fmt: skip
         self.activations = np.zeros(self.n)
         self.reserve = np.zeros(2)
         self._none = np.zeros(self.n)
@@ -137,17 +143,19 @@ class PlantMuscles:
 
     def _evaluate(self, q0, q1, v0, v1, a, u):
         n = self.n
-        forces, lengths, speeds, rates, tau = (np.empty(n), np.empty(n), np.empty(n),
-                                               np.empty(n), np.empty(2))  # fmt: skip
-        code = plant_muscle_kernel(q0, q1, v0, v1, a, u, *self._geometry, self._table, self.t_act,
-                                   self.t_deact, SMOOTHING, self.reserve[0], self.reserve[1],
-                                   forces, lengths, speeds, rates, tau)  # fmt: skip
+        x = np.empty(6 + 2 * n)
+        x[0], x[1], x[2], x[3] = q0, q1, v0, v1
+        x[4], x[5] = self.reserve[0], self.reserve[1]
+        x[6:6 + n] = a
+        x[6 + n:] = u
+        out = np.empty(4 * n + 2)
+        code = plant_muscle_kernel(x, *self._geometry, self._table, SMOOTHING, out)
         if code >= 0:
             raise ValueError(
                 f"the plant's muscle {self.names[code]} is not longer than its tendon at "
                 f"q = [{q0:.6g}, {q1:.6g}] rad: with a rigid tendon its fibre length would be <= 0"
             )
-        return forces, tau, lengths, speeds, rates
+        return out[:n], out[4 * n:], out[n:2 * n], out[2 * n:3 * n], out[3 * n:4 * n]
 
     def sample(self, q: np.ndarray, v: np.ndarray) -> MuscleSample:
         """Forces, torque, fibre lengths and speeds at the true state q, v (2,) and the
