@@ -360,8 +360,8 @@ class ControlLoop:
             tau_now = self._model.sample(q_m, v_m).tau
             if self.filtered:
                 sample = (q_m, v_m, NO_SAMPLE[2], 0.5 * (tau_now + self._tau_prev))
-            elif self.exact_acceleration:
-                sample = (q_m, v_m, pin.aba(plant.model, plant.data, q, v, tau_now), tau_now)
+            elif self.exact_acceleration:  # the arm's true acceleration, the believed torque
+                sample = (q_m, v_m, pin.aba(plant.model, plant.data, q, v, now.tau), tau_now)
             else:
                 sample = (0.5 * (q_m + self._q_prev), 0.5 * (v_m + self._v_prev),
                           (v_m - self._v_prev) / self.dt,
