@@ -20,9 +20,25 @@ control period dt = 1 / control_rate (docs/control.md, "The loop"):
    torques of any reserve actuators, which are applied with the muscles'.
 
 It returns the joint torque the muscles apply at the true posture, which the
-plant holds over the period. ``simulate`` owns the rest: events, the plant,
-the records. Both ``simulate`` and ``benchmarks/control_loop.py`` run this one
-step, so there is no second copy of the loop.
+plant holds over the period.
+
+With ``actuation="muscle"`` (docs/control.md, "Muscle mode") step 3 ends in
+excitations instead of forces: the static optimization's activations at the
+measured state are the targets, and the inverse of the activation dynamics
+over one control period (``activation_dynamics.excitation_kernel``, from the
+controller's own model of the activations, which it advances with the
+excitations it sends) gives the excitations u in [0, 1] that the plant holds
+over the period. The plant's muscles (``muscle_plant.PlantMuscles``, the
+plant's own parameters) then make the forces: the torque returned and recorded
+is theirs at the true state, R(q)^T F_hill(q, q', a). The torque of the
+prediction sample is what the controller believes its muscles make: its own
+muscle model at the measured state and its model of the activations (no
+force sensors; over the last period the torque varied: the mean of its two
+ends), so that the adaptation absorbs a plant whose muscles differ.
+
+``simulate`` owns the rest: events, the plant, the records. Both ``simulate``
+and ``benchmarks/control_loop.py`` run this one step, so there is no second
+copy of the loop.
 """
 
 from __future__ import annotations
@@ -33,12 +49,25 @@ import numpy as np
 import pinocchio as pin
 
 from . import dynamics
+from .activation_dynamics import SMOOTHING, excitation_kernel
 from .adaptation import NO_SAMPLE, AdaptationLaw, BaseAdaptation, NoAdaptation, PaperAdaptation
 from .control import SlidingModeController, default_phi
 from .distribution import PseudoInverseDistributor, QPDistributor, RankDeficient
 from .errors import InfeasibleTorque
+from .muscle_command import bounded_step_kernel
 from .scenario import Scenario
 from .static_optimization import StaticOptimization
+from .static_optimization.quadratic import SOLVED
+
+#: Muscle mode: the static optimization's torque for the end of a period is
+#: tau_cmd + LEAD (tau_cmd - tau_now). The torque ramps from tau_now to its end
+#: value over the period, so its mean is (tau_now + tau_end) / 2: LEAD = 1 would
+#: make the mean the command but puts the loop's pole of that ramp at -1
+#: (an undamped alternation, measured: the run chatters and diverges in
+#: tracking); LEAD = 1/2 puts it at -1/2 and makes the mean 3/4 of the way to
+#: the command from tau_now (measured on the paper's motion at 1 kHz: max
+#: tracking error 4.9e-4 rad with LEAD = 0, 3.3e-4 rad with 1/2).
+LEAD = 0.5
 
 
 def make_controller(scenario: Scenario, arm) -> SlidingModeController:
@@ -197,9 +226,17 @@ class ControlLoop:
             without reserves).
         infeasible: the distributor could not produce ``tau_cmd``.
         estimate_used: the estimates the command used (the law's before its update).
+
+    Muscle mode (``plant_muscles`` given, ``actuation="muscle"``): ``forces``
+    are the plant's muscles' Hill forces at t_k, ``activations`` their
+    activation states, and also ``excitations`` (n,) (held over the next
+    period), ``desired_activations`` (n,) (the static optimization's),
+    ``fiber_lengths`` (n,) m, ``fiber_velocities`` (n,) m/s and
+    ``saturated`` (n,) bool (an excitation at 0 or 1 whose target activation
+    was out of reach in one period).
     """
 
-    def __init__(self, scenario: Scenario, arm, muscles=None) -> None:
+    def __init__(self, scenario: Scenario, arm, muscles=None, plant_muscles=None) -> None:
         self.scenario = scenario
         self.dt = 1.0 / scenario.control_rate
         self.trajectory = make_trajectory(scenario, arm)
@@ -220,10 +257,31 @@ class ControlLoop:
         self.infeasible = False
         # the previous period's measurement and applied torque (None: first step)
         self._q_prev = self._v_prev = self._tau_prev = None
+        self.plant_muscles = plant_muscles
+        self.muscle_mode = plant_muscles is not None
+        if self.muscle_mode:
+            n = self.n_muscles
+            self._h = self.dt / scenario.substeps
+            self._substeps = scenario.substeps
+            # the controller's model of its muscles' activation dynamics (its own muscles)
+            self._t_act = np.ascontiguousarray(muscles.activation_time_constant, dtype=float)
+            self._t_deact = np.ascontiguousarray(muscles.deactivation_time_constant, dtype=float)
+            self._a_model = np.zeros(n)
+            self.excitations = np.zeros(n)
+            self.desired_activations = np.zeros(n)
+            self.fiber_lengths = np.zeros(n)
+            self.fiber_velocities = np.zeros(n)
+            self.saturated = np.zeros(n, dtype=bool)
+            # the controller's muscles evaluated as the plant's are (its model of them)
+            self._model = type(plant_muscles)(muscles)
 
     def fail(self, name: str) -> None:
-        """Muscle ``name`` fails now (see ``MuscleDrive.fail``)."""
+        """Muscle ``name`` fails now (see ``MuscleDrive.fail``; in muscle mode the
+        plant's muscle too)."""
         self.drive.fail(name)
+        if self.muscle_mode:
+            self.plant_muscles.fail(name)
+            self._model.fail(name)
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray, plant) -> np.ndarray:
         """One control period at time t (s) from the true state q, v (2,) (rad, rad/s).
@@ -234,6 +292,8 @@ class ControlLoop:
         next step's finite difference reads this step's measurement; a noise-free
         measurement is q, v themselves). Returns the applied torque (2,) (N m).
         """
+        if self.muscle_mode:
+            return self._muscle_step(t, q, v, plant)
         q_m = q + self.rng.normal(0.0, self.sd_q, 2) if self.sd_q > 0 else q
         v_m = v + self.rng.normal(0.0, self.sd_v, 2) if self.sd_v > 0 else v
         muscles = self.muscles
@@ -278,6 +338,80 @@ class ControlLoop:
             tau = tau_cmd
         self.desired, self.s, self.tau_cmd, self.tau = des, s, tau_cmd, tau
         self._q_prev, self._v_prev, self._tau_prev = q_m, v_m, tau
+        return tau
+
+    def _muscle_step(self, t: float, q: np.ndarray, v: np.ndarray, plant) -> np.ndarray:
+        """``step`` in muscle mode (module docstring): the torque returned is the
+        plant's muscles' at (q, v) and their activations now; ``excitations`` are
+        what the plant holds over the next period."""
+        q_m = q + self.rng.normal(0.0, self.sd_q, 2) if self.sd_q > 0 else q
+        v_m = v + self.rng.normal(0.0, self.sd_v, 2) if self.sd_v > 0 else v
+        pm = self.plant_muscles
+        first = self._tau_prev is None
+        now = None
+        if first:
+            sample = NO_SAMPLE
+        else:
+            now = pm.sample(q, v)
+            # the torque the controller believes its muscles make now: its own muscle
+            # model at the measured state and its model of the activations (it has no
+            # force sensors, and is not told how the plant's muscles differ)
+            self._model.activations = self._a_model
+            tau_now = self._model.sample(q_m, v_m).tau
+            if self.filtered:
+                sample = (q_m, v_m, NO_SAMPLE[2], 0.5 * (tau_now + self._tau_prev))
+            elif self.exact_acceleration:  # the arm's true acceleration, the believed torque
+                sample = (q_m, v_m, pin.aba(plant.model, plant.data, q, v, now.tau), tau_now)
+            else:
+                sample = (0.5 * (q_m + self._q_prev), 0.5 * (v_m + self._v_prev),
+                          (v_m - self._v_prev) / self.dt,
+                          0.5 * (tau_now + self._tau_prev))  # fmt: skip
+        des = self.trajectory.sample_rows(t)
+        law = self.law
+        self.estimate_used = law.estimate
+        tau_cmd, s = law.control_step(self.controller, self.dt, q_m, v_m, des, not first, sample)
+        a_des = None
+        fused = self.drive.distributor.fused_problem if not first else None
+        if fused is not None:  # within the activations one period can reach
+            geometry, table, flags, state = fused
+            out = np.empty(2 * self.n_muscles + 2)
+            # the activations ramp over the period, and so does the torque: aim its end
+            # beyond the command by LEAD x the gap now (docs/control.md, "Muscle mode")
+            (c0, c1), (n0, n1) = tau_cmd.tolist(), tau_now.tolist()
+            t0, t1 = c0 + LEAD * (c0 - n0), c1 + LEAD * (c1 - n1)
+            code = bounded_step_kernel(q_m[0], q_m[1], v_m[0], v_m[1], t0, t1, *geometry, table,
+                                       flags, state, self._a_model, self._t_act, self._t_deact,
+                                       SMOOTHING, self._h, self._substeps, out)  # fmt: skip
+            if code == SOLVED:
+                n = self.n_muscles
+                a_des, reserve, self.infeasible = out[n:2 * n], out[2 * n:], False
+        if a_des is None:  # the plain static optimization in [0, 1]: targets may be out of reach
+            _, a_des, reserve, self.infeasible = self.drive.optimize(q_m, v_m, tau_cmd)
+        if self._reserves:
+            self.reserve_torque = reserve
+        if first:  # at rest, the muscles already at the activations that make tau_cmd
+            self._a_model = a_des.copy()
+            pm.start(a_des)
+            pm.reserve = reserve if self._reserves else pm.reserve
+            now = pm.sample(q, v)
+            self._model.start(a_des)
+            self._model.reserve = pm.reserve
+            tau_now = self._model.sample(q_m, v_m).tau
+        n = self.n_muscles
+        u, a_next, self.saturated = np.empty(n), np.empty(n), np.empty(n, dtype=np.bool_)
+        excitation_kernel(self._a_model, a_des, self._t_act, self._t_deact, SMOOTHING, self._h,
+                          self._substeps, self.drive.alive, u, a_next, self.saturated)  # fmt: skip
+        if self._reserves:
+            pm.reserve = reserve  # held over the next period, like the excitations
+            self._model.reserve = reserve
+        self._a_model = a_next
+        self.excitations, self.desired_activations = u, a_des
+        self.activations = pm.activations
+        self.forces = now.forces
+        self.fiber_lengths, self.fiber_velocities = now.fiber_lengths, now.fiber_velocities
+        tau = now.tau
+        self.desired, self.s, self.tau_cmd, self.tau = des, s, tau_cmd, tau
+        self._q_prev, self._v_prev, self._tau_prev = q_m, v_m, tau_now
         return tau
 
     def _difference_sample(self, q_m, v_m, R_true) -> tuple:
