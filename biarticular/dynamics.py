@@ -6,6 +6,14 @@ All functions are pure functions of ``ArmParams`` and arrays. Joint vectors have
 shape ``(..., 2)``: any leading batch dimensions broadcast, so one call can
 evaluate a million states. Units: rad, rad/s, rad/s^2, N m, kg m^2.
 
+Two paths, one formula (docs/dynamics.md#speed). One state given as a float64
+ndarray of shape (2,) is checked by its type and shape alone and goes straight
+into the compiled kernel of ``dynamics_kernels``, which also refuses NaN and
+infinite entries; anything else (lists, other dtypes, batches, bad input) is
+checked by ``_validation.as_array`` (the error names the argument) and a batch
+runs in the compiled loop over states of the same kernel, into preallocated
+outputs.
+
 Elbow axes antiparallel to the shoulder axis (``p.elbow_sign = -1``) are handled
 by evaluating the equations in the canonical coordinates (q1, s q2) and mapping
 back with T = diag(1, s): H = T H_c T, C = T C_c T, G = T G_c, Y = T Y_c.
@@ -16,8 +24,11 @@ function here against it.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from . import dynamics_kernels as dk
 from ._validation import as_array, batch_shape
 from .model import ArmParams
 
@@ -36,30 +47,17 @@ __all__ = [
 
 CORIOLIS_FORMS = ("paper", "christoffel")
 
+# The fast path's test of one state: an ndarray of exactly this dtype and shape.
+_ND, _F64, _PAIR = np.ndarray, np.dtype(np.float64), (2,)
+_SQUARE, _REGRESSOR, _PAPER_S = (2, 2), (2, dk.N_THETA), (2, 10)
+# Kernel constants per ArmParams (frozen, so they never change), keyed by id with the
+# object kept alive beside them so that an id cannot be reused while cached.
+_CONSTANTS: dict[int, tuple[ArmParams, np.ndarray]] = {}
+_CONSTANTS_MAX = 64
+
 
 def _joint(name: str, x) -> np.ndarray:
     return as_array(name, x, (2,))
-
-
-def _cos_sin(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(cos x, sin x) from t = tan(x / 2): cos = (1 - t^2) / (1 + t^2), sin = 2t / (1 + t^2).
-
-    Why: numpy's float64 cos and sin call libm element by element on common
-    builds while tan is vectorised, so one tan and a few multiplications are
-    about 6 times faster than cos and sin over a batch. The absolute error is
-    within 2.3e-16 (tested against np.cos/np.sin, including x = +-pi, where
-    tan(x / 2) is about 1.6e16 and nothing overflows).
-    """
-    t = np.tan(0.5 * x)
-    t2 = t * t
-    d = 1.0 / (1.0 + t2)
-    return (1.0 - t2) * d, 2.0 * t * d
-
-
-def _gravity_cosines(p: ArmParams, q1, c2, s2) -> tuple[np.ndarray, np.ndarray]:
-    """cos(q1 + phi) and cos(q1 + q2 + phi), the second by angle addition."""
-    c1, s1 = _cos_sin(q1 + p.gravity_angle)
-    return c1, c1 * c2 - s1 * s2
 
 
 def _check_params(p) -> None:
@@ -68,28 +66,45 @@ def _check_params(p) -> None:
         raise TypeError(f"p must be an ArmParams{hint}, got {type(p).__name__}")
 
 
-def _batch(**arrays: np.ndarray) -> tuple:
-    """Common batch shape of joint vectors, with a ValueError naming them if none."""
-    return batch_shape(*arrays.values(), trailing=1, names=tuple(arrays))
+def _constants(p) -> np.ndarray:
+    """``dynamics_kernels.constants(p)``, read-only, cached; a TypeError if p is no ArmParams."""
+    entry = _CONSTANTS.get(id(p))
+    if entry is not None and entry[0] is p:
+        return entry[1]
+    _check_params(p)
+    c = dk.constants(p)
+    c.flags.writeable = False
+    if len(_CONSTANTS) >= _CONSTANTS_MAX:
+        _CONSTANTS.clear()
+    _CONSTANTS[id(p)] = (p, c)
+    return c
 
 
-def _elbow_transform(p: ArmParams, x: np.ndarray) -> np.ndarray:
-    """T x with T = diag(1, elbow_sign), for (..., 2) joint vectors.
+def _christoffel(form) -> bool:
+    if not (isinstance(form, str) and form in CORIOLIS_FORMS):
+        raise ValueError(f"form must be one of {CORIOLIS_FORMS}, got {form!r}")
+    return form == "christoffel"
 
-    T is its own inverse: it maps q, v, a to the canonical coordinates
-    (x1, s x2) and canonical torques back to the arm's.
+
+def _rows(x: np.ndarray, shape: tuple) -> np.ndarray:
+    """Joint vectors ``x`` (..., 2) broadcast to ``shape + (2,)``, as C-contiguous (N, 2)."""
+    if x.shape[:-1] != shape:
+        x = np.broadcast_to(x, shape + (2,))
+    return np.ascontiguousarray(x).reshape(-1, 2)
+
+
+def _batched(rows_kernel, lead: tuple, arrays: dict, out_shape: tuple) -> np.ndarray:
+    """``rows_kernel(*lead, *rows, out)`` over the common batch of the checked ``arrays``.
+
+    Each output is allocated once, (N, *out_shape), and returned as
+    (*batch, *out_shape); the inputs are copied only where they broadcast
+    or are not C-contiguous.
     """
-    if p.elbow_sign == 1.0:
-        return x
-    return x * np.array([1.0, p.elbow_sign])
-
-
-def _apply_sign_matrix(p: ArmParams, M: np.ndarray) -> np.ndarray:
-    """T M T for (..., 2, 2) matrices."""
-    if p.elbow_sign == 1.0:
-        return M
-    t = np.array([1.0, p.elbow_sign])
-    return M * t[:, None] * t[None, :]
+    shape = batch_shape(*arrays.values(), trailing=1, names=tuple(arrays))
+    rows = [_rows(x, shape) for x in arrays.values()]
+    out = np.empty((math.prod(shape), *out_shape))
+    rows_kernel(*lead, *rows, out)
+    return out.reshape(shape + out_shape)
 
 
 def mass_matrix(p: ArmParams, q) -> np.ndarray:
@@ -102,27 +117,25 @@ def mass_matrix(p: ArmParams, q) -> np.ndarray:
     with J_i = m_i c_i^2 + I_i (the paper prints m_i d_i^2;
     docs/equations.md#inertia-matrix).
     """
-    _check_params(p)
-    q = _elbow_transform(p, _joint("q", q))
-    k = p.m2 * p.d1 * p.c2 * np.cos(q[..., 1])
-    H = np.empty(q.shape[:-1] + (2, 2))
-    H[..., 0, 0] = p.J1 + p.J2 + p.m2 * p.d1**2 + 2.0 * k
-    H[..., 0, 1] = H[..., 1, 0] = p.J2 + k
-    H[..., 1, 1] = p.J2
-    return _apply_sign_matrix(p, H)
+    if type(q) is _ND and q.shape == _PAIR and q.dtype is _F64:
+        out = np.empty(_SQUARE)
+        if dk.mass_matrix_one(_constants(p), q, out):
+            return out
+    c = _constants(p)
+    return _batched(dk.mass_matrix_rows, (c,), {"q": _joint("q", q)}, _SQUARE)
 
 
 def mass_matrix_derivative(p: ArmParams, q, v) -> np.ndarray:
     """Time derivative H'(q, q') = sum_j dH/dq_j q'_j, shape (..., 2, 2), kg m^2/s."""
-    _check_params(p)
-    q = _elbow_transform(p, _joint("q", q))
-    v = _elbow_transform(p, _joint("v", v))
-    h = p.m2 * p.d1 * p.c2 * np.sin(q[..., 1])
-    shape = _batch(q=q, v=v)
-    dH = np.zeros(shape + (2, 2))
-    dH[..., 0, 0] = -2.0 * h * v[..., 1]
-    dH[..., 0, 1] = dH[..., 1, 0] = -h * v[..., 1]
-    return _apply_sign_matrix(p, dH)
+    if type(q) is _ND and type(v) is _ND and q.shape == v.shape == _PAIR and (
+        q.dtype is v.dtype is _F64
+    ):
+        out = np.empty(_SQUARE)
+        if dk.mass_matrix_derivative_one(_constants(p), q, v, out):
+            return out
+    c = _constants(p)
+    q, v = _joint("q", q), _joint("v", v)
+    return _batched(dk.mass_matrix_derivative_rows, (c,), {"q": q, "v": v}, _SQUARE)
 
 
 def coriolis_matrix(p: ArmParams, q, v, form: str = "paper") -> np.ndarray:
@@ -138,23 +151,16 @@ def coriolis_matrix(p: ArmParams, q, v, form: str = "paper") -> np.ndarray:
       C12 = -h (q1' + q2'), C21 = h q1', C22 = 0; H' - 2C is skew-symmetric,
       the property the adaptive law's Lyapunov proof uses.
     """
-    _check_params(p)
-    if not (isinstance(form, str) and form in CORIOLIS_FORMS):
-        raise ValueError(f"form must be one of {CORIOLIS_FORMS}, got {form!r}")
-    q = _elbow_transform(p, _joint("q", q))
-    v = _elbow_transform(p, _joint("v", v))
-    h = p.m2 * p.d1 * p.c2 * np.sin(q[..., 1])
-    shape = _batch(q=q, v=v)
-    C = np.zeros(shape + (2, 2))
-    v1, v2 = v[..., 0], v[..., 1]
-    if form == "paper":
-        C[..., 0, 0] = -2.0 * h * v2
-        C[..., 0, 1] = -h * v2
-    else:
-        C[..., 0, 0] = -h * v2
-        C[..., 0, 1] = -h * (v1 + v2)
-    C[..., 1, 0] = h * v1
-    return _apply_sign_matrix(p, C)
+    if type(q) is _ND and type(v) is _ND and q.shape == v.shape == _PAIR and (
+        q.dtype is v.dtype is _F64
+    ):
+        c, out = _constants(p), np.empty(_SQUARE)
+        if dk.coriolis_one(c, _christoffel(form), q, v, out):
+            return out
+    c = _constants(p)
+    christoffel = _christoffel(form)
+    q, v = _joint("q", q), _joint("v", v)
+    return _batched(dk.coriolis_rows, (c, christoffel), {"q": q, "v": v}, _SQUARE)
 
 
 def gravity_torque(p: ArmParams, q) -> np.ndarray:
@@ -165,64 +171,32 @@ def gravity_torque(p: ArmParams, q) -> np.ndarray:
 
     phi = ``p.gravity_angle`` (0 for the project's arm: q = 0 horizontal).
     """
-    _check_params(p)
-    q = _elbow_transform(p, _joint("q", q))
-    a1 = q[..., 0] + p.gravity_angle
-    a12 = a1 + q[..., 1]
-    G = np.empty(q.shape)
-    g2 = p.g * p.m2 * p.c2 * np.cos(a12)
-    G[..., 0] = p.g * (p.m1 * p.c1 + p.m2 * p.d1) * np.cos(a1) + g2
-    G[..., 1] = g2
-    return _elbow_transform(p, G)
+    if type(q) is _ND and q.shape == _PAIR and q.dtype is _F64:
+        out = np.empty(_PAIR)
+        if dk.gravity_one(_constants(p), q, out):
+            return out
+    c = _constants(p)
+    return _batched(dk.gravity_rows, (c,), {"q": _joint("q", q)}, _PAIR)
 
 
 def inverse_dynamics(p: ArmParams, q, v, a) -> np.ndarray:
     """Joint torque tau = H(q) a + C(q, v) v + G(q), eq. (1), shape (..., 2), N m.
 
-    Evaluated as Y(q, v, a) theta written out (one pass over the batch, no
-    intermediate matrices), which is what makes the batched call fast.
+    Evaluated as Y(q, v, a) theta written out (no intermediate matrices), per
+    state in ``dynamics_kernels.inverse_dynamics_one`` or, for a batch, in the
+    compiled loop ``inverse_dynamics_rows`` of the same formula.
     """
-    _check_params(p)
+    if (
+        type(q) is _ND and type(v) is _ND and type(a) is _ND
+        and q.shape == v.shape == a.shape == _PAIR
+        and q.dtype is v.dtype is a.dtype is _F64
+    ):  # fmt: skip
+        out = np.empty(_PAIR)
+        if dk.inverse_dynamics_one(_constants(p), q, v, a, out):
+            return out
+    c = _constants(p)
     q, v, a = _joint("q", q), _joint("v", v), _joint("a", a)
-    shape = _batch(q=q, v=v, a=a)
-    # at least 2-d, so that the in-place ufuncs below always get arrays
-    q, v, a = (np.atleast_2d(_elbow_transform(p, x)) for x in (q, v, a))
-    th = base_parameters(p)
-    q1, q2, v1, v2, a1, a2 = q[..., 0], q[..., 1], v[..., 0], v[..., 1], a[..., 0], a[..., 1]
-    # in-place arithmetic: a batch of 1e5 states is memory-bound, and every
-    # temporary array costs as much as a multiplication. The accumulators
-    # tau1, tau2 and the centrifugal terms get the full broadcast shape first
-    # (np.multiply(..., out=)), so that any of q, v, a may have the smaller
-    # batch; the operations and their order are those of the formula.
-    full = np.broadcast_shapes(q1.shape, v1.shape, a1.shape)
-    c2, s2 = _cos_sin(q2)
-    g1, g12 = _gravity_cosines(p, q1, c2, s2)
-    kc = c2
-    kc *= th[1]
-    ks = s2
-    ks *= th[1]
-    g12 *= th[4]
-    g1 *= th[3]
-    h12 = kc + th[2]
-    tau1 = np.multiply(2.0, kc, out=np.empty(full))
-    tau1 += th[0]
-    tau1 *= a1
-    tau1 += h12 * a2
-    centrifugal = 2.0 * v1
-    centrifugal += v2
-    centrifugal *= v2
-    centrifugal = np.multiply(centrifugal, ks, out=np.empty(np.broadcast_shapes(v1.shape, full)))
-    tau1 -= centrifugal
-    tau1 += g1
-    tau1 += g12
-    tau2 = np.multiply(h12, a1, out=np.empty(full))
-    tau2 += th[2] * a2
-    centrifugal = np.multiply(v1, v1, out=np.empty(full))
-    centrifugal *= ks
-    tau2 += centrifugal
-    tau2 += g12
-    tau = np.stack(np.broadcast_arrays(tau1, tau2), axis=-1).reshape(shape + (2,))
-    return _elbow_transform(p, tau)
+    return _batched(dk.inverse_dynamics_rows, (c,), {"q": q, "v": v, "a": a}, _PAIR)
 
 
 def matrix_entries(p: ArmParams, q, v, form: str = "paper") -> np.ndarray:
@@ -233,33 +207,16 @@ def matrix_entries(p: ArmParams, q, v, form: str = "paper") -> np.ndarray:
     These are matrix *entries*: they change with the posture (q) and, for C,
     with the velocity. ``paper_regressor(v, a) @ P`` is the inverse dynamics.
     """
-    _check_params(p)
-    if not (isinstance(form, str) and form in CORIOLIS_FORMS):
-        raise ValueError(f"form must be one of {CORIOLIS_FORMS}, got {form!r}")
+    if type(q) is _ND and type(v) is _ND and q.shape == v.shape == _PAIR and (
+        q.dtype is v.dtype is _F64
+    ):
+        c, out = _constants(p), np.empty(10)
+        if dk.matrix_entries_one(c, _christoffel(form), q, v, out):
+            return out
+    c = _constants(p)
+    christoffel = _christoffel(form)
     q, v = _joint("q", q), _joint("v", v)
-    shape = _batch(q=q, v=v)
-    q, v = _elbow_transform(p, q), _elbow_transform(p, v)
-    th = base_parameters(p)
-    q1, q2, v1, v2 = q[..., 0], q[..., 1], v[..., 0], v[..., 1]
-    c2, s2 = _cos_sin(q2)
-    g1, g12 = _gravity_cosines(p, q1, c2, s2)
-    kc, h = th[1] * c2, th[1] * s2
-    g12 = th[4] * g12
-    # entry-major (10, ...) for contiguous writes, returned as a (..., 10) view
-    P = np.empty((10, *shape))
-    P[0] = th[0] + 2.0 * kc
-    P[1] = P[2] = th[2] + kc
-    P[3] = th[2]
-    P[4] = (-2.0 if form == "paper" else -1.0) * h * v2
-    P[5] = -h * v2 if form == "paper" else -h * (v1 + v2)
-    P[6] = h * v1
-    P[7] = 0.0
-    P[8] = th[3] * g1 + g12
-    P[9] = g12
-    if p.elbow_sign != 1.0:
-        # T M T for H and C (entries 12, 21 change sign), T G for G
-        P[[1, 2, 5, 6, 9]] *= p.elbow_sign
-    return np.moveaxis(P, 0, -1)
+    return _batched(dk.matrix_entries_rows, (c, christoffel), {"q": q, "v": v}, (10,))
 
 
 def paper_regressor(v, a) -> np.ndarray:
@@ -269,21 +226,15 @@ def paper_regressor(v, a) -> np.ndarray:
              [ 0  0 a1 a2   0  0 v1 v2  0 1]]
 
     so that S P = H a + C v + G for P = ``matrix_entries``.
-
-    Batched numpy over leading dimensions; ``adaptation_kernels.paper_kernel`` is the same
-    formula for one state, compiled, since numpy's per-call cost dominates there.
     """
+    if type(v) is _ND and type(a) is _ND and v.shape == a.shape == _PAIR and (
+        v.dtype is a.dtype is _F64
+    ):
+        out = np.empty(_PAPER_S)
+        if dk.paper_regressor_one(v, a, out):
+            return out
     v, a = _joint("v", v), _joint("a", a)
-    shape = _batch(v=v, a=a)
-    # entry-major (2, 10, ...) for contiguous writes, returned as a view
-    S = np.zeros((2, 10, *shape))
-    S[0, 0], S[0, 1] = a[..., 0], a[..., 1]
-    S[1, 2], S[1, 3] = a[..., 0], a[..., 1]
-    S[0, 4], S[0, 5] = v[..., 0], v[..., 1]
-    S[1, 6], S[1, 7] = v[..., 0], v[..., 1]
-    S[0, 8] = 1.0
-    S[1, 9] = 1.0
-    return np.moveaxis(S, (0, 1), (-2, -1))
+    return _batched(dk.paper_regressor_rows, (), {"v": v, "a": a}, _PAPER_S)
 
 
 def base_parameters(p: ArmParams) -> np.ndarray:
@@ -294,16 +245,7 @@ def base_parameters(p: ArmParams) -> np.ndarray:
 
     Units: kg m^2, kg m^2, kg m^2, N m, N m.
     """
-    _check_params(p)
-    return np.array(
-        [
-            p.J1 + p.J2 + p.m2 * p.d1**2,
-            p.m2 * p.d1 * p.c2,
-            p.J2,
-            p.g * (p.m1 * p.c1 + p.m2 * p.d1),
-            p.g * p.m2 * p.c2,
-        ]
-    )
+    return _constants(p)[: dk.N_THETA].copy()
 
 
 def slotine_li_regressor(p: ArmParams, q, v, v_r, a_r) -> np.ndarray:
@@ -320,38 +262,20 @@ def slotine_li_regressor(p: ArmParams, q, v, v_r, a_r) -> np.ndarray:
 
     ``p`` is used only for the geometry (gravity_angle, elbow_sign), never for
     inertial values. With v_r = v and a_r = a this is ``base_regressor``.
-
-    Batched numpy over leading dimensions; ``adaptation_kernels.slotine_li_kernel`` is the same
-    formula for one state, compiled, since numpy's per-call cost dominates there.
     """
-    _check_params(p)
+    if (
+        type(q) is _ND and type(v) is _ND and type(v_r) is _ND and type(a_r) is _ND
+        and q.shape == v.shape == v_r.shape == a_r.shape == _PAIR
+        and q.dtype is v.dtype is v_r.dtype is a_r.dtype is _F64
+    ):  # fmt: skip
+        out = np.empty(_REGRESSOR)
+        if dk.slotine_li_one(_constants(p), q, v, v_r, a_r, out):
+            return out
+    c = _constants(p)
     q, v = _joint("q", q), _joint("v", v)
     vr, ar = _joint("v_r", v_r), _joint("a_r", a_r)
-    return _slotine_li(p, q, v, vr, ar, _batch(q=q, v=v, v_r=vr, a_r=ar))
-
-
-def _slotine_li(p: ArmParams, q, v, vr, ar, shape: tuple) -> np.ndarray:
-    """``slotine_li_regressor`` for checked arrays of common batch ``shape``."""
-    q, v, vr, ar = (_elbow_transform(p, x) for x in (q, v, vr, ar))
-    q1, q2, v1, v2 = q[..., 0], q[..., 1], v[..., 0], v[..., 1]
-    vr1, vr2, ar1, ar2 = vr[..., 0], vr[..., 1], ar[..., 0], ar[..., 1]
-    c, s = _cos_sin(q2)
-    g1, g12 = _gravity_cosines(p, q1, c, s)
-    # entry-major storage (10, ...): each entry is written contiguously, which
-    # is what makes a batch fast; the result is a (..., 2, 5) view of it
-    Y = np.zeros((10, *shape))
-    Y[0] = ar1
-    Y[1] = c * (2.0 * ar1 + ar2) - s * (v2 * vr1 + (v1 + v2) * vr2)
-    Y[2] = ar2
-    Y[3] = g1
-    Y[4] = g12
-    Y[6] = c * ar1 + s * v1 * vr1
-    Y[7] = ar1 + ar2
-    Y[9] = g12
-    Y = np.moveaxis(Y.reshape((2, 5, *shape)), (0, 1), (-2, -1))
-    if p.elbow_sign != 1.0:
-        Y = Y * np.array([1.0, p.elbow_sign])[:, None]
-    return Y
+    arrays = {"q": q, "v": v, "v_r": vr, "a_r": ar}
+    return _batched(dk.slotine_li_rows, (c,), arrays, _REGRESSOR)
 
 
 def base_regressor(p: ArmParams, q, v, a) -> np.ndarray:
@@ -360,6 +284,18 @@ def base_regressor(p: ArmParams, q, v, a) -> np.ndarray:
     Linear-in-parameters form of eq. (1) with the constant ``base_parameters``;
     equal to ``slotine_li_regressor(p, q, v, v, a)``.
     """
-    _check_params(p)
+    if (
+        type(q) is _ND and type(v) is _ND and type(a) is _ND
+        and q.shape == v.shape == a.shape == _PAIR
+        and q.dtype is v.dtype is a.dtype is _F64
+    ):  # fmt: skip
+        out = np.empty(_REGRESSOR)
+        if dk.slotine_li_one(_constants(p), q, v, v, a, out):
+            return out
+    c = _constants(p)
     q, v, a = _joint("q", q), _joint("v", v), _joint("a", a)
-    return _slotine_li(p, q, v, v, a, _batch(q=q, v=v, a=a))
+    shape = batch_shape(q, v, a, trailing=1, names=("q", "v", "a"))
+    rows = [_rows(x, shape) for x in (q, v, a)]
+    out = np.empty((math.prod(shape), *_REGRESSOR))
+    dk.slotine_li_rows(c, rows[0], rows[1], rows[1], rows[2], out)
+    return out.reshape(shape + _REGRESSOR)

@@ -206,12 +206,3 @@ def test_params_of_the_wrong_type_are_named():
         dyn.mass_matrix(ARM, [0.0, 0.0])
     with pytest.raises(TypeError, match="p must be an ArmParams, got dict"):
         dyn.base_parameters({"m1": 1.0})
-
-
-def test_half_angle_cos_sin_against_numpy():
-    x = np.random.default_rng(11).uniform(-20.0, 20.0, 200_000)
-    x = np.concatenate([x, [np.pi, -np.pi, 3 * np.pi, 0.0, np.pi / 2, 1e-300, 700.0]])
-    c, s = dyn._cos_sin(x)
-    assert np.abs(c - np.cos(x)).max() <= 4.5e-16
-    assert np.abs(s - np.sin(x)).max() <= 4.5e-16
-    assert np.all(np.isfinite(c)) and np.all(np.isfinite(s))
