@@ -184,14 +184,141 @@ def one_posture_moment_arms(
     seg_int: np.ndarray,
     seg_real: np.ndarray,
 ) -> np.ndarray:
-    """Moment arms R = -dL/dq (6, 2), m, at one posture: ``one_posture_geometry`` negated.
+    """Moment arms R = -dL/dq (M, 2), m, at one posture: ``one_posture_geometry`` negated.
 
     A kernel of its own so that the negation and the allocations happen in
     compiled code (from Python each costs about as much as the geometry).
     Arguments as ``one_posture_geometry``; returns a fresh array.
     """
-    lengths, R = np.empty(6), np.empty((6, 2))
+    m = seg_int[seg_int.shape[0] - 1, _SI_OWNER] + 1  # owners are non-decreasing
+    lengths, R = np.empty(m), np.empty((m, 2))
     one_posture_geometry(q1, q2, elbow_sign, elbow0_x, elbow0_y, seg_int, seg_real, lengths, R)
-    for i in range(6):
+    for i in range(m):
         R[i, 0], R[i, 1] = -R[i, 0], -R[i, 1]
     return R
+
+
+# ---------------------------------------------------------------- the public geometry's kernels
+# ``tables`` below is ``MuscleSet.kernel_tables`` passed as one tuple, (elbow_sign,
+# elbow0_x, elbow0_y, seg_int, seg_real); the number of muscles M is read from the
+# outputs. The ``*_one`` kernels take one posture q (2,) and return False, leaving the
+# output unspecified, when an input entry is NaN or infinite (the caller's checked path
+# then names it); the ``*_rows`` kernels loop over N postures (N, 2), C-contiguous and
+# checked, writing into the caller's (N, ...) outputs through one (M,) + (M, 2) scratch.
+
+
+@kernel
+def _all_finite(x) -> bool:
+    for k in range(x.shape[0]):
+        if not math.isfinite(x[k]):
+            return False
+    return True
+
+
+@kernel
+def _geometry(q1, q2, tables, lengths, grads) -> None:
+    """``one_posture_geometry`` with its tables as one tuple."""
+    es, ex, ey, seg_int, seg_real = tables
+    one_posture_geometry(q1, q2, es, ex, ey, seg_int, seg_real, lengths, grads)
+
+
+@kernel
+def lengths_one(q, tables, out) -> bool:
+    """Path lengths L (M,) m at one posture q (2,) rad, into ``out``."""
+    if not _all_finite(q):
+        return False
+    _geometry(q[0], q[1], tables, out, np.empty((out.shape[0], 2)))
+    return True
+
+
+@kernel
+def moment_arms_one(q, tables, out) -> bool:
+    """Moment arms R = -dL/dq (M, 2) m at one posture q (2,) rad, into ``out``."""
+    if not _all_finite(q):
+        return False
+    _geometry(q[0], q[1], tables, np.empty(out.shape[0]), out)
+    for i in range(out.shape[0]):
+        out[i, 0], out[i, 1] = -out[i, 0], -out[i, 1]
+    return True
+
+
+@kernel
+def lengths_and_moment_arms_one(q, tables, lengths, R) -> bool:
+    """L (M,) m and R = -dL/dq (M, 2) m at one posture q (2,) rad, into the outputs."""
+    if not _all_finite(q):
+        return False
+    _geometry(q[0], q[1], tables, lengths, R)
+    for i in range(R.shape[0]):
+        R[i, 0], R[i, 1] = -R[i, 0], -R[i, 1]
+    return True
+
+
+@kernel
+def velocities_one(q, v, tables, out) -> bool:
+    """Lengthening speeds dL/dt = dL/dq q' (M,) m/s at one posture, into ``out``."""
+    if not (_all_finite(q) and _all_finite(v)):
+        return False
+    grads = np.empty((out.shape[0], 2))
+    _geometry(q[0], q[1], tables, out, grads)
+    for i in range(out.shape[0]):
+        out[i] = grads[i, 0] * v[0] + grads[i, 1] * v[1]
+    return True
+
+
+@kernel
+def torque_one(q, F, tables, out) -> bool:
+    """Joint torque tau = R^T F = -(dL/dq)^T F (2,) N m at one posture, into ``out``."""
+    if not (_all_finite(q) and _all_finite(F)):
+        return False
+    m = F.shape[0]
+    grads = np.empty((m, 2))
+    _geometry(q[0], q[1], tables, np.empty(m), grads)
+    out[0] = out[1] = 0.0
+    for i in range(m):
+        out[0] -= grads[i, 0] * F[i]
+        out[1] -= grads[i, 1] * F[i]
+    return True
+
+
+@kernel
+def geometry_rows(q, tables, lengths, R) -> None:
+    """L (N, M) and R = -dL/dq (N, M, 2) of N postures q (N, 2).
+
+    Either output may have 0 rows: then it is not written (a caller that
+    needs only one of them passes an empty array for the other).
+    """
+    m = max(lengths.shape[1], R.shape[1])
+    L, G = np.empty(m), np.empty((m, 2))
+    for n in range(q.shape[0]):
+        _geometry(q[n, 0], q[n, 1], tables, L, G)
+        if lengths.shape[0]:
+            for i in range(m):
+                lengths[n, i] = L[i]
+        if R.shape[0]:
+            for i in range(m):
+                R[n, i, 0], R[n, i, 1] = -G[i, 0], -G[i, 1]
+
+
+@kernel
+def velocities_rows(q, v, tables, out) -> None:
+    """dL/dt (N, M) m/s of N postures q (N, 2) and joint velocities v (N, 2)."""
+    m = out.shape[1]
+    L, G = np.empty(m), np.empty((m, 2))
+    for n in range(q.shape[0]):
+        _geometry(q[n, 0], q[n, 1], tables, L, G)
+        for i in range(m):
+            out[n, i] = G[i, 0] * v[n, 0] + G[i, 1] * v[n, 1]
+
+
+@kernel
+def torque_rows(q, F, tables, out) -> None:
+    """tau = R^T F (N, 2) N m of N postures q (N, 2) and tensions F (N, M)."""
+    m = F.shape[1]
+    L, G = np.empty(m), np.empty((m, 2))
+    for n in range(q.shape[0]):
+        _geometry(q[n, 0], q[n, 1], tables, L, G)
+        t0 = t1 = 0.0
+        for i in range(m):
+            t0 -= G[i, 0] * F[n, i]
+            t1 -= G[i, 1] * F[n, i]
+        out[n, 0], out[n, 1] = t0, t1

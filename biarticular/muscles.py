@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import muscle_kernel as mk
 from ._validation import as_array, batch_shape
 from .hill import PASSIVE_FORMS
 from .model import Arm
@@ -53,6 +54,30 @@ from .muscle_path import PLANE_TOL, MusclePath, compile_path, flatten_paths, pla
 from .trajectory import BendStretch
 from .wrapping import perp, sample_wrap, segment
 from .zonotope import weakest_torque
+
+# The fast path's test of one posture: an ndarray of exactly this dtype and shape.
+_ND, _F64, _PAIR = np.ndarray, np.dtype(np.float64), (2,)
+
+
+def _rows(x: np.ndarray, shape: tuple) -> np.ndarray:
+    """Checked vectors ``x`` (..., k) broadcast to ``shape + (k,)``, as C-contiguous (N, k)."""
+    k = x.shape[-1]
+    if x.shape[:-1] != shape:
+        x = np.broadcast_to(x, shape + (k,))
+    return np.ascontiguousarray(x).reshape(-1, k)
+
+
+def _geometry_rows(tables: tuple, m: int, q: np.ndarray, lengths: bool, moment_arms: bool):
+    """L (..., m) and R (..., m, 2) of checked postures q (..., 2) of m muscles, in one
+    compiled loop (``muscle_kernel.geometry_rows`` on ``MuscleSet.kernel_tables``);
+    an output not asked for is None."""
+    shape = q.shape[:-1]
+    n = int(np.prod(shape)) if shape else 1
+    L = np.empty((n if lengths else 0, m))
+    R = np.empty((n if moment_arms else 0, m, 2))
+    mk.geometry_rows(_rows(q, shape), tables, L, R)
+    return (L.reshape(shape + (m,)) if lengths else None,
+            R.reshape(shape + (m, 2)) if moment_arms else None)
 
 __all__ = [
     "MUSCLE_NAMES",
@@ -200,20 +225,22 @@ class MuscleSet:
         formulas as the batched path, the reference the tests compare it
         with), into fresh arrays.
         """
-        lengths, grads = np.empty(6), np.empty((6, 2))
+        m = len(self._muscles)
+        lengths, grads = np.empty(m), np.empty((m, 2))
         one_posture_geometry(q1, q2, *self._kernel_tables, lengths, grads)
         return lengths, grads
 
     def _lengths_and_gradients(self, q: np.ndarray, *, sweeps: bool = False):
         """Lengths L (..., 6) m, dL/dq (..., 6, 2) m/rad and, optionally, wrap sweeps (..., W).
 
-        ``q`` (..., 2) rad, already checked. One posture (2,) goes through the
-        compiled kernel, any batch through one numpy pass over all segments
-        (``wrapping.segment``); the sweeps (rad, one per wrap) only from the
-        latter.
+        ``q`` (..., 2) rad, already checked. Without sweeps, the compiled loop
+        over postures ``muscle_kernel.geometry_rows``; with them, one numpy pass
+        over all segments (``wrapping.segment``), which also gives the sweeps
+        (rad, one per wrap) that ``check`` reports.
         """
-        if q.shape == (2,) and not sweeps:
-            return self._evaluate_one(float(q[0]), float(q[1]))
+        if not sweeps:
+            lengths, R = _geometry_rows(self._kernel_tables, len(self._muscles), q, True, True)
+            return lengths, np.negative(R, out=R)
         (c1, s1), (c2, s2), elbow = self._body_frames(q)
         one, zero = np.ones_like(c1), np.zeros_like(c1)
         cos_b = np.stack([one, c1, c2], axis=-1)[..., self._k_body]  # (..., K)
@@ -245,17 +272,28 @@ class MuscleSet:
 
     def lengths(self, q) -> np.ndarray:
         """Muscle-tendon path lengths L(q), (..., 6) in m, for postures q (..., 2) rad."""
+        if type(q) is _ND and q.shape == _PAIR and q.dtype is _F64:
+            out = np.empty(len(self._muscles))
+            if mk.lengths_one(q, self._kernel_tables, out):
+                return out
         q = as_array("q", q, (2,))
-        return self._lengths_and_gradients(q)[0]
+        return _geometry_rows(self._kernel_tables, len(self._muscles), q, True, False)[0]
 
     def moment_arms(self, q) -> np.ndarray:
         """Moment arms R(q) = -dL/dq, (..., 6, 2) in m, computed analytically.
 
         Row i is muscle i, column j joint j; wrapping included (see
         ``biarticular.wrapping`` for the derivative of a wrapped segment).
+        One posture (a float64 array of shape (2,)) goes straight into the
+        compiled kernel; a batch into its compiled loop over postures
+        (docs/muscles.md, "Speed").
         """
+        if type(q) is _ND and q.shape == _PAIR and q.dtype is _F64:
+            out = np.empty((len(self._muscles), 2))
+            if mk.moment_arms_one(q, self._kernel_tables, out):
+                return out
         q = as_array("q", q, (2,))
-        return -self._lengths_and_gradients(q)[1]
+        return _geometry_rows(self._kernel_tables, len(self._muscles), q, False, True)[1]
 
     def lengths_and_moment_arms(self, q) -> tuple[np.ndarray, np.ndarray]:
         """Lengths L(q) (..., 6) in m and moment arms R(q) = -dL/dq (..., 6, 2) in m.
@@ -267,9 +305,13 @@ class MuscleSet:
         Args:
             q: (..., 2) joint angles, rad.
         """
+        if type(q) is _ND and q.shape == _PAIR and q.dtype is _F64:
+            m = len(self._muscles)
+            L, R = np.empty(m), np.empty((m, 2))
+            if mk.lengths_and_moment_arms_one(q, self._kernel_tables, L, R):
+                return L, R
         q = as_array("q", q, (2,))
-        lengths, grads = self._lengths_and_gradients(q)
-        return lengths, -grads
+        return _geometry_rows(self._kernel_tables, len(self._muscles), q, True, True)
 
     def moment_arms_unchecked(self, q: np.ndarray) -> np.ndarray:
         """Moment arms R(q) = -dL/dq (6, 2) in m at one posture, without input checks.
@@ -295,17 +337,32 @@ class MuscleSet:
         Args:
             q: (..., 2) joint angles, rad. v: (..., 2) joint velocities, rad/s.
         """
+        if (type(q) is _ND and type(v) is _ND and q.shape == v.shape == _PAIR
+                and q.dtype is v.dtype is _F64):
+            out = np.empty(len(self._muscles))
+            if mk.velocities_one(q, v, self._kernel_tables, out):
+                return out
         q = as_array("q", q, (2,))
         v = as_array("v", v, (2,))
-        batch_shape(q, v, names=("q", "v"))
-        return -np.einsum("...mj,...j->...m", self.moment_arms(q), v)
+        shape = batch_shape(q, v, names=("q", "v"))
+        out = np.empty((int(np.prod(shape)) if shape else 1, len(self._muscles)))
+        mk.velocities_rows(_rows(q, shape), _rows(v, shape), self._kernel_tables, out)
+        return out.reshape(shape + out.shape[1:])
 
     def torque(self, q, F) -> np.ndarray:
         """Joint torque tau = R(q)^T F, (..., 2) in N m, of tensions F (..., 6) in N."""
+        m = len(self._muscles)
+        if (type(q) is _ND and type(F) is _ND and q.shape == _PAIR and F.shape == (m,)
+                and q.dtype is F.dtype is _F64):
+            out = np.empty(2)
+            if mk.torque_one(q, F, self._kernel_tables, out):
+                return out
         q = as_array("q", q, (2,))
-        F = as_array("F", F, (6,))
-        batch_shape(q, F, names=("q", "F"))
-        return np.einsum("...mj,...m->...j", self.moment_arms(q), F)
+        F = as_array("F", F, (m,))
+        shape = batch_shape(q, F, names=("q", "F"))
+        out = np.empty((int(np.prod(shape)) if shape else 1, 2))
+        mk.torque_rows(_rows(q, shape), _rows(F, shape), self._kernel_tables, out)
+        return out.reshape(shape + (2,))
 
     def path_points(self, q) -> list[np.ndarray]:
         """World points of each muscle's path at one posture q (2,), for drawing.
