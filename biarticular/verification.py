@@ -11,19 +11,22 @@ report says by how much (a row that is expected to fail).
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 import pinocchio as pin
 
 from . import dynamics as dyn
-from ._validation import MEMORY_LIMIT, format_bytes
 from .model import Arm, ArmParams
 
 #: Absolute tolerance of the "closed form equals Pinocchio" rows (N m, kg m^2).
 TOLERANCE = 1e-10
-#: Peak memory of ``verify`` per random state (bytes, measured: about 820).
+#: Peak memory per random state of one chunk (bytes, measured: about 820).
 BYTES_PER_STATE = 1024
+#: States drawn and checked at a time: ``verify`` streams its states in chunks of
+#: this many, so that its memory (about BYTES_PER_STATE * CHUNK_STATES, 67 MB)
+#: does not grow with ``n``.
+CHUNK_STATES = 65_536
 #: Random joint velocities and accelerations are drawn from +-V_MAX, +-A_MAX.
 V_MAX = 10.0
 A_MAX = 50.0
@@ -122,7 +125,11 @@ def sample_states(arm: Arm, n: int, seed: int = 0) -> dict[str, np.ndarray]:
 
     Returns a dict of (n, 2) arrays ``q, v, a, v_r, a_r`` (rad, rad/s, rad/s^2).
     """
-    rng = np.random.default_rng(seed)
+    return _draw_states(arm, n, np.random.default_rng(seed))
+
+
+def _draw_states(arm: Arm, n: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """``sample_states`` of ``n`` states from the generator ``rng``."""
     q = rng.uniform(arm.q_min, arm.q_max, size=(n, 2))
     return {
         "q": q,
@@ -186,11 +193,15 @@ def verify(arm: Arm, n: int = 1000, seed: int = 0) -> VerificationReport:
         a ``VerificationReport``; ``report.ok`` is False if a row that must
         hold fails.
 
+    The states are drawn and checked ``CHUNK_STATES`` at a time, each row's
+    error the largest over all chunks, so memory stays near 70 MB whatever
+    ``n`` (time grows with it: Pinocchio runs once per state). The first chunk
+    is ``sample_states(arm, min(n, CHUNK_STATES), seed)``; chunk k > 0 is drawn
+    from the k-th child of ``numpy.random.SeedSequence(seed)``.
+
     Raises:
         TypeError: ``arm`` is not an ``Arm``.
-        ValueError: ``n`` not a whole number >= 1, or so large that the
-            states would exceed ``MEMORY_LIMIT`` (about ``BYTES_PER_STATE``
-            bytes a state; the message says the size); ``seed`` not a whole
+        ValueError: ``n`` not a whole number >= 1; ``seed`` not a whole
             number >= 0 (or None: a fresh random seed).
     """
     if not isinstance(arm, Arm):
@@ -201,25 +212,32 @@ def verify(arm: Arm, n: int = 1000, seed: int = 0) -> VerificationReport:
         isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0
     ):
         raise ValueError(f"seed must be a whole number >= 0 (or None), got {seed!r}")
-    if n * BYTES_PER_STATE > MEMORY_LIMIT:
-        raise ValueError(
-            f"n = {n} random states would need about {format_bytes(n * BYTES_PER_STATE)} "
-            f"(about {BYTES_PER_STATE} bytes a state), over the memory limit of "
-            f"{format_bytes(MEMORY_LIMIT)}: use n <= {MEMORY_LIMIT // BYTES_PER_STATE}"
-        )
     p = arm.params
-    s = sample_states(arm, n, seed)
+    seeds = np.random.SeedSequence(seed)
+    checks: list[Check] = []
+    for start in range(0, n, CHUNK_STATES):
+        rng = np.random.default_rng(seeds if start == 0 else seeds.spawn(1)[0])
+        rows = _chunk_rows(arm, _draw_states(arm, min(CHUNK_STATES, n - start), rng))
+        # every row's error is a maximum over states: the chunks' maximum is the run's
+        checks = rows if not checks else [
+            replace(c, error=max(c.error, r.error)) for c, r in zip(checks, rows, strict=True)
+        ]
+    return VerificationReport(urdf=str(arm.urdf_path), n=n, seed=seed, gravity=p.g, checks=checks)
+
+
+def _chunk_rows(arm: Arm, s: dict[str, np.ndarray]) -> list[Check]:
+    """The report's rows on one chunk of states (``sample_states`` layout)."""
+    p = arm.params
     ref = _pinocchio_reference(arm, s)
     q, v = s["q"], s["v"]
     H = dyn.mass_matrix(p, q)
     C_ch = dyn.coriolis_matrix(p, q, v, form="christoffel")
     C_pa = dyn.coriolis_matrix(p, q, v, form="paper")
-    checks = (
+    return (
         _matrix_rows(p, s, ref, H, C_ch, C_pa)
         + _regressor_rows(arm, s, ref)
         + _identity_rows(p, s, ref, H, C_ch, C_pa)
     )
-    return VerificationReport(urdf=str(arm.urdf_path), n=n, seed=seed, gravity=p.g, checks=checks)
 
 
 #: einsum of a batch of matrices (..., i, j) with a batch of vectors (..., j).
