@@ -1,16 +1,20 @@
-"""Speed of the closed forms against the matching Pinocchio calls.
+"""Speed of the closed forms against the matching Pinocchio calls, at both ends.
 
-Two tables:
+Two tables (docs/dynamics.md#speed):
 
-1. per call, one state: each closed form of ``biarticular.dynamics`` and the
-   Pinocchio algorithm that computes the same quantity;
-2. batched, N states: one vectorised closed-form call against a Python loop of
-   ``pinocchio.rnea`` (and of ``computeJointTorqueRegressor``) over the same
-   states, per state.
+1. one state: each public function of ``biarticular.dynamics`` on float64 (2,)
+   arrays and the Pinocchio algorithm it is verified against (``biarticular
+   verify``), median time per call and the ratio ours / Pinocchio;
+2. a batch of N states (default 1e6): one call of ours, per state, against a
+   Python loop of our single-state call and a loop of the Pinocchio
+   function, per state, with the peak memory of our call (tracemalloc)
+   against the arrays it is given and returns.
 
-Times are medians over repeated runs, measured in this process, with ratios
-against the Pinocchio baseline. Run from the repository root:
-``python -m benchmarks.dynamics [--n N]``.
+Times are medians of repeated runs, ours and Pinocchio's timed alternately in
+this process (a load change on a shared machine hits both alike); ratios are
+medians of the per-run ratios. The loops run over the first ``--loop-n``
+states (their cost per state does not depend on N). Run from the repository
+root: ``python -m benchmarks.dynamics [--n N] [--loop-n M] [--repeat R]``.
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import timeit
+import tracemalloc
 
 import numpy as np
 import pinocchio as pin
@@ -32,129 +37,196 @@ def median_time(fn, number: int, repeat: int) -> float:
 
 
 def paired(ours, theirs, number: int, repeat: int) -> tuple[float, float, float]:
-    """Median times of ``ours`` and ``theirs`` and the median of their ratio.
+    """Median times of ``ours`` and ``theirs`` and the median of the ratio ours / theirs.
 
-    The two are timed alternately, run after run, so that a load change on a
-    shared machine hits both alike; the ratio is taken per run.
+    The two are timed alternately, run after run; the ratio is taken per run.
     """
     t_ours, t_theirs = [], []
     for _ in range(repeat):
         t_ours.append(timeit.timeit(ours, number=number) / number)
         t_theirs.append(timeit.timeit(theirs, number=number) / number)
-    ratio = statistics.median(b / a for a, b in zip(t_ours, t_theirs, strict=True))
+    ratio = statistics.median(a / b for a, b in zip(t_ours, t_theirs, strict=True))
     return statistics.median(t_ours), statistics.median(t_theirs), ratio
 
 
-def per_call(arm, repeat: int) -> list[tuple[str, float, float]]:
+def peak_bytes(fn) -> int:
+    """Peak memory allocated (tracemalloc, numpy's arrays included) while ``fn()`` runs."""
+    tracemalloc.start()
+    try:
+        fn()
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+def single_state_pairs(arm, q, v, a):
+    """(name, ours, Pinocchio's) for one state: each function and its verify reference."""
     p, model, data = arm.params, arm.model, arm.data
-    rng = np.random.default_rng(0)
-    q = rng.uniform(arm.q_min, arm.q_max)
-    v, a = rng.uniform(-3, 3, 2), rng.uniform(-10, 10, 2)
-    theta = dyn.base_parameters(p)
-    pairs = [
+    return [
+        ("mass_matrix | crba", lambda: dyn.mass_matrix(p, q), lambda: pin.crba(model, data, q)),
         (
-            "H  (mass_matrix | crba)",
-            lambda: dyn.mass_matrix(p, q),
-            lambda: pin.crba(model, data, q),
-        ),
-        (
-            "C  (coriolis christoffel | computeCoriolisMatrix)",
+            "coriolis_matrix christoffel | computeCoriolisMatrix",
             lambda: dyn.coriolis_matrix(p, q, v, "christoffel"),
             lambda: pin.computeCoriolisMatrix(model, data, q, v),
         ),
         (
-            "G  (gravity_torque | computeGeneralizedGravity)",
+            "gravity_torque | computeGeneralizedGravity",
             lambda: dyn.gravity_torque(p, q),
             lambda: pin.computeGeneralizedGravity(model, data, q),
         ),
         (
-            "ID (inverse_dynamics | rnea)",
+            "inverse_dynamics | rnea",
             lambda: dyn.inverse_dynamics(p, q, v, a),
             lambda: pin.rnea(model, data, q, v, a),
         ),
         (
-            "Y theta (base_regressor | computeJointTorqueRegressor)",
-            lambda: np.einsum("...ij,j->...i", dyn.base_regressor(p, q, v, a), theta),
+            "base_regressor | computeJointTorqueRegressor",
+            lambda: dyn.base_regressor(p, q, v, a),
             lambda: pin.computeJointTorqueRegressor(model, data, q, v, a),
         ),
         (
-            "S P (paper_regressor, matrix_entries | rnea)",
-            lambda: dyn.paper_regressor(v, a) @ dyn.matrix_entries(p, q, v),
+            "slotine_li_regressor | rnea",
+            lambda: dyn.slotine_li_regressor(p, q, v, v, a),
             lambda: pin.rnea(model, data, q, v, a),
         ),
+        (
+            "matrix_entries | rnea",
+            lambda: dyn.matrix_entries(p, q, v),
+            lambda: pin.rnea(model, data, q, v, a),
+        ),
+        (
+            "paper_regressor | rnea",
+            lambda: dyn.paper_regressor(v, a),
+            lambda: pin.rnea(model, data, q, v, a),
+        ),
+        (
+            "mass_matrix_derivative | crba",
+            lambda: dyn.mass_matrix_derivative(p, q, v),
+            lambda: pin.crba(model, data, q),
+        ),
+        (
+            "base_parameters | Inertia.toDynamicParameters",
+            lambda: dyn.base_parameters(p),
+            lambda: model.inertias[1].toDynamicParameters(),
+        ),
     ]
-    return [(name, *paired(ours, theirs, 2000, repeat)) for name, ours, theirs in pairs]
 
 
-def batched(arm, n: int, repeat: int) -> list[tuple[str, float, float]]:
+def per_call(arm, repeat: int, number: int = 5000) -> list[tuple[str, float, float, float]]:
+    rng = np.random.default_rng(0)
+    q = rng.uniform(arm.q_min, arm.q_max)
+    v, a = rng.uniform(-3, 3, 2), rng.uniform(-10, 10, 2)
+    rows = []
+    for name, ours, theirs in single_state_pairs(arm, q, v, a):
+        ours()  # numba loads the kernel on its first call
+        rows.append((name, *paired(ours, theirs, number, repeat)))
+    return rows
+
+
+def batched(arm, n: int, loop_n: int, repeat: int) -> list[tuple]:
+    """Per state: (name, ours batched, loop of ours, loop of Pinocchio, peak, io bytes)."""
     p, model, data = arm.params, arm.model, arm.data
     rng = np.random.default_rng(1)
     q = rng.uniform(arm.q_min, arm.q_max, (n, 2))
     v, a = rng.uniform(-3, 3, (n, 2)), rng.uniform(-10, 10, (n, 2))
-    theta = dyn.base_parameters(p)
+    m = min(n, loop_n)
+    ql, vl, al = q[:m], v[:m], a[:m]
 
-    def rnea_loop():
-        out = np.empty((n, 2))
-        for i in range(n):
-            out[i] = pin.rnea(model, data, q[i], v[i], a[i])
-        return out
+    def loop(fn, *arrays):
+        def run():
+            for row in zip(*arrays, strict=True):
+                fn(*row)
+        return run
 
-    def regressor_loop():
-        out = np.empty((n, 2, 20))
-        for i in range(n):
-            out[i] = pin.computeJointTorqueRegressor(model, data, q[i], v[i], a[i])
-        return out
-
-    # correctness first: the batched closed form equals the loop it is timed against
-    ref = rnea_loop()
-    assert np.max(np.abs(dyn.inverse_dynamics(p, q, v, a) - ref)) < 1e-10
-
-    pairs = [
-        ("inverse_dynamics", lambda: dyn.inverse_dynamics(p, q, v, a), rnea_loop),
+    cases = [
         (
-            # einsum: numpy's matmul over a stack of 2 x 5 matrices is slower
-            # than building the regressor
-            "base_regressor, einsum with theta",
-            lambda: np.einsum("...ij,j->...i", dyn.base_regressor(p, q, v, a), theta),
-            rnea_loop,
-        ),
-        ("slotine_li_regressor", lambda: dyn.slotine_li_regressor(p, q, v, v, a), rnea_loop),
-        (
-            "paper_regressor @ matrix_entries",
-            lambda: np.einsum(
-                "...ij,...j->...i", dyn.paper_regressor(v, a), dyn.matrix_entries(p, q, v)
-            ),
-            rnea_loop,
+            "inverse_dynamics | rnea",
+            lambda: dyn.inverse_dynamics(p, q, v, a),
+            loop(lambda *x: dyn.inverse_dynamics(p, *x), ql, vl, al),
+            loop(lambda *x: pin.rnea(model, data, *x), ql, vl, al),
+            (q, v, a),
         ),
         (
-            "base_regressor vs computeJointTorqueRegressor loop",
+            "base_regressor | computeJointTorqueRegressor",
             lambda: dyn.base_regressor(p, q, v, a),
-            regressor_loop,
+            loop(lambda *x: dyn.base_regressor(p, *x), ql, vl, al),
+            loop(lambda *x: pin.computeJointTorqueRegressor(model, data, *x), ql, vl, al),
+            (q, v, a),
+        ),
+        (
+            "slotine_li_regressor | rnea",
+            lambda: dyn.slotine_li_regressor(p, q, v, v, a),
+            loop(lambda *x: dyn.slotine_li_regressor(p, x[0], x[1], x[1], x[2]), ql, vl, al),
+            loop(lambda *x: pin.rnea(model, data, *x), ql, vl, al),
+            (q, v, a),
+        ),
+        (
+            "mass_matrix | crba",
+            lambda: dyn.mass_matrix(p, q),
+            loop(lambda x: dyn.mass_matrix(p, x), ql),
+            loop(lambda x: pin.crba(model, data, x), ql),
+            (q,),
+        ),
+        (
+            "coriolis_matrix christoffel | computeCoriolisMatrix",
+            lambda: dyn.coriolis_matrix(p, q, v, "christoffel"),
+            loop(lambda *x: dyn.coriolis_matrix(p, *x, "christoffel"), ql, vl),
+            loop(lambda *x: pin.computeCoriolisMatrix(model, data, *x), ql, vl),
+            (q, v),
+        ),
+        (
+            "gravity_torque | computeGeneralizedGravity",
+            lambda: dyn.gravity_torque(p, q),
+            loop(lambda x: dyn.gravity_torque(p, x), ql),
+            loop(lambda x: pin.computeGeneralizedGravity(model, data, x), ql),
+            (q,),
         ),
     ]
+    # correctness first: the batched closed form equals the Pinocchio loop it is timed against
+    ref = np.array([pin.rnea(model, data, *x) for x in zip(ql, vl, al, strict=True)])
+    assert np.max(np.abs(dyn.inverse_dynamics(p, ql, vl, al) - ref)) < 1e-10
+
     rows = []
-    for name, ours, theirs in pairs:
-        t_ours, t_theirs, ratio = paired(ours, theirs, 1, repeat)
-        rows.append((name, t_ours / n, t_theirs / n, ratio))
+    for name, ours, our_loop, pin_loop, inputs in cases:
+        result = ours()
+        io = sum(x.nbytes for x in inputs) + result.nbytes
+        del result
+        peak = peak_bytes(ours)
+        t_ours = median_time(ours, 1, repeat) / n
+        t_loop, t_pin, _ = paired(our_loop, pin_loop, 1, max(3, repeat // 2))
+        rows.append((name, t_ours, t_loop / m, t_pin / m, peak, io))
     return rows
 
 
-def main() -> None:
+def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--n", type=int, default=100_000, help="states in the batched table")
+    parser.add_argument("--n", type=int, default=1_000_000, help="states in the batched table")
+    parser.add_argument(
+        "--loop-n", type=int, default=100_000, help="states of the Python loops (per-state cost)"
+    )
     parser.add_argument("--repeat", type=int, default=7, help="runs per median")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     arm = biarticular.load_arm()
 
-    print("Per call, one state (median of runs of 2000 calls)")
-    print(f"{'quantity (ours | Pinocchio)':<58} {'ours us':>9} {'pin us':>9} {'pin/ours':>9}")
+    print("One state, float64 (2,) arrays (median of runs of 5000 calls)")
+    print(f"{'ours | Pinocchio':<54} {'ours us':>8} {'pin us':>8} {'ours/pin':>9}")
     for name, ours, theirs, ratio in per_call(arm, args.repeat):
-        print(f"{name:<58} {ours * 1e6:9.2f} {theirs * 1e6:9.2f} {ratio:9.2f}")
+        print(f"{name:<54} {ours * 1e6:8.3f} {theirs * 1e6:8.3f} {ratio:9.2f}")
 
-    print(f"\nBatched, N = {args.n:,} states, per state (median of {args.repeat} runs)")
-    print(f"{'closed form (one call)':<58} {'ours us':>9} {'loop us':>9} {'speed-up':>9}")
-    for name, ours, theirs, ratio in batched(arm, args.n, args.repeat):
-        print(f"{name:<58} {ours * 1e6:9.3f} {theirs * 1e6:9.3f} {ratio:9.1f}")
+    print(
+        f"\nBatch of N = {args.n:,} states, per state (median of {args.repeat} runs; loops "
+        f"over {min(args.n, args.loop_n):,} states); peak = our call's peak allocation, "
+        "io = its inputs + output"
+    )
+    print(
+        f"{'ours | Pinocchio':<54} {'batch us':>9} {'our loop':>9} {'pin loop':>9} "
+        f"{'pin/batch':>10} {'peak MB':>8} {'io MB':>7}"
+    )
+    for name, t_ours, t_loop, t_pin, peak, io in batched(arm, args.n, args.loop_n, args.repeat):
+        print(
+            f"{name:<54} {t_ours * 1e6:9.4f} {t_loop * 1e6:9.3f} {t_pin * 1e6:9.3f} "
+            f"{t_pin / t_ours:10.1f} {peak / 1e6:8.1f} {io / 1e6:7.1f}"
+        )
 
 
 if __name__ == "__main__":

@@ -3,7 +3,8 @@
     python benchmarks/muscle_geometry.py            # search, check tables, timing
     python benchmarks/muscle_geometry.py --write    # also rewrite urdf/muscles_default.toml
     python benchmarks/muscle_geometry.py --figures  # also write docs/figures/muscles_*.png
-    python benchmarks/muscle_geometry.py --timing   # only the timing tables
+    python benchmarks/muscle_geometry.py --timing   # only the timing tables (both ends)
+    python benchmarks/muscle_geometry.py --timing --batch 1000000 --loop-n 100000
 
 What it does:
 
@@ -39,11 +40,14 @@ from __future__ import annotations
 
 import argparse
 import math
+import statistics
 import sys
-import time
+import timeit
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 from scipy.optimize import brentq
 
 import biarticular
@@ -288,48 +292,98 @@ def to_toml(ms: MuscleSet, rho_e: float, h_e: float) -> str:
     return "\n".join(out) + "\n"
 
 
-def timing(ms: MuscleSet, repeats: int = 5000) -> None:
-    """Median time of moment_arms, batched vs one posture, vs finite differences.
+def _paired(ours, theirs, number: int, repeat: int) -> tuple[float, float]:
+    """Median times (s) of one call of ``ours`` and of ``theirs``, timed alternately."""
+    t_ours, t_theirs = [], []
+    for _ in range(repeat):
+        t_ours.append(timeit.timeit(ours, number=number) / number)
+        t_theirs.append(timeit.timeit(theirs, number=number) / number)
+    return statistics.median(t_ours), statistics.median(t_theirs)
 
-    The baseline is ``moment_arms_unchecked``, the unchecked compiled single-posture
-    path the control loop calls every step. Each case runs once untimed first
-    (numba loads its cached kernel on the first call); the batch of 1000 runs
-    ``repeats // 50`` times and is reported per posture.
+
+def _peak_bytes(fn) -> int:
+    """Peak memory allocated (tracemalloc, numpy's arrays included) while ``fn()`` runs."""
+    tracemalloc.start()
+    try:
+        fn()
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+def timing(ms: MuscleSet, batch: int = 1_000_000, loop_n: int = 100_000, repeat: int = 7) -> None:
+    """Both ends of the geometry's speed (docs/muscles.md, "Speed"), medians, this process.
+
+    One posture (float64 (2,) arrays): each public call against the Pinocchio
+    kinematics a moment-arm computation on Pinocchio starts from
+    (``computeJointJacobians`` for R, ``framesForwardKinematics`` for L), and
+    against ``moment_arms_unchecked`` (the control loop's unchecked kernel).
+    A batch of ``batch`` postures: one call of ours per posture, against a
+    Python loop of our single-posture call over ``loop_n`` postures, with the
+    call's peak allocation (tracemalloc) against the arrays it returns.
     """
+    model, data = ms.arm.model, ms.arm.data
     rng = np.random.default_rng(0)
     lo, hi = ms.arm.q_min, ms.arm.q_max
     q1 = lo + (hi - lo) * rng.random(2)
-    qb = lo + (hi - lo) * rng.random((1000, 2))
-    eps = 1e-6
+    v1 = rng.uniform(-3.0, 3.0, 2)
+    F1 = ms.f_max * rng.random(len(ms.names))
 
-    def fd():
-        return -np.stack(
-            [(ms.lengths(q1 + eps * e) - ms.lengths(q1 - eps * e)) / (2 * eps) for e in np.eye(2)],
-            -1,
-        )
+    def jac():
+        return pin.computeJointJacobians(model, data, q1)
 
-    cases = {
-        "moment_arms_unchecked, 1 posture (control loop)": lambda: ms.moment_arms_unchecked(q1),
-        "moment_arms, 1 posture (validated)": lambda: ms.moment_arms(q1),
-        "lengths, 1 posture": lambda: ms.lengths(q1),
-        "moment_arms, one (1, 2) array (numpy path)": lambda: ms.moment_arms(q1[None]),
-        "moment_arms by central differences": fd,
-        "moment_arms, batch of 1000 (per posture)": lambda: ms.moment_arms(qb),
-    }
-    res = {}
-    for name, f in cases.items():
-        f()
-        ts = []
-        for _ in range(repeats // 50 if "batch" in name else repeats):
-            t0 = time.perf_counter()
-            f()
-            ts.append(time.perf_counter() - t0)
-        res[name] = float(np.median(ts)) / (1000 if "batch" in name else 1)
-    base = res["moment_arms_unchecked, 1 posture (control loop)"]
-    print(f"\ntiming ({ms.source.name}, median of {repeats} calls)")
-    print(f"{'case':<50}{'median (us)':>12}{'ratio':>8}")
-    for name, t in res.items():
-        print(f"{name:<50}{1e6 * t:>12.2f}{t / base:>8.2f}")
+    def fk():
+        return pin.framesForwardKinematics(model, data, q1)
+
+    cases = [
+        ("moment_arms | computeJointJacobians", lambda: ms.moment_arms(q1), jac),
+        ("lengths | framesForwardKinematics", lambda: ms.lengths(q1), fk),
+        ("lengths_and_moment_arms | computeJointJacobians",
+         lambda: ms.lengths_and_moment_arms(q1), jac),
+        ("velocities | computeJointJacobians", lambda: ms.velocities(q1, v1), jac),
+        ("torque | computeJointJacobians", lambda: ms.torque(q1, F1), jac),
+        ("moment_arms | moment_arms_unchecked", lambda: ms.moment_arms(q1),
+         lambda: ms.moment_arms_unchecked(q1)),
+    ]
+    print(f"\ntiming ({ms.source.name}): one posture, float64 (2,) arrays, median of {repeat} "
+          "runs of 5000 calls")
+    print(f"{'ours | reference':<52}{'ours us':>9}{'ref us':>9}{'ours/ref':>9}")
+    for name, ours, ref in cases:
+        ours()
+        t_ours, t_ref = _paired(ours, ref, 5000, repeat)
+        print(f"{name:<52}{1e6 * t_ours:>9.3f}{1e6 * t_ref:>9.3f}{t_ours / t_ref:>9.2f}")
+
+    qb = lo + (hi - lo) * rng.random((batch, 2))
+    vb = rng.uniform(-3.0, 3.0, (batch, 2))
+    m = min(batch, loop_n)
+
+    def loop(fn, *arrays):
+        def run():
+            for row in zip(*arrays, strict=True):
+                fn(*row)
+        return run
+
+    batches = [
+        ("moment_arms + lengths", lambda: (ms.moment_arms(qb), ms.lengths(qb)),
+         loop(lambda x: (ms.moment_arms(x), ms.lengths(x)), qb[:m])),
+        ("lengths_and_moment_arms", lambda: ms.lengths_and_moment_arms(qb),
+         loop(ms.lengths_and_moment_arms, qb[:m])),
+        ("moment_arms", lambda: ms.moment_arms(qb), loop(ms.moment_arms, qb[:m])),
+        ("velocities", lambda: ms.velocities(qb, vb), loop(ms.velocities, qb[:m], vb[:m])),
+    ]
+    print(f"\nbatch of {batch:,} postures, per posture (median of {repeat} runs; the loop over "
+          f"{m:,}); peak = the call's peak allocation, out = the arrays it returns")
+    print(f"{'ours':<28}{'batch us':>10}{'our loop us':>12}{'loop/batch':>11}{'peak MB':>9}"
+          f"{'out MB':>8}{'peak/out':>9}")
+    for name, ours, our_loop in batches:
+        result = ours()
+        out = sum(x.nbytes for x in (result if isinstance(result, tuple) else (result,)))
+        del result
+        peak = _peak_bytes(ours)
+        t_ours = statistics.median(timeit.repeat(ours, number=1, repeat=repeat)) / batch
+        t_loop = statistics.median(timeit.repeat(our_loop, number=1, repeat=3)) / m
+        print(f"{name:<28}{1e6 * t_ours:>10.4f}{1e6 * t_loop:>12.3f}{t_loop / t_ours:>11.1f}"
+              f"{peak / 1e6:>9.1f}{out / 1e6:>8.1f}{peak / out:>9.2f}")
 
 
 def figures(sets: dict[str, MuscleSet]) -> None:
@@ -425,11 +479,14 @@ def main(argv=None) -> int:
     ap.add_argument("--figures", action="store_true", help="write docs/figures/muscles_*.png")
     ap.add_argument("-n", type=int, default=121, help="grid points per joint of the final check")
     ap.add_argument("--timing", action="store_true", help="only the timing tables")
+    ap.add_argument("--batch", type=int, default=1_000_000, help="postures of the batch timing")
+    ap.add_argument("--loop-n", type=int, default=100_000, help="postures of the Python loop")
+    ap.add_argument("--repeat", type=int, default=7, help="runs per median")
     args = ap.parse_args(argv)
     arm = biarticular.load_arm()
     if args.timing:
         for preset in ("default", "paper"):
-            timing(biarticular.load_muscles(arm, preset))
+            timing(biarticular.load_muscles(arm, preset), args.batch, args.loop_n, args.repeat)
         return 0
     rho_e, h_e = search(arm)
     designed = build(arm, rho_e, h_e)
@@ -451,7 +508,7 @@ def main(argv=None) -> int:
         print("NOTE: urdf/muscles_default.toml differs from this design; run with --write")
     print("\noptimal fibre lengths (m):", designed.optimal_fiber_length.tolist())
     print("tendon slack lengths (m):", designed.tendon_slack_length.tolist())
-    timing(shipped)
+    timing(shipped, args.batch, args.loop_n, args.repeat)
     if args.figures:
         figures(sets)
     return 0

@@ -139,29 +139,34 @@ def one_posture_geometry(
             cx = cy = 0.0
             if joint == 1:
                 cx, cy, c1x, c1y = ex, ey, -ey, ex
+            px, py = ax - cx, ay - cy
             if seg_int[k, _SI_FIXED]:
                 rp, al_p = seg_real[k, _SR_RHO], seg_real[k, _SR_ALPHA]
                 gp = seg_real[k, _SR_GAMMA]
             else:
-                px, py = ax - cx, ay - cy
-                rp = math.hypot(px, py)
+                rp = math.sqrt(px * px + py * py)
                 al_p, gp = math.atan2(py, px), math.acos(min(1.0, r / rp))
             qx, qy = bx - cx, by - cy
-            rq = math.hypot(qx, qy)
+            rq = math.sqrt(qx * qx + qy * qy)
             al_q = math.atan2(qy, qx)
             sweep = (sense * (al_q - al_p)) % TWO_PI
             gq = math.acos(min(1.0, r / rq))
             arc = sweep - gp - gq
             if arc > 0.0:
                 wrapped = True
-                bp, bq = al_p + sense * gp, al_q - sense * gq
                 tp, tq = math.sqrt(rp * rp - r * r), math.sqrt(rq * rq - r * r)
                 L = tp + tq + r * arc
-                upx, upy = (cx + r * math.cos(bp) - ax) / tp, (cy + r * math.sin(bp) - ay) / tp
-                uqx, uqy = (bx - cx - r * math.cos(bq)) / tq, (by - cy - r * math.sin(bq)) / tq
+                # tangent points C + r (cos b, sin b), b_p = alpha_p + sense gamma_p and
+                # b_q = alpha_q - sense gamma_q, by angle addition with cos gamma = r / rho,
+                # sin gamma = t / rho: no trigonometric call
+                ep, eq = r / (rp * rp), r / (rq * rq)
+                tpx, tpy = ep * (px * r - sense * py * tp), ep * (py * r + sense * px * tp)
+                tqx, tqy = eq * (qx * r + sense * qy * tq), eq * (qy * r - sense * qx * tq)
+                upx, upy = (tpx - px) / tp, (tpy - py) / tp
+                uqx, uqy = (qx - tqx) / tq, (qy - tqy) / tq
         if not wrapped:
             dx, dy = bx - ax, by - ay
-            L = math.hypot(dx, dy)
+            L = math.sqrt(dx * dx + dy * dy)
             if L > DEGENERATE_LENGTH:
                 upx, upy = uqx, uqy = dx / L, dy / L
             else:
