@@ -139,29 +139,34 @@ def one_posture_geometry(
             cx = cy = 0.0
             if joint == 1:
                 cx, cy, c1x, c1y = ex, ey, -ey, ex
+            px, py = ax - cx, ay - cy
             if seg_int[k, _SI_FIXED]:
                 rp, al_p = seg_real[k, _SR_RHO], seg_real[k, _SR_ALPHA]
                 gp = seg_real[k, _SR_GAMMA]
             else:
-                px, py = ax - cx, ay - cy
-                rp = math.hypot(px, py)
+                rp = math.sqrt(px * px + py * py)
                 al_p, gp = math.atan2(py, px), math.acos(min(1.0, r / rp))
             qx, qy = bx - cx, by - cy
-            rq = math.hypot(qx, qy)
+            rq = math.sqrt(qx * qx + qy * qy)
             al_q = math.atan2(qy, qx)
             sweep = (sense * (al_q - al_p)) % TWO_PI
             gq = math.acos(min(1.0, r / rq))
             arc = sweep - gp - gq
             if arc > 0.0:
                 wrapped = True
-                bp, bq = al_p + sense * gp, al_q - sense * gq
                 tp, tq = math.sqrt(rp * rp - r * r), math.sqrt(rq * rq - r * r)
                 L = tp + tq + r * arc
-                upx, upy = (cx + r * math.cos(bp) - ax) / tp, (cy + r * math.sin(bp) - ay) / tp
-                uqx, uqy = (bx - cx - r * math.cos(bq)) / tq, (by - cy - r * math.sin(bq)) / tq
+                # tangent points C + r (cos b, sin b), b_p = alpha_p + sense gamma_p and
+                # b_q = alpha_q - sense gamma_q, by angle addition with cos gamma = r / rho,
+                # sin gamma = t / rho: no trigonometric call
+                ep, eq = r / (rp * rp), r / (rq * rq)
+                tpx, tpy = ep * (px * r - sense * py * tp), ep * (py * r + sense * px * tp)
+                tqx, tqy = eq * (qx * r + sense * qy * tq), eq * (qy * r - sense * qx * tq)
+                upx, upy = (tpx - px) / tp, (tpy - py) / tp
+                uqx, uqy = (qx - tqx) / tq, (qy - tqy) / tq
         if not wrapped:
             dx, dy = bx - ax, by - ay
-            L = math.hypot(dx, dy)
+            L = math.sqrt(dx * dx + dy * dy)
             if L > DEGENERATE_LENGTH:
                 upx, upy = uqx, uqy = dx / L, dy / L
             else:
@@ -184,14 +189,141 @@ def one_posture_moment_arms(
     seg_int: np.ndarray,
     seg_real: np.ndarray,
 ) -> np.ndarray:
-    """Moment arms R = -dL/dq (6, 2), m, at one posture: ``one_posture_geometry`` negated.
+    """Moment arms R = -dL/dq (M, 2), m, at one posture: ``one_posture_geometry`` negated.
 
     A kernel of its own so that the negation and the allocations happen in
     compiled code (from Python each costs about as much as the geometry).
     Arguments as ``one_posture_geometry``; returns a fresh array.
     """
-    lengths, R = np.empty(6), np.empty((6, 2))
+    m = seg_int[seg_int.shape[0] - 1, _SI_OWNER] + 1  # owners are non-decreasing
+    lengths, R = np.empty(m), np.empty((m, 2))
     one_posture_geometry(q1, q2, elbow_sign, elbow0_x, elbow0_y, seg_int, seg_real, lengths, R)
-    for i in range(6):
+    for i in range(m):
         R[i, 0], R[i, 1] = -R[i, 0], -R[i, 1]
     return R
+
+
+# ---------------------------------------------------------------- the public geometry's kernels
+# ``tables`` below is ``MuscleSet.kernel_tables`` passed as one tuple, (elbow_sign,
+# elbow0_x, elbow0_y, seg_int, seg_real); the number of muscles M is read from the
+# outputs. The ``*_one`` kernels take one posture q (2,) and return False, leaving the
+# output unspecified, when an input entry is NaN or infinite (the caller's checked path
+# then names it); the ``*_rows`` kernels loop over N postures (N, 2), C-contiguous and
+# checked, writing into the caller's (N, ...) outputs through one (M,) + (M, 2) scratch.
+
+
+@kernel
+def _all_finite(x) -> bool:
+    for k in range(x.shape[0]):
+        if not math.isfinite(x[k]):
+            return False
+    return True
+
+
+@kernel
+def _geometry(q1, q2, tables, lengths, grads) -> None:
+    """``one_posture_geometry`` with its tables as one tuple."""
+    es, ex, ey, seg_int, seg_real = tables
+    one_posture_geometry(q1, q2, es, ex, ey, seg_int, seg_real, lengths, grads)
+
+
+@kernel
+def lengths_one(q, tables, out) -> bool:
+    """Path lengths L (M,) m at one posture q (2,) rad, into ``out``."""
+    if not _all_finite(q):
+        return False
+    _geometry(q[0], q[1], tables, out, np.empty((out.shape[0], 2)))
+    return True
+
+
+@kernel
+def moment_arms_one(q, tables, out) -> bool:
+    """Moment arms R = -dL/dq (M, 2) m at one posture q (2,) rad, into ``out``."""
+    if not _all_finite(q):
+        return False
+    _geometry(q[0], q[1], tables, np.empty(out.shape[0]), out)
+    for i in range(out.shape[0]):
+        out[i, 0], out[i, 1] = -out[i, 0], -out[i, 1]
+    return True
+
+
+@kernel
+def lengths_and_moment_arms_one(q, tables, lengths, R) -> bool:
+    """L (M,) m and R = -dL/dq (M, 2) m at one posture q (2,) rad, into the outputs."""
+    if not _all_finite(q):
+        return False
+    _geometry(q[0], q[1], tables, lengths, R)
+    for i in range(R.shape[0]):
+        R[i, 0], R[i, 1] = -R[i, 0], -R[i, 1]
+    return True
+
+
+@kernel
+def velocities_one(q, v, tables, out) -> bool:
+    """Lengthening speeds dL/dt = dL/dq q' (M,) m/s at one posture, into ``out``."""
+    if not (_all_finite(q) and _all_finite(v)):
+        return False
+    grads = np.empty((out.shape[0], 2))
+    _geometry(q[0], q[1], tables, out, grads)
+    for i in range(out.shape[0]):
+        out[i] = grads[i, 0] * v[0] + grads[i, 1] * v[1]
+    return True
+
+
+@kernel
+def torque_one(q, F, tables, out) -> bool:
+    """Joint torque tau = R^T F = -(dL/dq)^T F (2,) N m at one posture, into ``out``."""
+    if not (_all_finite(q) and _all_finite(F)):
+        return False
+    m = F.shape[0]
+    grads = np.empty((m, 2))
+    _geometry(q[0], q[1], tables, np.empty(m), grads)
+    out[0] = out[1] = 0.0
+    for i in range(m):
+        out[0] -= grads[i, 0] * F[i]
+        out[1] -= grads[i, 1] * F[i]
+    return True
+
+
+@kernel
+def geometry_rows(q, tables, lengths, R) -> None:
+    """L (N, M) and R = -dL/dq (N, M, 2) of N postures q (N, 2).
+
+    Either output may have 0 rows: then it is not written (a caller that
+    needs only one of them passes an empty array for the other).
+    """
+    m = max(lengths.shape[1], R.shape[1])
+    L, G = np.empty(m), np.empty((m, 2))
+    for n in range(q.shape[0]):
+        _geometry(q[n, 0], q[n, 1], tables, L, G)
+        if lengths.shape[0]:
+            for i in range(m):
+                lengths[n, i] = L[i]
+        if R.shape[0]:
+            for i in range(m):
+                R[n, i, 0], R[n, i, 1] = -G[i, 0], -G[i, 1]
+
+
+@kernel
+def velocities_rows(q, v, tables, out) -> None:
+    """dL/dt (N, M) m/s of N postures q (N, 2) and joint velocities v (N, 2)."""
+    m = out.shape[1]
+    L, G = np.empty(m), np.empty((m, 2))
+    for n in range(q.shape[0]):
+        _geometry(q[n, 0], q[n, 1], tables, L, G)
+        for i in range(m):
+            out[n, i] = G[i, 0] * v[n, 0] + G[i, 1] * v[n, 1]
+
+
+@kernel
+def torque_rows(q, F, tables, out) -> None:
+    """tau = R^T F (N, 2) N m of N postures q (N, 2) and tensions F (N, M)."""
+    m = F.shape[1]
+    L, G = np.empty(m), np.empty((m, 2))
+    for n in range(q.shape[0]):
+        _geometry(q[n, 0], q[n, 1], tables, L, G)
+        t0 = t1 = 0.0
+        for i in range(m):
+            t0 -= G[i, 0] * F[n, i]
+            t1 -= G[i, 1] * F[n, i]
+        out[n, 0], out[n, 1] = t0, t1
