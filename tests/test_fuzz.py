@@ -415,7 +415,7 @@ def _cli_argv(root: Path) -> st.SearchStrategy:
     bad_html = st.sampled_from(["afile", "afile/page.html", "adir", "earlier/good.json"]).map(
         lambda name: str(root / name)
     )
-    bad_int = st.sampled_from(["0", "-3", "abc", "1.5", "100000000", ""])
+    bad_int = st.sampled_from(["0", "-3", "abc", "1.5", ""])  # 1e8 states is legal (streamed)
     bad_float = st.sampled_from(["-1", "0", "nan", "abc", "inf"])
     good = str(root / "good.toml")
     return st.one_of(
