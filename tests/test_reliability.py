@@ -365,11 +365,25 @@ def test_memory_limit_can_be_raised_and_is_checked():
             simulate(sc, progress=False, memory_limit=bad)
 
 
-def test_verify_refuses_a_huge_n_at_once(arm, capsys):
-    with pytest.raises(ValueError, match=r"n = 100000000 .* about 102 GB .* use n <= 4194304"):
-        biarticular.verify(arm, n=100_000_000)
-    assert main(["verify", "--n", "100000000"]) == 1
-    _one_error_line(capsys.readouterr().err, "n = 100000000", "memory limit")
+def test_verify_streams_a_large_n_in_chunks(arm, monkeypatch):
+    """A large n is drawn and checked CHUNK_STATES at a time (``verify --n 1e8`` runs in
+    bounded memory): ten times the states, the same peak of traced memory."""
+    import tracemalloc
+
+    from biarticular import verification
+
+    monkeypatch.setattr(verification, "CHUNK_STATES", 200)
+    biarticular.verify(arm, n=200)  # one-time allocations (caches) out of the measure
+    peaks = []
+    for n in (200, 2000):
+        tracemalloc.start()
+        try:
+            report = biarticular.verify(arm, n=n)
+            peaks.append(tracemalloc.get_traced_memory()[1])
+        finally:
+            tracemalloc.stop()
+        assert report.ok, report.table()
+    assert peaks[1] < 1.5 * peaks[0], peaks
 
 
 def test_progress_is_logged_when_stderr_is_not_a_terminal(monkeypatch, capsys):
