@@ -352,5 +352,11 @@ def test_shipped_scenario_files_load_with_the_values_they_hold(path):
         assert got == value, key
 
 
-def test_three_scenario_files_are_shipped():
-    assert [p.stem for p in SHIPPED] == ["muscle_failure", "noise", "payload"]
+def test_the_experiment_scenario_files_are_shipped():
+    """Each experiment in force mode, and each with the reproduction in muscle mode."""
+    experiments = ["muscle_failure", "noise", "payload"]
+    muscle_mode = [f"{name}_muscle" for name in [*experiments, "reproduction"]]
+    assert [p.stem for p in SHIPPED] == sorted(experiments + muscle_mode)
+    for path in SHIPPED:
+        expected = "muscle" if path.stem.endswith("_muscle") else "force"
+        assert Scenario.load(path).actuation == expected, path.name
