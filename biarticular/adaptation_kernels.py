@@ -16,7 +16,8 @@ the kernel that reads it: one array is one argument for numba's dispatcher to
 type at every call, where a tuple of floats and arrays cost about a
 microsecond more per control period) (the filtered prediction's kernels are
 ``biarticular.prediction_filter``'s); the controller's ``ctrl`` =
-``SlidingModeController.kernel_constants``; a prediction sample = (q, q', q'',
+``SlidingModeController.kernel_constants`` ((4, 2): Lambda, K, phi, switching
+index); a prediction sample = (q, q', q'',
 tau), four (2,) arrays.
 """
 
@@ -344,7 +345,7 @@ def _command(Y_r, est, rows, ctrl, out) -> None:
     ff = np.empty(2)
     ff[0] = _row_dot(Y_r, 0, est)
     ff[1] = _row_dot(Y_r, 1, est)
-    tau = torque_one(ff, rows[2], ctrl[1], ctrl[2], ctrl[3])
+    tau = torque_one(ff, rows[2], ctrl[1], ctrl[2], int(ctrl[3, 0]))
     out[0, 0], out[0, 1] = tau[0], tau[1]
     out[1, 0], out[1, 1] = rows[2, 0], rows[2, 1]
 

@@ -119,9 +119,10 @@ class SlidingModeController:
         switching: ``"sgn"`` | ``"sat"`` | ``"linear"`` (module docstring).
         phi: (2,) boundary-layer width (rad/s) for ``"sat"`` and ``"linear"``;
             ignored by ``"sgn"``. Use ``default_phi`` for the stable default.
-        kernel_constants: what the compiled kernels take, one tuple read once
-            per control step: (Lambda (2,), K (2,), phi (2,), NaN for sgn
-            without one, the index of ``switching`` in ``SWITCHING``). Set at
+        kernel_constants: what the compiled kernels take, one read-only
+            (4, 2) float64 array read once per control step: rows Lambda
+            (1/s), K (N m), phi (rad/s; NaN for sgn without one) and the index
+            of ``switching`` in ``SWITCHING`` (twice, as a float). Set at
             construction (the controller is frozen).
     """
 
@@ -151,10 +152,14 @@ class SlidingModeController:
         object.__setattr__(self, "Lambda", lam)
         object.__setattr__(self, "K", K)
         object.__setattr__(self, "phi", phi)
-        phi_or_nan = phi if phi is not None else np.full(2, math.nan)
-        object.__setattr__(
-            self, "kernel_constants", (lam, K, phi_or_nan, SWITCHING.index(self.switching))
-        )
+        # one float64 array, not a tuple: one argument for numba's dispatcher to
+        # type at every control period (a tuple of arrays and an int costs 0.3 us more)
+        constants = np.empty((4, 2))
+        constants[0], constants[1] = lam, K
+        constants[2] = phi if phi is not None else math.nan
+        constants[3] = SWITCHING.index(self.switching)
+        constants.setflags(write=False)
+        object.__setattr__(self, "kernel_constants", constants)
 
     @property
     def K_D(self) -> np.ndarray:

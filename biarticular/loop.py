@@ -306,7 +306,8 @@ class ControlLoop:
             # the law filters them (no acceleration: biarticular.prediction_filter)
             sample = (q_m, v_m, NO_SAMPLE[2], self._tau_prev)
         elif self.exact_acceleration:
-            tau_now = R_true.T @ self.forces if R_true is not None else self._tau_prev
+            # np.dot(F, R) is R^T F, bit for bit, at half the cost of R.T @ F
+            tau_now = np.dot(self.forces, R_true) if R_true is not None else self._tau_prev
             if self._reserves:
                 tau_now = tau_now + self.reserve_torque
             # Plant.acceleration, without its frame (this runs every period)
@@ -322,7 +323,7 @@ class ControlLoop:
         if self.optimizing:
             F, self.activations, reserve, self.infeasible = self.drive.optimize(q_m, v_m, tau_cmd)
             self.forces = F
-            tau = R_true.T @ F
+            tau = np.dot(F, R_true)  # R^T F
             if self._reserves:
                 self.reserve_torque = reserve
                 tau = tau + reserve
@@ -333,7 +334,7 @@ class ControlLoop:
             except RankDeficient as exc:
                 raise ValueError(self._singular_message(t, q_m, exc)) from exc
             self.forces = F
-            tau = R_true.T @ F
+            tau = np.dot(F, R_true)  # R^T F
         else:
             tau = tau_cmd
         self.desired, self.s, self.tau_cmd, self.tau = des, s, tau_cmd, tau
@@ -421,7 +422,7 @@ class ControlLoop:
         its two ends (R(q)^T F of the last period's forces; the commanded torque
         without muscles). With an exact acceleration (``step``) the sample is
         the measured state, the plant's ABA there and R(q)^T F."""
-        tau_now = R_true.T @ self.forces if R_true is not None else self._tau_prev
+        tau_now = np.dot(self.forces, R_true) if R_true is not None else self._tau_prev
         if self._reserves:
             tau_now = tau_now + self.reserve_torque
         return (0.5 * (q_m + self._q_prev), 0.5 * (v_m + self._v_prev),

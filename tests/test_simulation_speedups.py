@@ -202,6 +202,12 @@ def _states(rng, n):
     return rng.uniform(-1.0, 1.0, size=(n, 5, 2)) * np.array([2.0, 5.0, 2.0, 5.0, 30.0])[:, None]
 
 
+def _torque_constants(ctrl):
+    """(K, phi, mode) of torque_one from the controller's (4, 2) kernel constants."""
+    c = ctrl.kernel_constants
+    return c[1], c[2], int(c[3, 0])
+
+
 @pytest.mark.parametrize("switching", ["sgn", "sat", "linear"])
 def test_float_controller_is_bit_identical_to_the_public_one(switching, rng):
     from biarticular.control import SlidingModeController, sliding_rows, torque_one
@@ -214,12 +220,12 @@ def test_float_controller_is_bit_identical_to_the_public_one(switching, rng):
         for row, name in enumerate(("q_err", "v_err", "s", "v_r", "a_r")):
             np.testing.assert_array_equal(fast[row], getattr(ref, name), err_msg=name)
         ff = rng.normal(size=2)
-        np.testing.assert_array_equal(torque_one(ff, ref.s, *ctrl.kernel_constants[1:]),
+        np.testing.assert_array_equal(torque_one(ff, ref.s, *_torque_constants(ctrl)),
                                       ctrl.torque(ff, ref.s))  # fmt: skip
     # s exactly 0 (sgn's third value) and inside / outside the layer on each joint
     for s in ([0.0, -0.0], [0.005, -0.5], [-0.02, 0.02]):
         s = np.array(s)
-        np.testing.assert_array_equal(torque_one(np.ones(2), s, *ctrl.kernel_constants[1:]),
+        np.testing.assert_array_equal(torque_one(np.ones(2), s, *_torque_constants(ctrl)),
                                       ctrl.torque(np.ones(2), s))  # fmt: skip
 
 

@@ -18,6 +18,7 @@ what finished is in the table, and a re-run does the rest.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import gc
 import multiprocessing
 import os
 import signal
@@ -61,6 +62,13 @@ class ProcessPoolExecutor(Executor):
             # Loaded (or, on a cold cache, compiled) once here, before the
             # fork: every process starts with the kernels in memory.
             warm_up(warm)
+        if method == "fork":
+            # What the parent holds now (biarticular, numba, Pinocchio, the
+            # loaded kernels) lives as long as it does: moved out of the
+            # collector's reach, the children's collections do not write to
+            # (and copy) those shared pages, and the parent's exit does not
+            # walk them (0.2 s here; Python's gc.freeze documentation).
+            gc.freeze()
         self._pool = cf.ProcessPoolExecutor(
             max_workers=workers,
             mp_context=multiprocessing.get_context(method),
