@@ -161,7 +161,8 @@ def _params(params) -> ThelenCurveParameters:
 
 @kernel
 def active_force_length_kernel(x: float, k: float, derivative: bool) -> float:
-    """f_L(l~) = exp(-(l~ - 1)^2 / k), or d f_L / d l~ = -2 (l~ - 1) / k f_L (calcfal, calcDfalDlceN)."""
+    """f_L(l~) = exp(-(l~ - 1)^2 / k) (calcfal), or d f_L / d l~ = -2 (l~ - 1) / k f_L
+    (calcDfalDlceN)."""
     d = x - 1.0
     g = math.exp(-(d * d) / k)
     return -2.0 * d / k * g if derivative else g
@@ -281,9 +282,14 @@ def _loop_fv(inverse: bool, x, a, af: float, flen: float, t: float, derivative: 
             out[i] = force_velocity_kernel(x[i], a[i], af, flen, t, derivative)
 
 
+def _contiguous(x: np.ndarray) -> np.ndarray:
+    # not np.ascontiguousarray, which turns a 0-d array into shape (1,)
+    return np.require(x, dtype=float, requirements="C")
+
+
 def _map1(which: int, name: str, x, p0: float, p1: float = 0.0,
           derivative: bool = False) -> np.ndarray:
-    arr = np.ascontiguousarray(as_array(name, x))
+    arr = _contiguous(as_array(name, x))
     out = np.empty(arr.shape)
     _loop1(which, arr.reshape(-1), p0, p1, derivative, out.reshape(-1))
     return out
@@ -295,13 +301,14 @@ def _map_fv(inverse: bool, name: str, x, activation, params, derivative: bool) -
     a = as_array("activation", activation)
     bad = (a < 0.0) | (a > 1.0)
     if np.any(bad):
-        raise ValueError(f"activation must be in [0, 1], got {a[first_index(bad)]!r}")
+        idx = first_index(bad)
+        raise ValueError(f"activation must be in [0, 1], got {float(a[idx])!r} at index {idx}")
     try:
         arr, a = np.broadcast_arrays(arr, a)
     except ValueError as exc:
         raise ValueError(f"{name} of shape {arr.shape} and activation of shape {a.shape} "
                          "do not broadcast") from exc
-    arr, a = np.ascontiguousarray(arr), np.ascontiguousarray(a)
+    arr, a = _contiguous(arr), _contiguous(a)
     out = np.empty(arr.shape)
     _loop_fv(inverse, arr.reshape(-1), a.reshape(-1), p.af, p.flen,
              p.fv_linear_extrap_threshold, derivative, out.reshape(-1))
@@ -392,10 +399,10 @@ def force_velocity(v_norm, activation, params=None) -> np.ndarray:
     a tolerance, then clamps at 0); this is the exact root of
     ``force_velocity_inverse``, piece by piece::
 
-        f_V = 0                                      v~ < -c  (clamped)
-        f_V = (v~ + c) / (c - v~ / Af)               -c <= v~ <= 0
-        f_V = (v~ k Flen + c) / (c + v~ k)           0 < v~ < v~(t Flen),  k = (2 + 2/Af) / (Flen - 1)
-        f_V = t Flen + (v~ - v~(t Flen)) / slope     beyond (the linear extrapolation)
+        f_V = 0                                   v~ < -c  (clamped)
+        f_V = (v~ + c) / (c - v~ / Af)            -c <= v~ <= 0
+        f_V = (v~ k Flen + c) / (c + v~ k)        0 < v~ < v~(t Flen), k = (2 + 2/Af) / (Flen - 1)
+        f_V = t Flen + (v~ - v~(t Flen)) / slope  beyond (the linear extrapolation)
 
     Args:
         v_norm: v~ = v_M / (v_max l_opt), lengthening positive, any shape.
