@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 
 import biarticular
-from biarticular import cli, control, dynamics, hill, model, reproduce, viz
+from biarticular import cli, control, dynamics, hill, model, reproduce, thelen, viz
 from biarticular.scenario import Scenario
 from biarticular.simulation import Result
 
@@ -225,6 +225,7 @@ def api_targets() -> dict[str, object]:
         ("", biarticular, biarticular.__all__),
         ("dynamics.", dynamics, dynamics.__all__),
         ("hill.", hill, hill.__all__),
+        ("thelen.", thelen, thelen.__all__),
         ("viz.", viz, viz.__all__),
     ):
         for name in names:
@@ -357,6 +358,7 @@ def test_every_documented_signature_exists():
         obj = {
             "dynamics": dynamics,
             "hill": hill,
+            "thelen": thelen,
             "viz": viz,
             "model": model,
             "control": control,
