@@ -179,8 +179,8 @@ def passive_force_length_kernel(x: float, kpe: float, e0: float, derivative: boo
 
 @kernel
 def tendon_toe(e0: float) -> tuple:
-    """(eToe, klin) of FmaxTendonStrain e0, with calcfse's arithmetic."""
-    t1 = math.exp(3.0)
+    """(eToe, klin) of FmaxTendonStrain e0, with calcfse's arithmetic (its exp(3) is kToe's)."""
+    t1 = math.exp(TENDON_KTOE)
     e_toe = (99.0 * e0 * t1) / (166.0 * t1 - 67.0)
     return e_toe, (67.0 / 100.0) * 1.0 / (e0 - e_toe)
 
@@ -259,14 +259,21 @@ def force_velocity_kernel(v: float, a: float, af: float, flen: float, t: float,
 # --------------------------------------------------------------------------- compiled loops
 
 
+# The curves of one array argument, as ``_loop1``'s ``which``: one compiled loop for
+# the four of them (a branch per element is nothing beside an exp, and it keeps the
+# compile time and the cached kernels to one loop instead of four copies of it).
+_ACTIVE, _PASSIVE, _TENDON, _TENDON_STRAIN = range(4)
+
+
 @kernel
 def _loop1(which: int, x, p0: float, p1: float, derivative: bool, out) -> None:
+    """out[i] = curve ``which`` at x[i] (x, out (N,) float64; p0, p1 its parameters)."""
     for i in range(x.shape[0]):
-        if which == 0:
+        if which == _ACTIVE:
             out[i] = active_force_length_kernel(x[i], p0, derivative)
-        elif which == 1:
+        elif which == _PASSIVE:
             out[i] = passive_force_length_kernel(x[i], p0, p1, derivative)
-        elif which == 2:
+        elif which == _TENDON:
             out[i] = tendon_force_length_kernel(x[i], p0, derivative)
         else:
             out[i] = tendon_strain_kernel(x[i], p0)
@@ -275,6 +282,7 @@ def _loop1(which: int, x, p0: float, p1: float, derivative: bool, out) -> None:
 @kernel
 def _loop_fv(inverse: bool, x, a, af: float, flen: float, t: float, derivative: bool,
              out) -> None:
+    """out[i] = the force-velocity curve (or its inverse) at x[i], a[i] (all (N,) float64)."""
     for i in range(x.shape[0]):
         if inverse:
             out[i] = force_velocity_inverse_kernel(x[i], a[i], af, flen, t, derivative)
@@ -328,12 +336,12 @@ def active_force_length(l_norm, params=None) -> np.ndarray:
     Returns:
         f_L, same shape, in (0, 1], 1 at l~ = 1.
     """
-    return _map1(0, "l_norm", l_norm, _params(params).kshape_active)
+    return _map1(_ACTIVE, "l_norm", l_norm, _params(params).kshape_active)
 
 
 def active_force_length_derivative(l_norm, params=None) -> np.ndarray:
     """d f_L / d l~ = -2 (l~ - 1) / KshapeActive f_L (calcDfalDlceN), same shape as ``l_norm``."""
-    return _map1(0, "l_norm", l_norm, _params(params).kshape_active, derivative=True)
+    return _map1(_ACTIVE, "l_norm", l_norm, _params(params).kshape_active, derivative=True)
 
 
 def passive_force_length(l_norm, params=None) -> np.ndarray:
@@ -350,14 +358,14 @@ def passive_force_length(l_norm, params=None) -> np.ndarray:
         f_PE, same shape, >= 0; 1 at l~ = 1 + e0M.
     """
     p = _params(params)
-    return _map1(1, "l_norm", l_norm, p.kshape_passive, p.fmax_muscle_strain)
+    return _map1(_PASSIVE, "l_norm", l_norm, p.kshape_passive, p.fmax_muscle_strain)
 
 
 def passive_force_length_derivative(l_norm, params=None) -> np.ndarray:
     """d f_PE / d l~ (calcDfpeDlceN): kPE / e0M exp(kPE (l~ - 1) / e0M) / (exp(kPE) - 1)
     for l~ > 1, else 0; same shape as ``l_norm``."""
     p = _params(params)
-    return _map1(1, "l_norm", l_norm, p.kshape_passive, p.fmax_muscle_strain, True)
+    return _map1(_PASSIVE, "l_norm", l_norm, p.kshape_passive, p.fmax_muscle_strain, True)
 
 
 def force_velocity_inverse(f_v, activation, params=None) -> np.ndarray:
@@ -437,13 +445,13 @@ def tendon_force_length(strain, params=None) -> np.ndarray:
     Returns:
         f_T, same shape, >= 0.
     """
-    return _map1(2, "strain", strain, _params(params).fmax_tendon_strain)
+    return _map1(_TENDON, "strain", strain, _params(params).fmax_tendon_strain)
 
 
 def tendon_force_length_derivative(strain, params=None) -> np.ndarray:
     """d f_T / d e (calcDfseDtlN; the tendon stiffness is F_max / l_s times this), same
     shape as ``strain``; 0 for e <= 0, continuous at eToe."""
-    return _map1(2, "strain", strain, _params(params).fmax_tendon_strain, derivative=True)
+    return _map1(_TENDON, "strain", strain, _params(params).fmax_tendon_strain, derivative=True)
 
 
 def tendon_strain_at(force_norm, params=None) -> np.ndarray:
@@ -460,4 +468,4 @@ def tendon_strain_at(force_norm, params=None) -> np.ndarray:
     Returns:
         e, same shape, >= 0.
     """
-    return _map1(3, "force_norm", force_norm, _params(params).fmax_tendon_strain)
+    return _map1(_TENDON_STRAIN, "force_norm", force_norm, _params(params).fmax_tendon_strain)
