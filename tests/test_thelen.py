@@ -115,7 +115,8 @@ def one_muscle(params: ThelenCurveParameters) -> OneMuscle:
 @pytest.mark.parametrize("params", PARAMS)
 def test_force_length_curves_and_their_derivatives_match_opensim(params):
     m = one_muscle(params)
-    assert m.muscle.get_KshapeActive() == params.kshape_active  # the properties reached it
+    for field, prop in OPENSIM_PROPERTIES.items():  # the parameters reached the muscle
+        assert getattr(m.muscle, f"get_{prop}")() == getattr(params, field), prop
     l_norm = np.concatenate([np.linspace(0.05, 2.2, 431), [1.0, 1.0 + 1e-9, 1.0 - 1e-9]])
     o = m.samples([(x, 0.5, x * L_OPT + L_SLACK) for x in l_norm])
     close(o["l_norm"], l_norm, 1e-15)
@@ -212,6 +213,7 @@ def test_parameter_defaults_are_opensims():
 @pytest.mark.parametrize("field, value", [
     ("kshape_active", 0.0), ("kshape_passive", -1.0), ("fmax_muscle_strain", 0.0),
     ("fmax_tendon_strain", 0.0), ("af", 0.0), ("flen", 1.0), ("minimum_activation", 0.005),
+    ("minimum_activation", 1.0),
     ("fv_linear_extrap_threshold", 0.7),  # <= 1 / Flen = 0.714
 ])
 def test_parameters_opensim_refuses_are_refused(field, value):
