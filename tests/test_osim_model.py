@@ -1,0 +1,272 @@
+"""arm26 read by ``read_osim`` and built by ``osim_pinocchio_model``, against
+OpenSim 4.6 loading the same file, over a 30 x 30 grid of the two coordinate
+ranges: the mass matrix (Simbody's ``calcM``) and gravity torque (OpenSim's
+``InverseDynamicsSolver`` at zero speeds and accelerations, muscles not
+applying force) vs Pinocchio's ``crba`` / ``computeGeneralizedGravity``; the
+body origins in ground; the straight-segment muscle lengths and moment arms
+(``StraightPath``) vs OpenSim's ``getLength`` / ``computeMomentArm``: BICshort
+(no wrap) on the file as it is, every muscle on a copy with its PathWrap
+elements deleted (OpenSim's paths are then straight too); the moment arms vs
+central finite differences of our own lengths.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from biarticular.osim import (
+    StraightPath,
+    osim_pinocchio_model,
+    path_lengths,
+    path_moment_arms,
+    read_osim,
+)
+
+osim = pytest.importorskip("opensim")
+
+ARM26 = Path(__file__).parent / "data" / "arm26.osim"
+GRID = 30
+#: mass matrix and gravity torque, relative to their largest entry
+DYNAMICS_RTOL = 1e-9
+#: body origins in ground, m
+POSITION_TOL = 1e-12
+#: muscle lengths and moment arms vs OpenSim, m
+PATH_TOL = 1e-6
+
+
+def without_wraps(text: str) -> str:
+    """The model's XML with every <PathWrap> element deleted (straight paths)."""
+    out = re.sub(r"<PathWrap name=.*?</PathWrap>", "", text, flags=re.S)
+    assert "<PathWrap " not in out
+    return out
+
+
+@pytest.fixture(scope="module")
+def straight_file(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("osim") / "arm26_straight.osim"
+    path.write_text(without_wraps(ARM26.read_text()))
+    return path
+
+
+@pytest.fixture(scope="module")
+def ours():
+    model = read_osim(ARM26)
+    return model, osim_pinocchio_model(model)
+
+
+@pytest.fixture(scope="module")
+def grid(ours) -> np.ndarray:
+    """(GRID**2, 2) postures over the coordinate ranges, rad."""
+    axes = [np.linspace(*c.range, GRID) for c in ours[0].coordinates]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 2)
+
+
+class OpenSimArm:
+    """An OpenSim model of a file, muscles not applying force, posed by ``set``."""
+
+    def __init__(self, path: Path):
+        self.model = osim.Model(str(path))
+        for i in range(self.model.getMuscles().getSize()):
+            self.model.getMuscles().get(i).set_appliesForce(False)
+        self.state = self.model.initSystem()
+        self.coords = [self.model.getCoordinateSet().get(i)
+                       for i in range(self.model.getCoordinateSet().getSize())]
+
+    def set(self, q) -> None:
+        for c, v in zip(self.coords, q):
+            c.setValue(self.state, float(v), False)
+        self.model.realizePosition(self.state)
+
+    def mass_matrix(self) -> np.ndarray:
+        m = osim.Matrix()
+        self.model.getMatterSubsystem().calcM(self.state, m)
+        n = len(self.coords)
+        return np.array([[m.get(i, j) for j in range(n)] for i in range(n)])
+
+    def gravity_torque(self) -> np.ndarray:
+        # speeds are zero (never set), accelerations zero: tau = g(q)
+        self.model.realizeDynamics(self.state)
+        tau = osim.InverseDynamicsSolver(self.model).solve(
+            self.state, osim.Vector(len(self.coords), 0.0))
+        return np.array([tau.get(i) for i in range(len(self.coords))])
+
+    def body_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        x = self.model.getBodySet().get(name).getTransformInGround(self.state)
+        p, r = x.p(), x.R()
+        return (np.array([p.get(i) for i in range(3)]),
+                np.array([[r.get(i, j) for j in range(3)] for i in range(3)]))
+
+    def muscle(self, name: str) -> tuple[float, np.ndarray]:
+        m = self.model.getMuscles().get(name)
+        return m.getLength(self.state), np.array(
+            [m.computeMomentArm(self.state, c) for c in self.coords])
+
+
+def _compare_dynamics(model, data, ref: OpenSimArm, postures, bodies) -> dict:
+    """Worst errors of M, g (relative) and body poses (m, -) over ``postures``."""
+    worst = dict(M=0.0, g=0.0, p=0.0, R=0.0)
+    for q in postures:
+        ref.set(q)
+        m_ref, g_ref = ref.mass_matrix(), ref.gravity_torque()
+        m = pin.crba(model, data, q)
+        m = np.triu(m) + np.triu(m, 1).T
+        g = pin.computeGeneralizedGravity(model, data, q)
+        worst["M"] = max(worst["M"], np.abs(m - m_ref).max() / np.abs(m_ref).max())
+        worst["g"] = max(worst["g"], np.abs(g - g_ref).max() / max(np.abs(g_ref).max(), 1e-300))
+        pin.forwardKinematics(model, data, q)
+        pin.updateFramePlacements(model, data)
+        for b in bodies:
+            p_ref, r_ref = ref.body_pose(b)
+            pose = data.oMf[model.getFrameId(b)]
+            worst["p"] = max(worst["p"], np.abs(pose.translation - p_ref).max())
+            worst["R"] = max(worst["R"], np.abs(pose.rotation - r_ref).max())
+    return worst
+
+
+def test_pinocchio_model_structure(ours):
+    osim_model, model = ours
+    assert list(model.names)[1:] == ["r_shoulder_elev", "r_elbow_flex"]
+    assert (model.nq, model.nv) == (2, 2)
+    np.testing.assert_array_equal(model.gravity.linear, [0.0, -9.8066, 0.0])
+    for c, lo, hi in zip(osim_model.coordinates, model.lowerPositionLimit,
+                         model.upperPositionLimit):
+        assert (lo, hi) == (c.range[0], c.range[1])
+    for b in ["ground", "base", "r_humerus", "r_ulna_radius_hand"]:
+        assert model.existFrame(b)
+    weld = model.frames[model.getFrameId("offset")]
+    assert weld.type == pin.FrameType.FIXED_JOINT and weld.parentJoint == 0
+    total = sum(model.inertias[i].mass for i in range(model.njoints))
+    assert total == pytest.approx(sum(b.mass for b in osim_model.bodies), rel=1e-15)
+
+
+def test_dynamics_and_kinematics_match_opensim(ours, grid):
+    osim_model, model = ours
+    ref = OpenSimArm(ARM26)
+    worst = _compare_dynamics(model, model.createData(), ref, grid,
+                              [b.name for b in osim_model.bodies])
+    print(f"arm26 over {len(grid)} postures: {worst}")
+    assert worst["M"] < DYNAMICS_RTOL and worst["g"] < DYNAMICS_RTOL, worst
+    assert worst["p"] < POSITION_TOL and worst["R"] < POSITION_TOL, worst
+
+
+def test_constant_axes_compose_as_opensim(tmp_path):
+    """Constant rotations and translations on the unused axes of both CustomJoints,
+    a rotated, displaced offset frame, products of inertia: OpenSim's
+    SpatialTransform order and inertia convention."""
+    text = ARM26.read_text()
+    for joint, values in (("r_shoulder", ("0.3", "-0.2", "0.01", "-0.02", "0.03")),
+                          ("r_elbow", ("-0.4", "0.25", "0.02", "0.01", "-0.015"))):
+        start = text.index(f'<CustomJoint name="{joint}">')
+        end = text.index("</CustomJoint>", start)
+        block = text[start:end]
+        for axis, value in zip(("rotation2", "rotation3", "translation1", "translation2",
+                                "translation3"), values):
+            at = block.index(f'<TransformAxis name="{axis}">')
+            v = block.index("<value>0</value>", at)
+            block = block[:v] + f"<value>{value}</value>" + block[v + len("<value>0</value>"):]
+        text = text[:start] + block + text[end:]
+    # the elbow's child offset frame rotated and displaced too
+    anchor = text.index('<PhysicalOffsetFrame name="r_ulna_radius_hand_offset">')
+    for old, new in (("<translation>0 0 0</translation>", "<translation>0.01 0.02 -0.03"
+                      "</translation>"),
+                     ("<orientation>0 0 0</orientation>", "<orientation>0.2 -0.3 0.5"
+                      "</orientation>")):
+        at = text.index(old, anchor)
+        text = text[:at] + new + text[at + len(old):]
+    # products of inertia and an off-axis mass centre (arm26's are zero)
+    for old, new in (("<inertia>0.01481 0.0045510000000000004 0.013193 0 0 0</inertia>",
+                      "<inertia>0.01481 0.004551 0.013193 0.001 -0.0008 0.0005</inertia>"),
+                     ("<mass_center>0 -0.18049599999999999 0</mass_center>",
+                      "<mass_center>0.01 -0.18 0.02</mass_center>")):
+        assert text.count(old) == 1
+        text = text.replace(old, new)
+    path = tmp_path / "arm26_constants.osim"
+    path.write_text(text)
+    osim_model = read_osim(path)
+    model = osim_pinocchio_model(osim_model)
+    axes = [np.linspace(*c.range, 6) for c in osim_model.coordinates]
+    postures = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 2)
+    worst = _compare_dynamics(model, model.createData(), OpenSimArm(path), postures,
+                              [b.name for b in osim_model.bodies])
+    print(f"constant axes over {len(postures)} postures: {worst}")
+    assert worst["M"] < DYNAMICS_RTOL and worst["g"] < DYNAMICS_RTOL, worst
+    assert worst["p"] < POSITION_TOL and worst["R"] < POSITION_TOL, worst
+
+
+def _compare_paths(model, osim_model, ref: OpenSimArm, names, postures) -> dict:
+    worst = {}
+    paths = {n: StraightPath(model, osim_model, n) for n in names}
+    ours = {n: paths[n].lengths_and_moment_arms(postures) for n in names}
+    for k, q in enumerate(postures):
+        ref.set(q)
+        for n in names:
+            length, arms = ref.muscle(n)
+            err = max(abs(ours[n][0][k] - length), np.abs(ours[n][1][k] - arms).max())
+            worst[n] = max(worst.get(n, 0.0), err)
+    return worst
+
+
+def test_bicshort_matches_opensim_with_its_wraps_in_place(ours, grid):
+    osim_model, model = ours
+    assert osim_model.muscle("BICshort").path_wraps == ()
+    worst = _compare_paths(model, osim_model, OpenSimArm(ARM26), ["BICshort"], grid)
+    print(f"BICshort over {len(grid)} postures: {worst}")
+    assert worst["BICshort"] < PATH_TOL, worst
+
+
+def test_straight_paths_match_opensim_without_wraps(straight_file, grid):
+    osim_model = read_osim(straight_file)
+    model = osim_pinocchio_model(osim_model)
+    names = [m.name for m in osim_model.muscles]
+    worst = _compare_paths(model, osim_model, OpenSimArm(straight_file), names, grid)
+    print(f"straight paths over {len(grid)} postures (m): {worst}")
+    assert max(worst.values()) < PATH_TOL, worst
+
+
+def test_moment_arms_are_minus_dl_dq(ours, grid):
+    osim_model, model = ours
+    h = 1e-6
+    for muscle in osim_model.muscles:
+        path = StraightPath(model, osim_model, muscle)
+        arms = path.moment_arms(grid)
+        for j in range(model.nq):
+            step = np.zeros(model.nq)
+            step[j] = h
+            fd = -(path.lengths(grid + step) - path.lengths(grid - step)) / (2 * h)
+            np.testing.assert_allclose(arms[:, j], fd, rtol=0, atol=1e-9,
+                                       err_msg=f"{muscle.name}, coordinate {j}")
+
+
+def test_batches_and_one_call_forms(ours, grid):
+    osim_model, model = ours
+    q = grid[:12].reshape(3, 4, 2)
+    path = StraightPath(model, osim_model, "BRA")
+    length, arms = path.lengths_and_moment_arms(q)
+    assert length.shape == (3, 4) and arms.shape == (3, 4, 2)
+    np.testing.assert_array_equal(path_lengths(model, osim_model, "BRA", q), length)
+    np.testing.assert_array_equal(path_moment_arms(model, osim_model, "BRA", q), arms)
+    np.testing.assert_array_equal(path.lengths(q[1, 2]), length[1, 2])
+    with pytest.raises(ValueError, match="q"):
+        path.lengths(np.zeros(3))
+    with pytest.raises(ValueError, match="q"):
+        path.lengths([np.nan, 0.0])
+
+
+def test_points_on_one_body_add_a_constant(ours, grid):
+    """BICshort's first two points are on base: their segment adds a constant length."""
+    osim_model, model = ours
+    bic = osim_model.muscle("BICshort")
+    p = bic.path_points
+    assert p[0].body == p[1].body == "base"
+    data = model.createData()
+    d01 = np.linalg.norm(p[1].location - p[0].location)
+    for q in grid[::97]:
+        pin.forwardKinematics(model, data, q)
+        pin.updateFramePlacements(model, data)
+        a, b = (data.oMf[model.getFrameId(x.body)].act(x.location) for x in p[:2])
+        assert np.linalg.norm(b - a) == pytest.approx(d01, abs=1e-15)
