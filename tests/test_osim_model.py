@@ -78,7 +78,7 @@ class OpenSimArm:
                        for i in range(self.model.getCoordinateSet().getSize())]
 
     def set(self, q) -> None:
-        for c, v in zip(self.coords, q):
+        for c, v in zip(self.coords, q, strict=True):
             c.setValue(self.state, float(v), False)
         self.model.realizePosition(self.state)
 
@@ -134,7 +134,7 @@ def test_pinocchio_model_structure(ours):
     assert (model.nq, model.nv) == (2, 2)
     np.testing.assert_array_equal(model.gravity.linear, [0.0, -9.8066, 0.0])
     for c, lo, hi in zip(osim_model.coordinates, model.lowerPositionLimit,
-                         model.upperPositionLimit):
+                         model.upperPositionLimit, strict=True):
         assert (lo, hi) == (c.range[0], c.range[1])
     for b in ["ground", "base", "r_humerus", "r_ulna_radius_hand"]:
         assert model.existFrame(b)
@@ -165,7 +165,7 @@ def test_constant_axes_compose_as_opensim(tmp_path):
         end = text.index("</CustomJoint>", start)
         block = text[start:end]
         for axis, value in zip(("rotation2", "rotation3", "translation1", "translation2",
-                                "translation3"), values):
+                                "translation3"), values, strict=True):
             at = block.index(f'<TransformAxis name="{axis}">')
             v = block.index("<value>0</value>", at)
             block = block[:v] + f"<value>{value}</value>" + block[v + len("<value>0</value>"):]

@@ -47,7 +47,7 @@ def test_model_header(arm26):
 
 
 def test_bodies_match_opensim(arm26, reference):
-    osim, model = reference
+    _, model = reference
     for body in arm26.bodies:
         ref = model.getBodySet().get(body.name)
         assert body.mass == ref.getMass()
@@ -58,7 +58,7 @@ def test_bodies_match_opensim(arm26, reference):
 
 
 def test_coordinates_match_opensim(arm26, reference):
-    osim, model = reference
+    _, model = reference
     names = [model.getCoordinateSet().get(i).getName()
              for i in range(model.getCoordinateSet().getSize())]
     assert [c.name for c in arm26.coordinates] == names
@@ -192,7 +192,8 @@ TRANSLATING = """<TransformAxis name="translation2">
 
 def _replace_axis(text: str, joint: str, axis: str, new: str) -> str:
     """``text`` with ``joint``'s <TransformAxis name=axis> element replaced by ``new``."""
-    start = text.index(f'<TransformAxis name="{axis}">', text.index(f'<CustomJoint name="{joint}">'))
+    joint_at = text.index(f'<CustomJoint name="{joint}">')
+    start = text.index(f'<TransformAxis name="{axis}">', joint_at)
     end = text.index("</TransformAxis>", start) + len("</TransformAxis>")
     return text[:start] + new + text[end:]
 

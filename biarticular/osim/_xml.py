@@ -104,7 +104,9 @@ def parse_flag(where: Where, tag: str, text: str | None) -> bool:
 def euler_xyz(angles) -> np.ndarray:
     """R = Rx(a) Ry(b) Rz(c), (3, 3), of body-fixed XYZ Euler angles (3,) rad."""
     a, b, c = angles
-    ca, sa, cb, sb, cc, sc = math.cos(a), math.sin(a), math.cos(b), math.sin(b), math.cos(c), math.sin(c)
+    ca, sa = math.cos(a), math.sin(a)
+    cb, sb = math.cos(b), math.sin(b)
+    cc, sc = math.cos(c), math.sin(c)
     rx = np.array([[1, 0, 0], [0, ca, -sa], [0, sa, ca]])
     ry = np.array([[cb, 0, sb], [0, 1, 0], [-sb, 0, cb]])
     rz = np.array([[cc, -sc, 0], [sc, cc, 0], [0, 0, 1]])

@@ -25,6 +25,8 @@ name or an ``OsimMuscle``); ``lengths(q)`` (..., nq) -> (...,) m,
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pinocchio as pin
 
@@ -63,7 +65,7 @@ class StraightPath:
         self._joints = joints
         self._locations = np.array([p.location for p in self.muscle.path_points], dtype=float)
         # a segment between two points on one body has a constant length
-        self._moving = [a != b for a, b in zip(frames[:-1], frames[1:])]
+        self._moving = [a != b for a, b in itertools.pairwise(frames)]
 
     # ------------------------------------------------------------ public
     def lengths(self, q) -> np.ndarray:
@@ -96,11 +98,12 @@ class StraightPath:
         else:
             pin.forwardKinematics(model, data, q)
         pin.updateFramePlacements(model, data)
-        points = np.array([data.oMf[f].act(s) for f, s in zip(self._frames, self._locations)])
+        points = np.array([data.oMf[f].act(s)
+                           for f, s in zip(self._frames, self._locations, strict=True)])
         jacobians = None
         if moment_arms:
             jacobians = []
-            for j, p in zip(self._joints, points):
+            for j, p in zip(self._joints, points, strict=True):
                 jac = pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
                 c = data.oMi[j].translation
                 jacobians.append(jac[:3] + np.cross(jac[3:].T, p - c).T)

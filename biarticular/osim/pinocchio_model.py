@@ -39,7 +39,6 @@ from ._xml import euler_xyz
 from .records import GROUND, OsimFrame, OsimModel
 
 
-
 def frame_se3(frame: OsimFrame) -> pin.SE3:
     """X_BF (SE3) of a frame fixed on its body: R = Rx Ry Rz of its Euler angles."""
     return pin.SE3(euler_xyz(frame.orientation), np.asarray(frame.translation, dtype=float))
