@@ -198,6 +198,74 @@ def test_constant_axes_compose_as_opensim(tmp_path):
     assert worst["p"] < POSITION_TOL and worst["R"] < POSITION_TOL, worst
 
 
+def _grid_of(osim_model, n: int) -> np.ndarray:
+    axes = [np.linspace(*c.range, n) for c in osim_model.coordinates]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(axes))
+
+
+def _check_against_opensim(path: Path, n: int, label: str) -> None:
+    osim_model = read_osim(path)
+    model = osim_pinocchio_model(osim_model)
+    postures = _grid_of(osim_model, n)
+    ref = OpenSimArm(path)
+    assert [c.getName() for c in ref.coords] == list(model.names)[1:]
+    worst = _compare_dynamics(model, model.createData(), ref, postures,
+                              [b.name for b in osim_model.bodies])
+    print(f"{label} over {len(postures)} postures: {worst}")
+    assert worst["M"] < DYNAMICS_RTOL and worst["g"] < DYNAMICS_RTOL, worst
+    assert worst["p"] < POSITION_TOL and worst["R"] < POSITION_TOL, worst
+    names = [m.name for m in osim_model.muscles if not m.path_wraps]
+    paths = _compare_paths(model, osim_model, ref, names, postures)
+    assert max(paths.values()) < PATH_TOL, paths
+
+
+SECOND_COORDINATE = """<Coordinate name="r_shoulder_rot">
+<default_value>0</default_value><range>-0.8 0.6</range>
+<clamped>false</clamped><locked>false</locked></Coordinate>
+"""
+
+
+def test_a_joint_with_two_coordinates_matches_opensim(tmp_path):
+    """The shoulder's rotation3 carries a second coordinate: two revolute joints,
+    body-fixed, in OpenSim's order. (A non-zero constant on rotation2, between
+    them, is refused by ``read_osim``: tests/test_osim_reader.py.)"""
+    text = ARM26.read_text()
+    start = text.index('<CustomJoint name="r_shoulder">')
+    end = text.index("</CustomJoint>", start)
+    block = text[start:end]
+    block = block.replace("</Coordinate>\n", "</Coordinate>\n" + SECOND_COORDINATE, 1)
+    at = block.index('<TransformAxis name="rotation3">')
+    tail = block[at:]
+    tail = tail.replace("<coordinates></coordinates>",
+                        "<coordinates>r_shoulder_rot</coordinates>", 1)
+    tail = re.sub(r'<Constant name="function">\s*<value>0</value>\s*</Constant>',
+                  '<LinearFunction name="function"><coefficients> 1 0</coefficients>'
+                  "</LinearFunction>", tail, count=1)
+    block = block[:at] + tail
+    path = tmp_path / "arm26_two.osim"
+    path.write_text(text[:start] + block + text[end:])
+    assert [c.name for c in read_osim(path).coordinates] == [
+        "r_shoulder_elev", "r_shoulder_rot", "r_elbow_flex"]
+    _check_against_opensim(path, 5, "two shoulder coordinates")
+
+
+def test_a_pin_joint_matches_opensim(tmp_path):
+    """The elbow as a PinJoint (a rotation about z of its frames), frames rotated."""
+    text = ARM26.read_text()
+    start = text.index('<CustomJoint name="r_elbow">')
+    end = text.index("</CustomJoint>", start) + len("</CustomJoint>")
+    block = text[start:end]
+    block = re.sub(r"<SpatialTransform>.*</SpatialTransform>", "", block, flags=re.S)
+    block = block.replace('<CustomJoint name="r_elbow">', '<PinJoint name="r_elbow">')
+    block = block.replace("</CustomJoint>", "</PinJoint>")
+    block = block.replace("<orientation>0 0 0</orientation>",
+                          "<orientation>0.1 -0.2 0.3</orientation>", 1)
+    path = tmp_path / "arm26_pin.osim"
+    path.write_text(text[:start] + block + text[end:])
+    assert read_osim(path).joints[2].type == "PinJoint"
+    _check_against_opensim(path, 8, "elbow PinJoint")
+
+
 def _compare_paths(model, osim_model, ref: OpenSimArm, names, postures) -> dict:
     worst = {}
     paths = {n: StraightPath(model, osim_model, n) for n in names}
@@ -255,6 +323,12 @@ def test_batches_and_one_call_forms(ours, grid):
         path.lengths(np.zeros(3))
     with pytest.raises(ValueError, match="q"):
         path.lengths([np.nan, 0.0])
+    with pytest.raises(ValueError, match="no muscle 'deltoid'"):
+        StraightPath(model, osim_model, "deltoid")
+    with pytest.raises(TypeError, match="muscle must be"):
+        StraightPath(model, osim_model, None)
+    with pytest.raises(TypeError, match="model must be"):
+        StraightPath(osim_model, osim_model, "BRA")
 
 
 def test_points_on_one_body_add_a_constant(ours, grid):

@@ -189,6 +189,15 @@ TRANSLATING = """<TransformAxis name="translation2">
 <LinearFunction name="function"><coefficients> 1 0</coefficients></LinearFunction>
 </TransformAxis>"""
 
+CONSTANT_FIRST = """<TransformAxis name="rotation1">
+<coordinates></coordinates><axis>0 0 1</axis>
+<Constant name="function"><value>0.2</value></Constant>
+</TransformAxis>"""
+COORDINATE_SECOND = """<TransformAxis name="rotation2">
+<coordinates>r_elbow_flex</coordinates><axis>0.0494 0.0366 0.9981</axis>
+<LinearFunction name="function"><coefficients> 1 0</coefficients></LinearFunction>
+</TransformAxis>"""
+
 
 def _replace_axis(text: str, joint: str, axis: str, new: str) -> str:
     """``text`` with ``joint``'s <TransformAxis name=axis> element replaced by ``new``."""
@@ -218,6 +227,11 @@ REFUSALS = {
     "coordinate driving a translation": (
         lambda t: _replace_axis(t, "r_elbow", "translation2", TRANSLATING),
         r"<TransformAxis name='translation2'>.*'r_elbow_flex' translates"),
+    "constant rotation before a coordinate": (
+        lambda t: _replace_axis(_replace_axis(t, "r_elbow", "rotation1", CONSTANT_FIRST),
+                                "r_elbow", "rotation2", COORDINATE_SECOND),
+        r"<SpatialTransform> in <CustomJoint name='r_elbow'>.*constant rotation rotation1 = "
+        r"0.2 rad before coordinate 'r_elbow_flex' on rotation2.*ignore"),
     "slope 2": (lambda t: _edit(t, ELBOW, "<coefficients> 1 0</coefficients>",
                                 "<coefficients> 2 0</coefficients>"),
                 r"<TransformAxis name='rotation1'> in <SpatialTransform> in "

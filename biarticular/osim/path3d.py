@@ -45,11 +45,20 @@ class StraightPath:
         muscle: the muscle's name, or an ``OsimMuscle`` of ``osim``.
 
     Raises ``ModelError`` naming the file, muscle and point when a point's
-    body has no frame in ``model``; ``KeyError`` for an unknown muscle name.
+    body has no frame in ``model``; ``ValueError`` for an unknown muscle name,
+    ``TypeError`` for arguments of the wrong type.
     """
 
     def __init__(self, model: pin.Model, osim: OsimModel, muscle: str | OsimMuscle):
-        self.muscle = osim.muscle(muscle) if isinstance(muscle, str) else muscle
+        if not isinstance(model, pin.Model):
+            raise TypeError(f"model must be a pinocchio.Model, got {type(model).__name__}")
+        if not isinstance(osim, OsimModel):
+            raise TypeError(f"osim must be an OsimModel, got {type(osim).__name__}")
+        if isinstance(muscle, str):
+            muscle = osim.muscle(muscle)
+        elif not isinstance(muscle, OsimMuscle):
+            raise TypeError(f"muscle must be a name or an OsimMuscle, got {type(muscle).__name__}")
+        self.muscle = muscle
         self.model = model
         self.data = model.createData()
         self.path = osim.path

@@ -18,8 +18,10 @@ Each f is a coordinate (identity function) or a constant (``read_osim``
 refuses anything else), so the chain is built as: a Pinocchio revolute joint
 for each rotation carrying a coordinate, about its axis, placed by the product
 of everything constant since the previous joint; a constant rotation or
-translation is folded into the next placement. A WeldJoint is X_FM = I: the
-child body is a FIXED_JOINT frame on the parent's joint.
+translation is folded into the next placement. A PinJoint is the rotation
+about the common z axis of F and M (Simbody's MobilizedBody::Pin), read as
+that SpatialTransform. A WeldJoint is X_FM = I: the child body is a
+FIXED_JOINT frame on the parent's joint.
 
 Each body's inertia (mass kg, mass centre m and inertia kg m^2 about the
 mass centre in body axes, as OpenSim gives them) is appended to the joint it
@@ -91,7 +93,7 @@ def osim_pinocchio_model(osim: OsimModel) -> pin.Model:
         parent_id, x_jp = placed[joint.parent.body]
         current = x_jp * frame_se3(joint.parent)
         joint_id = parent_id
-        if joint.type == "CustomJoint":
+        if joint.spatial_transform:  # CustomJoint, PinJoint
             translation = sum(
                 (a.value * a.axis for a in joint.spatial_transform if a.kind == "translation"),
                 np.zeros(3),

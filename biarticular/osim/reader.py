@@ -8,10 +8,12 @@ with their path points and path wraps.
 
 What cannot be represented as rigid bodies on revolute joints with paths of
 fixed points is refused with a ``ModelError`` naming the file and the element
-(type and name): a joint other than CustomJoint / WeldJoint (BallJoint,
-FreeJoint, PinJoint, ...), a coordinate that translates, a coordinate through a
+(type and name): a joint other than CustomJoint / PinJoint / WeldJoint
+(BallJoint, FreeJoint, UniversalJoint, ...), a coordinate that translates, a coordinate through a
 function other than the identity (LinearFunction slope 1, intercept 0) or on
-two axes, an axis that is not constant without a coordinate, a constraint
+two axes, an axis that is not constant without a coordinate, a non-zero
+constant rotation before a coordinate's rotation (OpenSim's velocities ignore
+it: see ``_check_constant_rotations``), a constraint
 (CoordinateCouplerConstraint couples coordinates; any constraint changes the
 dynamics), a MovingPathPoint or ConditionalPathPoint, a muscle type other than
 Thelen2003Muscle / DeGrooteFregly2016Muscle, a wrap object other than
@@ -43,7 +45,7 @@ from .records import (
 
 MUSCLE_TYPES = ("Thelen2003Muscle", "DeGrooteFregly2016Muscle")
 WRAP_TYPES = ("WrapCylinder", "WrapEllipsoid")
-JOINT_TYPES = ("CustomJoint", "WeldJoint")
+JOINT_TYPES = ("CustomJoint", "PinJoint", "WeldJoint")
 _AXIS_NAMES = ("rotation1", "rotation2", "rotation3",
                "translation1", "translation2", "translation3")
 #: The muscle parameters every muscle has, with OpenSim's default for those
@@ -160,6 +162,11 @@ def _joint(w: Where, frames: Frames) -> tuple[OsimJoint, list[OsimCoordinate]]:
         if coords:
             raise w.error("a WeldJoint with coordinates cannot be represented")
         return OsimJoint(name, e.tag, parent, child, ()), []
+    if e.tag == "PinJoint":
+        if len(coords) != 1:
+            raise w.error(f"a PinJoint has one coordinate, not {len(coords)}")
+        return OsimJoint(name, e.tag, parent, child, (coords[0].name,),
+                         _pin_transform(coords[0].name)), coords
     axes = _spatial_transform(w, [c.name for c in coords])
     return OsimJoint(name, e.tag, parent, child, tuple(c.name for c in coords), axes), coords
 
@@ -217,7 +224,41 @@ def _spatial_transform(w: Where, coordinates: list[str]) -> tuple[OsimTransformA
     for c in coordinates:
         if c not in used:
             raise w.error(f"coordinate {c!r} drives no axis of the SpatialTransform")
+    _check_constant_rotations(w.inner(st), axes)
     return tuple(axes)
+
+
+def _check_constant_rotations(w: Where, axes: list[OsimTransformAxis]) -> None:
+    """Refuse a non-zero constant rotation before a coordinate's rotation.
+
+    Simbody's FunctionBased mobilizer places the body with every rotation
+    (R_FM = R(a1, f1) R(a2, f2) R(a3, f3)) but builds its velocity matrix H
+    (MobilizedBodyImpl.h, ``buildH``) with the constant angles set to zero:
+    OpenSim's angular velocity, hence its mass matrix and dynamics, is then not
+    the derivative of its own poses, and no rigid-body model matches both.
+    """
+    before = None
+    for a in axes[:3]:
+        if a.coordinate is None and a.value != 0.0:
+            before = before or a
+        elif a.coordinate is not None and before is not None:
+            raise w.error(
+                f"constant rotation {before.name} = {before.value:g} rad before coordinate "
+                f"{a.coordinate!r} on {a.name}: OpenSim's velocities ignore that constant "
+                "(Simbody FunctionBased buildH), so its dynamics does not follow its poses; "
+                "move the constant into the joint's parent offset frame"
+            )
+
+
+def _pin_transform(coordinate: str) -> tuple[OsimTransformAxis, ...]:
+    """A PinJoint as the SpatialTransform it is: one rotation about the common z
+    axis of its two frames (Simbody's MobilizedBody::Pin), nothing else."""
+    unit = np.eye(3)
+    rows = [("rotation1", "rotation", unit[2], coordinate),
+            ("rotation2", "rotation", unit[1], None), ("rotation3", "rotation", unit[0], None)]
+    rows += [(f"translation{k + 1}", "translation", unit[k], None) for k in range(3)]
+    return tuple(OsimTransformAxis(n, kind, frozen_array(axis, (3,)), c, 0.0)
+                 for n, kind, axis, c in rows)
 
 
 def _function(a: Where) -> tuple[str, str, float]:

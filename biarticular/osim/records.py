@@ -74,9 +74,10 @@ class OsimTransformAxis:
 
 @dataclass(frozen=True)
 class OsimJoint:
-    """A joint: ``type`` ("CustomJoint" or "WeldJoint"), the parent and child
-    frames (on the parent and child bodies), its coordinates' names in order, and
-    for a CustomJoint its six transform axes (rotation1-3, translation1-3)."""
+    """A joint: ``type`` ("CustomJoint", "PinJoint" or "WeldJoint"), the parent
+    and child frames (on the parent and child bodies), its coordinates' names in
+    order, and for a CustomJoint its six transform axes (rotation1-3,
+    translation1-3); a PinJoint's are those of a rotation about z."""
 
     name: str
     type: str
@@ -186,17 +187,17 @@ class OsimModel:
     other_forces: tuple[str, ...] = ()
 
     def body(self, name: str) -> OsimBody:
-        """The body called ``name``; ``KeyError`` naming it when there is none."""
+        """The body called ``name``; ``ValueError`` naming it when there is none."""
         for b in self.bodies:
             if b.name == name:
                 return b
-        raise KeyError(f"{self.path}: no body {name!r} (bodies: {[b.name for b in self.bodies]})")
+        raise ValueError(f"{self.path}: no body {name!r} (bodies: {[b.name for b in self.bodies]})")
 
     def muscle(self, name: str) -> OsimMuscle:
-        """The muscle called ``name``; ``KeyError`` naming it when there is none."""
+        """The muscle called ``name``; ``ValueError`` naming it when there is none."""
         for m in self.muscles:
             if m.name == name:
                 return m
-        raise KeyError(
+        raise ValueError(
             f"{self.path}: no muscle {name!r} (muscles: {[m.name for m in self.muscles]})"
         )
