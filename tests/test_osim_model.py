@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from biarticular.errors import ModelError
 from biarticular.osim import (
     StraightPath,
     osim_pinocchio_model,
@@ -344,3 +345,27 @@ def test_points_on_one_body_add_a_constant(ours, grid):
         pin.updateFramePlacements(model, data)
         a, b = (data.oMf[model.getFrameId(x.body)].act(x.location) for x in p[:2])
         assert np.linalg.norm(b - a) == pytest.approx(d01, abs=1e-15)
+
+
+def test_trees_pinocchio_cannot_number_are_refused(tmp_path):
+    text = ARM26.read_text()
+    # the shoulder hung from the forearm: humerus -> forearm -> humerus, off ground
+    start = text.index('<CustomJoint name="r_shoulder">')
+    at = text.index("<socket_parent>/bodyset/base</socket_parent>", start)
+    loop = (text[:at] + "<socket_parent>/bodyset/r_ulna_radius_hand</socket_parent>"
+            + text[at + len("<socket_parent>/bodyset/base</socket_parent>"):])
+    path = tmp_path / "loop.osim"
+    path.write_text(loop)
+    with pytest.raises(ModelError, match=r"loop.osim: <CustomJoint name='r_shoulder'>: "
+                                         r"its parent body 'r_ulna_radius_hand' is not connected"):
+        osim_pinocchio_model(read_osim(path))
+    # the elbow listed before the shoulder: coordinates not parents first
+    start = text.index('<CustomJoint name="r_shoulder">')
+    mid = text.index('<CustomJoint name="r_elbow">')
+    end = text.index("</CustomJoint>", mid) + len("</CustomJoint>")
+    swapped = text[:start] + text[mid:end] + "\n" + text[start:mid] + text[end:]
+    path = tmp_path / "swapped.osim"
+    path.write_text(swapped)
+    with pytest.raises(ModelError, match=r"swapped.osim: the coordinates \['r_elbow_flex', "
+                                         r"'r_shoulder_elev'\] are not in tree order"):
+        osim_pinocchio_model(read_osim(path))

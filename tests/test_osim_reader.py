@@ -232,6 +232,9 @@ REFUSALS = {
                                 "r_elbow", "rotation2", COORDINATE_SECOND),
         r"<SpatialTransform> in <CustomJoint name='r_elbow'>.*constant rotation rotation1 = "
         r"0.2 rad before coordinate 'r_elbow_flex' on rotation2.*ignore"),
+    "two bodies of one name": (
+        lambda t: t.replace('<Body name="r_ulna_radius_hand">', '<Body name="r_humerus">'),
+        r"<Model name='arm26'>: two Body elements are named 'r_humerus'"),
     "slope 2": (lambda t: _edit(t, ELBOW, "<coefficients> 1 0</coefficients>",
                                 "<coefficients> 2 0</coefficients>"),
                 r"<TransformAxis name='rotation1'> in <SpatialTransform> in "
@@ -297,6 +300,8 @@ def test_missing_file_and_directory(tmp_path):
         read_osim(tmp_path / "nothere.osim")
     with pytest.raises(ModelError, match="is a directory"):
         read_osim(tmp_path)
+    with pytest.raises(TypeError, match="path must be"):
+        read_osim(None)
 
 
 def test_not_an_opensim_file(tmp_path):

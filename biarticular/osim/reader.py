@@ -23,6 +23,7 @@ file, invalid XML, a number that is not a finite number.
 
 from __future__ import annotations
 
+import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -66,6 +67,8 @@ def read_osim(path) -> OsimModel:
     field and the value, for a missing or unreadable file, invalid XML, a number
     that is not one, or anything the module docstring lists as refused.
     """
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"path must be a str or a Path, got {type(path).__name__}")
     path = Path(path)
     shown = str(path)
     if path.is_dir():
@@ -95,6 +98,7 @@ def read_osim(path) -> OsimModel:
 
     body_elements = _objects(where, "BodySet")
     bodies = tuple(_body(where.inner(b)) for b in body_elements)
+    _unique(where, "Body", [b.name for b in bodies])
     joint_elements = _objects(where, "JointSet")
     joint_frames = {
         j.get("name", ""): {f.get("name", ""): f for f in j.findall("frames/*")}
@@ -115,12 +119,15 @@ def read_osim(path) -> OsimModel:
         _wrap_object(where.inner(b).inner(w), b.get("name", ""))
         for b in body_elements for w in b.findall("WrapObjectSet/objects/*")
     )
+    _unique(where, "Joint", [j.name for j in joints])
+    _unique(where, "Coordinate", [c.name for c in coordinates])
     muscles, others = [], []
     for element in _objects(where, "ForceSet"):
         if element.tag.endswith("Muscle") or element.find("GeometryPath") is not None:
             muscles.append(_muscle(where.inner(element), frames))
         else:
             others.append(element.get("name", element.tag))
+    _unique(where, "muscle", [m.name for m in muscles])
     return OsimModel(
         path=shown,
         name=model.get("name", ""),
@@ -133,6 +140,14 @@ def read_osim(path) -> OsimModel:
         wrap_objects=wraps,
         other_forces=tuple(others),
     )
+
+
+def _unique(where: Where, kind: str, names: list[str]) -> None:
+    seen = set()
+    for name in names:
+        if name in seen:
+            raise where.error(f"two {kind} elements are named {name!r}")
+        seen.add(name)
 
 
 def _objects(where: Where, set_tag: str) -> list[ET.Element]:
