@@ -235,6 +235,10 @@ REFUSALS = {
     "two bodies of one name": (
         lambda t: t.replace('<Body name="r_ulna_radius_hand">', '<Body name="r_humerus">'),
         r"<Model name='arm26'>: two Body elements are named 'r_humerus'"),
+    "prescribed coordinate": (
+        lambda t: _edit(t, '<Coordinate name="r_shoulder_elev">', "<locked>false</locked>",
+                        "<locked>false</locked><prescribed>true</prescribed>"),
+        r"<Coordinate name='r_shoulder_elev'> in <CustomJoint name='r_shoulder'>.*prescribed"),
     "slope 2": (lambda t: _edit(t, ELBOW, "<coefficients> 1 0</coefficients>",
                                 "<coefficients> 2 0</coefficients>"),
                 r"<TransformAxis name='rotation1'> in <SpatialTransform> in "

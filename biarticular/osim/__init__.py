@@ -1,7 +1,8 @@
 """OpenSim models read into Pinocchio (package).
 
 ``read_osim`` reads an .osim file into an ``OsimModel`` (``reader``, with the
-records of ``records`` and the XML helpers of ``_xml``);
+records of ``records``, the XML helpers of ``_xml``, the muscles of
+``muscle_reader``);
 ``osim_pinocchio_model`` builds its Pinocchio model (``pinocchio_model``);
 ``StraightPath`` / ``path_lengths`` / ``path_moment_arms`` give a muscle's
 length and moment arms along straight segments between its path points

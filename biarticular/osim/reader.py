@@ -30,34 +30,20 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ModelError
-from ._xml import Frames, Where, euler_xyz, parse_flag, parse_numbers
+from ._xml import Frames, Where
+from .muscle_reader import muscle, wrap_object
 from .records import (
     OsimBody,
     OsimCoordinate,
     OsimJoint,
     OsimModel,
-    OsimMuscle,
-    OsimPathPoint,
-    OsimPathWrap,
     OsimTransformAxis,
-    OsimWrapObject,
     frozen_array,
 )
 
-MUSCLE_TYPES = ("Thelen2003Muscle", "DeGrooteFregly2016Muscle")
-WRAP_TYPES = ("WrapCylinder", "WrapEllipsoid")
 JOINT_TYPES = ("CustomJoint", "PinJoint", "WeldJoint")
 _AXIS_NAMES = ("rotation1", "rotation2", "rotation3",
                "translation1", "translation2", "translation3")
-#: The muscle parameters every muscle has, with OpenSim's default for those
-#: it lets a file omit (None: required here).
-_MUSCLE_FIELDS = {
-    "max_isometric_force": None,
-    "optimal_fiber_length": None,
-    "tendon_slack_length": None,
-    "pennation_angle_at_optimal": 0.0,
-    "max_contraction_velocity": 10.0,
-}
 
 
 def read_osim(path) -> OsimModel:
@@ -116,7 +102,7 @@ def read_osim(path) -> OsimModel:
             "coordinates; any constraint changes the dynamics)"
         )
     wraps = tuple(
-        _wrap_object(where.inner(b).inner(w), b.get("name", ""))
+        wrap_object(where.inner(b).inner(w), b.get("name", ""))
         for b in body_elements for w in b.findall("WrapObjectSet/objects/*")
     )
     _unique(where, "Joint", [j.name for j in joints])
@@ -124,7 +110,7 @@ def read_osim(path) -> OsimModel:
     muscles, others = [], []
     for element in _objects(where, "ForceSet"):
         if element.tag.endswith("Muscle") or element.find("GeometryPath") is not None:
-            muscles.append(_muscle(where.inner(element), frames))
+            muscles.append(muscle(where.inner(element), frames))
         else:
             others.append(element.get("name", element.tag))
     _unique(where, "muscle", [m.name for m in muscles])
@@ -190,7 +176,10 @@ def _coordinate(w: Where, joint: str) -> OsimCoordinate:
     motion = w.text("motion_type", default="rotational")
     if motion != "rotational":
         raise w.error(f"<motion_type>{motion}</motion_type>: only rotational coordinates")
-    lo, hi = w.numbers("range", 2, [-np.pi, np.pi])
+    if w.flag("prescribed", False):
+        raise w.error("<prescribed>true</prescribed>: a coordinate prescribed in time is "
+                      "not free (a motion constraint); only free coordinates are read")
+    lo, hi = w.numbers("range", 2, [-10.0, 10.0])  # OpenSim's default range
     if lo > hi:
         raise w.error(f"<range>{lo} {hi}</range> is reversed")
     return OsimCoordinate(w.element.get("name", ""), joint, frozen_array([lo, hi], (2,)),
@@ -292,68 +281,3 @@ def _function(a: Where) -> tuple[str, str, float]:
         kind = "identity" if (slope, intercept) == (1.0, 0.0) else "other"
         return kind, f"<LinearFunction> {slope:g} {intercept:g}", 0.0
     return "other", shown, 0.0
-
-
-def _wrap_object(w: Where, body: str) -> OsimWrapObject:
-    e = w.element
-    if e.tag not in WRAP_TYPES:
-        raise w.error(f"{e.tag} cannot be represented (wrap objects read: {', '.join(WRAP_TYPES)})")
-    common = dict(
-        name=e.get("name", ""), type=e.tag, body=body,
-        translation=w.numbers("translation", 3, [0.0] * 3),
-        xyz_body_rotation=w.numbers("xyz_body_rotation", 3, [0.0] * 3),
-        quadrant=w.text("quadrant", default="all"), active=w.flag("active", True),
-    )
-    if e.tag == "WrapCylinder":
-        return OsimWrapObject(**common, radius=w.number("radius"), length=w.number("length"))
-    return OsimWrapObject(**common, dimensions=w.numbers("dimensions", 3))
-
-
-def _muscle(w: Where, frames: Frames) -> OsimMuscle:
-    e = w.element
-    if e.tag not in MUSCLE_TYPES:
-        raise w.error(f"{e.tag} cannot be represented (muscles read: {', '.join(MUSCLE_TYPES)})")
-    gp = w.inner(w.child("GeometryPath"))
-    points = []
-    for p in gp.element.findall("PathPointSet/objects/*"):
-        pw = gp.inner(p)
-        if p.tag != "PathPoint":
-            raise pw.error(f"{p.tag} cannot be represented: only fixed PathPoints are read")
-        frame = pw.text("socket_parent_frame")
-        f = frames.resolve(pw, frame)
-        # the point in its body: x_B = R_BF x_F + p_BF
-        location = f.translation + euler_xyz(f.orientation) @ pw.numbers("location", 3)
-        points.append(OsimPathPoint(p.get("name", ""), frame, f.body, frozen_array(location, (3,))))
-    if len(points) < 2:
-        raise gp.error(f"{len(points)} path point(s): a path needs at least two")
-    wraps = []
-    for pwrap in gp.element.findall("PathWrapSet/objects/*"):
-        ww = gp.inner(pwrap)
-        lo, hi = ww.numbers("range", 2, [-1.0, -1.0])
-        if lo != int(lo) or hi != int(hi):
-            raise ww.error(f"<range>{lo:g} {hi:g}</range> must be path point indices")
-        wraps.append(OsimPathWrap(pwrap.get("name", ""), ww.text("wrap_object"),
-                                  (int(lo), int(hi)), ww.text("method", default="hybrid")))
-    fields = {k: w.number(k, d) for k, d in _MUSCLE_FIELDS.items()}
-    properties, flags, options = {}, {}, {}
-    for child in e:
-        if child.tag in _MUSCLE_FIELDS or len(child) or child.tag == "GeometryPath":
-            continue
-        text = (child.text or "").strip()
-        if text.lower() in ("true", "false"):
-            flags[child.tag] = parse_flag(w, child.tag, text)
-            continue
-        try:
-            properties[child.tag] = float(parse_numbers(w, child.tag, text, 1)[0])
-        except ModelError:
-            if _looks_numeric(text):
-                raise
-            options[child.tag] = text
-    return OsimMuscle(e.get("name", ""), e.tag, **fields, path_points=tuple(points),
-                      path_wraps=tuple(wraps), properties=properties, flags=flags,
-                      options=options)
-
-
-def _looks_numeric(text: str) -> bool:
-    """A value meant as a number (starts like one) that failed to parse, e.g. "1.2.3"."""
-    return bool(text) and (text[0].isdigit() or text[0] in "+-.")
