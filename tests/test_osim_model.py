@@ -369,3 +369,24 @@ def test_trees_pinocchio_cannot_number_are_refused(tmp_path):
     with pytest.raises(ModelError, match=r"swapped.osim: the coordinates \['r_elbow_flex', "
                                          r"'r_shoulder_elev'\] are not in tree order"):
         osim_pinocchio_model(read_osim(path))
+
+
+def test_points_on_offset_frames_match_opensim(tmp_path):
+    """BICshort's elbow-side points placed on the elbow's rotated, displaced
+    offset frames (socket /jointset/r_elbow/...): locations taken into the
+    bodies' frames as OpenSim does."""
+    text = without_wraps(ARM26.read_text())
+    start = text.index('<CustomJoint name="r_elbow">')
+    at = text.index("<orientation>0 0 0</orientation>", start)  # r_humerus_offset
+    text = text[:at] + "<orientation>0.3 -0.5 0.7</orientation>" + text[at + 32:]
+    for point, frame in (("BICshort-P5", "/jointset/r_elbow/r_humerus_offset"),
+                         ("BICshort-P6", "/jointset/r_elbow/r_ulna_radius_hand_offset")):
+        at = text.index("<socket_parent_frame>", text.index(f'<PathPoint name="{point}">'))
+        end = text.index("</socket_parent_frame>", at)
+        text = text[:at] + f"<socket_parent_frame>{frame}" + text[end:]
+    path = tmp_path / "arm26_frames.osim"
+    path.write_text(text)
+    osim_model = read_osim(path)
+    p5 = osim_model.muscle("BICshort").path_points[4]
+    assert p5.frame == "/jointset/r_elbow/r_humerus_offset" and p5.body == "r_humerus"
+    _check_against_opensim(path, 8, "points on offset frames")

@@ -111,6 +111,8 @@ def test_muscles_match_opensim(arm26, reference):
         assert m.properties["FmaxTendonStrain"] == ref.get_FmaxTendonStrain()
         assert m.properties["activation_time_constant"] == ref.get_activation_time_constant()
         assert m.flags["appliesForce"] is True
+        with pytest.raises(TypeError):
+            m.properties["Af"] = 0.0  # read-only
         path = osim.GeometryPath.safeDownCast(ref.getPath())
         points = path.getPathPointSet()
         assert [p.name for p in m.path_points] == [points.get(i).getName()
@@ -145,6 +147,16 @@ def test_wrap_objects_match_opensim(arm26, reference):
         else:
             ell = osim.WrapEllipsoid.safeDownCast(ref)
             np.testing.assert_array_equal(w.dimensions, vec(ell.get_dimensions()))
+
+
+def test_ground_wrap_objects_are_read(tmp_path):
+    ground_wrap = """<Ground name="ground"><WrapObjectSet name="wrapobjectset"><objects>
+<WrapCylinder name="floor_roll"><translation>0.1 0 0</translation><radius>0.02</radius>
+<length>0.1</length></WrapCylinder></objects></WrapObjectSet>"""
+    path = _write(tmp_path, TEXT.replace('<Ground name="ground">', ground_wrap))
+    wrap = read_osim(path).wrap_objects[0]
+    assert (wrap.name, wrap.body, wrap.radius, wrap.quadrant, wrap.active) == (
+        "floor_roll", "ground", 0.02, "all", True)
 
 
 def test_degroote_muscle_is_read(tmp_path):

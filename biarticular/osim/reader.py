@@ -33,6 +33,7 @@ from ..errors import ModelError
 from ._xml import Frames, Where
 from .muscle_reader import muscle, wrap_object
 from .records import (
+    GROUND,
     OsimBody,
     OsimCoordinate,
     OsimJoint,
@@ -101,9 +102,12 @@ def read_osim(path) -> OsimModel:
             "constraints cannot be represented (a CoordinateCouplerConstraint couples "
             "coordinates; any constraint changes the dynamics)"
         )
+    # ground is a frame that can hold wrap objects too
+    holders = [(e, GROUND) for e in model.findall("Ground")]
+    holders += [(b, b.get("name", "")) for b in body_elements]
     wraps = tuple(
-        wrap_object(where.inner(b).inner(w), b.get("name", ""))
-        for b in body_elements for w in b.findall("WrapObjectSet/objects/*")
+        wrap_object(where.inner(b).inner(w), name)
+        for b, name in holders for w in b.findall("WrapObjectSet/objects/*")
     )
     _unique(where, "Joint", [j.name for j in joints])
     _unique(where, "Coordinate", [c.name for c in coordinates])

@@ -14,6 +14,7 @@ in its body, ``translation`` (3,) m and ``orientation`` (3,) rad, the body-fixed
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from types import MappingProxyType
 
 import numpy as np
 
@@ -162,6 +163,11 @@ class OsimMuscle:
     properties: dict[str, float] = field(default_factory=dict)
     flags: dict[str, bool] = field(default_factory=dict)
     options: dict[str, str] = field(default_factory=dict)
+
+    def __post_init__(self):
+        # frozen all the way down: the mappings are read-only views of copies
+        for name in ("properties", "flags", "options"):
+            object.__setattr__(self, name, MappingProxyType(dict(getattr(self, name))))
 
 
 @dataclass(frozen=True)
