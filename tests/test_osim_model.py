@@ -217,6 +217,7 @@ def _check_against_opensim(path: Path, n: int, label: str) -> None:
     assert worst["p"] < POSITION_TOL and worst["R"] < POSITION_TOL, worst
     names = [m.name for m in osim_model.muscles if not m.path_wraps]
     paths = _compare_paths(model, osim_model, ref, names, postures)
+    print(f"{label}, muscle paths (m): {max(paths.values()):.2g}")
     assert max(paths.values()) < PATH_TOL, paths
 
 
