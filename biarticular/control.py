@@ -79,7 +79,9 @@ def default_phi(
     The discrete-stability bound (*) of the module docstring
     (docs/equations.md#discrete-time-boundary-layer)
     with dt = 1 / control_rate. Per joint K_i / phi_i is then the same, so the
-    bound holds for the coupled 2 x 2 loop, not only joint by joint.
+    bound holds for the coupled 2 x 2 loop, not only joint by joint. A joint
+    with K_i = 0 has no switching term and no bound: its phi_i is 1 rad/s, a
+    width that only keeps w(s) = sat(s / phi) defined (K_i w = 0 whatever it is).
     """
     K = np.broadcast_to(as_array("K", K), (2,)).astype(float)
     if not control_rate > 0:
@@ -87,7 +89,7 @@ def default_phi(
     if not margin > 1.0:
         raise ValueError(f"phi margin must be > 1 (it multiplies a stability bound), got {margin}")
     lam = max_inverse_inertia(p, q_min, q_max)
-    return margin * K * lam / (2.0 * control_rate)
+    return np.where(K > 0.0, margin * K * lam / (2.0 * control_rate), 1.0)
 
 
 @dataclass(frozen=True)

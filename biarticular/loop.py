@@ -54,7 +54,10 @@ from .adaptation import NO_SAMPLE, AdaptationLaw, BaseAdaptation, NoAdaptation, 
 from .control import SlidingModeController, default_phi
 from .distribution import PseudoInverseDistributor, QPDistributor, RankDeficient
 from .errors import InfeasibleTorque
+from .model import Arm
 from .muscle_command import bounded_step_kernel
+from .muscle_plant import PlantMuscles
+from .muscles import MuscleSet
 from .scenario import Scenario
 from .static_optimization import StaticOptimization
 from .static_optimization.quadratic import SOLVED
@@ -205,6 +208,22 @@ class MuscleDrive:
         return F, a, reserve, infeasible
 
 
+def _check_parts(scenario, arm, muscles, plant_muscles) -> None:
+    """TypeError naming the argument that is not what ``ControlLoop`` takes."""
+    for name, value, kind, optional in (
+        ("scenario", scenario, Scenario, False), ("arm", arm, Arm, False),
+        ("muscles", muscles, MuscleSet, True), ("plant_muscles", plant_muscles, PlantMuscles, True),
+    ):  # fmt: skip
+        if not (isinstance(value, kind) or (optional and value is None)):
+            raise TypeError(f"ControlLoop: {name} must be a biarticular {kind.__name__}"
+                            f"{' or None' if optional else ''}, got {value!r}")  # fmt: skip
+    if scenario.distribution != "none" and muscles is None:
+        raise ValueError(f"ControlLoop: distribution={scenario.distribution!r} needs the muscles "
+                         "(a MuscleSet); None is for distribution='none'")  # fmt: skip
+    if scenario.actuation == "muscle" and plant_muscles is None:
+        raise ValueError("ControlLoop: actuation='muscle' needs plant_muscles (a PlantMuscles)")
+
+
 class ControlLoop:
     """One control period of the closed loop (module docstring).
 
@@ -237,6 +256,7 @@ class ControlLoop:
     """
 
     def __init__(self, scenario: Scenario, arm, muscles=None, plant_muscles=None) -> None:
+        _check_parts(scenario, arm, muscles, plant_muscles)
         self.scenario = scenario
         self.dt = 1.0 / scenario.control_rate
         self.trajectory = make_trajectory(scenario, arm)

@@ -335,3 +335,23 @@ def test_rebinding_the_paper_law_gains_takes_effect(arm):
     sample = PredictionSample(np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2))
     with pytest.raises(ValueError, match="xi must be non-negative"):
         rebound.update(1e-3, [0.0, 0.0], [0.0, 0.0], [1.0, 1.0], [1.0, 1.0], [0.1, 0.2], sample)
+
+
+def test_zero_gain_joint_gets_a_layer_that_keeps_w_defined(arm):
+    """K = 0 on a joint: no switching term, no bound; phi 1 rad/s, the other joint's unchanged."""
+    phi = default_phi(arm.params, [0.0, 20.0], 1000.0, arm.q_min, arm.q_max)
+    ref = default_phi(arm.params, 20.0, 1000.0, arm.q_min, arm.q_max)
+    assert phi[0] == 1.0 and phi[1] == ref[1]
+    ctrl = SlidingModeController(Lambda=20.0, K=[0.0, 20.0], switching="sat", phi=phi)
+    tau = ctrl.torque(np.zeros(2), np.array([0.3, -0.3]))
+    assert tau[0] == 0.0 and np.isfinite(tau).all()
+
+
+def test_a_scenario_with_zero_gain_runs():
+    """K = 0 with the default boundary layer is a legal scenario, so it must simulate
+    (the adaptive feed-forward alone), not fail at the controller's phi > 0 check."""
+    from biarticular.scenario import Scenario
+    from biarticular.simulation import simulate
+
+    result = simulate(Scenario(K=0.0, switching="sat", duration=0.1), progress=False)
+    assert np.isfinite(result.tau_cmd).all()

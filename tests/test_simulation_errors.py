@@ -327,3 +327,25 @@ def test_osqp_matrices_are_the_written_out_problem(arm):
     assert ok
     np.testing.assert_allclose(x_fresh, qp.solve(R, tau).forces, atol=1e-6)
     np.testing.assert_allclose(R.T @ x_fresh, tau, atol=1e-7)
+
+
+@pytest.mark.parametrize("args, match", [
+    (("scenario", "ARM"), "scenario must be a biarticular Scenario"),
+    ((None, "arm"), "arm must be a biarticular Arm"),
+    ((None, "ARM", "muscles"), "muscles must be a biarticular MuscleSet or None"),
+])  # fmt: skip
+def test_control_loop_names_a_part_of_the_wrong_type(arm, args, match):
+    from biarticular.loop import ControlLoop
+    from biarticular.scenario import Scenario
+
+    parts = [Scenario() if a is None else arm if a == "ARM" else a for a in args]
+    with pytest.raises(TypeError, match=match):
+        ControlLoop(*parts)
+
+
+def test_control_loop_needs_the_muscles_its_distribution_uses(arm):
+    from biarticular.loop import ControlLoop
+    from biarticular.scenario import Scenario
+
+    with pytest.raises(ValueError, match="needs the muscles"):
+        ControlLoop(Scenario(distribution="qp"), arm)
