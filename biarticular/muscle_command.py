@@ -18,25 +18,20 @@ and ``activation_dynamics.excitation_kernel`` gives the excitations that reach
 them exactly at the end of the period (docs/control.md, "Muscle mode").
 
 ``bounded_step_kernel`` is the fused compiled call for the quadratic criteria
-with the exact solver (geometry, ``hill_terms_kernel``, ``fill_problem``, the
-bounds, ``bounded_dual_newton_kernel``, ``recover``: the static
-optimization's own kernels, as ``quadratic.quadratic_step_kernel`` chains
-them). When it does not solve (the torque is out of the reach of one period,
+with the exact solver: the static optimization's own set-up
+(``quadratic.problem_at_state``), these bounds, then its solve and recovery
+(``quadratic.solve_problem``), as ``quadratic.quadratic_step_kernel`` chains
+them without the bounds. When it does not solve (the torque is out of the reach of one period,
 another criterion), the loop falls back on the plain static optimization in
 [0, 1] and the excitations saturate.
 """
 
 from __future__ import annotations
 
-import numpy as np
-
 from ._jit import kernel
 from .activation_dynamics import rk4_activation
-from .box_qp_newton import DEFAULT_MAX_ITER, DEFAULT_TOL, bounded_dual_newton_kernel
-from .muscle_kernel import one_posture_geometry
-from .static_optimization.hill_terms import hill_terms_kernel
-from .static_optimization.problem import ACTIVATION, fill_problem, recover
-from .static_optimization.quadratic import SOLVED, UNDEFINED_FIBER
+from .static_optimization.problem import ACTIVATION
+from .static_optimization.quadratic import UNDEFINED_FIBER, problem_at_state, solve_problem
 
 __all__ = ["bounded_step_kernel"]
 
@@ -63,36 +58,13 @@ def bounded_step_kernel(q0: float, q1: float, v0: float, v1: float, t0: float, t
         ``quadratic.SOLVED`` or another status of the dual Newton solver
         (``UNDEFINED_FIBER`` for a fibre length <= 0): then ``out`` is unset.
     """
-    n = table.shape[1]
-    k = (state.shape[0] - 3) // 3
-    m = n + k
-    lengths = np.empty(n)
-    R = np.empty((n, 2))
-    one_posture_geometry(q0, q1, elbow_sign, elbow0_x, elbow0_y, seg_int, seg_real, lengths, R)
-    for i in range(n):
-        R[i, 0] = -R[i, 0]
-        R[i, 1] = -R[i, 1]
-    g = np.empty(n)
-    p = np.empty(n)
-    if hill_terms_kernel(lengths, R, v0, v1, table, (flags & 2) != 0, (flags & 4) != 0,
-                         g, p) >= 0:
+    problem = problem_at_state(q0, q1, v0, v1, t0, t1, elbow_sign, elbow0_x, elbow0_y,
+                               seg_int, seg_real, table, flags, state)  # fmt: skip
+    if problem[0] >= 0:
         return UNDEFINED_FIBER
-    res_joint = np.empty(k, dtype=np.int64)
-    res_torque = np.empty(k)
-    res_cost = np.empty(k)
-    for j in range(k):
-        res_joint[j] = int(state[3 + 3 * j])
-        res_torque[j] = state[4 + 3 * j]
-        res_cost[j] = state[5 + 3 * j]
-    rows = np.empty((m, 2))
-    lo = np.empty(m)
-    hi = np.empty(m)
-    c = np.empty(m)
-    x = np.empty(m)
+    lo, hi, g, p = problem[2], problem[3], problem[5], problem[6]
     space = flags & 1
-    b0, b1 = fill_problem(space, R, g, p, t0, t1, table[0], table[6], res_joint, res_torque,
-                          res_cost, rows, lo, hi, c)
-    for i in range(n):
+    for i in range(table.shape[1]):
         if table[0, i] > 0.0:  # a failed muscle keeps fill_problem's 0 <= x <= 0
             a_lo = max(rk4_activation(a_now[i], 0.0, t_act[i], t_deact[i], b, h, steps), 0.0)
             a_hi = min(rk4_activation(a_now[i], 1.0, t_act[i], t_deact[i], b, h, steps), 1.0)
@@ -100,16 +72,5 @@ def bounded_step_kernel(q0: float, q1: float, v0: float, v1: float, t0: float, t
                 lo[i], hi[i] = a_lo, a_hi
             else:
                 lo[i], hi[i] = p[i] + a_lo * g[i], p[i] + a_hi * g[i]
-    tol_abs = DEFAULT_TOL * max(1.0, abs(t0), abs(t1))
-    l0, l1, _, code, _, _ = bounded_dual_newton_kernel(
-        rows, c, lo, hi, b0, b1, state[0], state[1], state[2] != 0.0, tol_abs,
-        DEFAULT_MAX_ITER, x)  # fmt: skip
-    if code != SOLVED:
-        return code
-    state[0] = l0
-    state[1] = l1
-    state[2] = 1.0
-    reserve_activation = np.empty(2)
-    recover(space, x, g, p, res_joint, res_torque, out[:n], out[n:2 * n], out[2 * n:],
-            reserve_activation)
-    return SOLVED
+    code, _ = solve_problem(problem, flags, t0, t1, state, out)
+    return code

@@ -32,7 +32,8 @@ from ..muscle_kernel import one_posture_geometry
 from .hill_terms import hill_terms_kernel
 from .problem import fill_problem, recover
 
-__all__ = ["WarmStart", "quadratic_step_kernel", "solve_quadratic"]
+__all__ = ["WarmStart", "problem_at_state", "quadratic_step_kernel", "solve_problem",
+           "solve_quadratic"]
 
 #: Status codes of the kernels (``box_qp.STATUSES``), and the fused kernel's own
 #: code for a fibre length <= 0.
@@ -108,6 +109,37 @@ def quadratic_step_kernel(q0: float, q1: float, v0: float, v1: float, t0: float,
         (status code, iterations, index of the muscle whose fibre length is
         <= 0 or -1).
     """
+    problem = problem_at_state(q0, q1, v0, v1, t0, t1, elbow_sign, elbow0_x, elbow0_y,
+                               seg_int, seg_real, table, flags, state)  # fmt: skip
+    bad = problem[0]
+    if bad >= 0:
+        state[2] = 0.0
+        return UNDEFINED_FIBER, 0, bad
+    code, iters = solve_problem(problem, flags, t0, t1, state, out)
+    if code != SOLVED:
+        state[2] = 0.0  # a failed solve's multiplier can be huge: start cold next time
+    return code, iters, -1
+
+
+@kernel
+def problem_at_state(q0: float, q1: float, v0: float, v1: float, t0: float, t1: float,
+                     elbow_sign: float, elbow0_x: float, elbow0_y: float, seg_int, seg_real,
+                     table, flags: int, state):
+    """The problem of a quadratic criterion at one state (q, q', tau), compiled.
+
+    ``muscle_kernel.one_posture_geometry`` (lengths L and dL/dq at q; R = -dL/dq)
+    -> ``hill_terms_kernel`` (active gain g and passive force p at (q, q')) ->
+    the reserves of ``state`` -> ``fill_problem``. The set-up of
+    ``quadratic_step_kernel`` and of muscle mode's bounded step, written once.
+    Arguments as ``quadratic_step_kernel``'s.
+
+    Returns:
+        (bad, rows (m, 2), lo (m,), hi (m,), c (m,), g (n,), p (n,),
+        res_joint (k,), res_torque (k,), b0, b1): ``bad`` the index of a muscle
+        whose fibre length is <= 0 (then the rest is unset) or -1; m = n + k
+        variables (n muscles, k reserves); b = tau minus what no variable
+        changes (N m).
+    """
     n = table.shape[1]
     k = (state.shape[0] - 3) // 3
     m = n + k
@@ -119,38 +151,52 @@ def quadratic_step_kernel(q0: float, q1: float, v0: float, v1: float, t0: float,
         R[i, 1] = -R[i, 1]
     g = np.empty(n)
     p = np.empty(n)
-    bad = hill_terms_kernel(lengths, R, v0, v1, table, (flags & 2) != 0, (flags & 4) != 0, g, p)
-    if bad >= 0:
-        state[2] = 0.0
-        return UNDEFINED_FIBER, 0, bad
     res_joint = np.empty(k, dtype=np.int64)
     res_torque = np.empty(k)
     res_cost = np.empty(k)
-    for j in range(k):
-        res_joint[j] = int(state[3 + 3 * j])
-        res_torque[j] = state[4 + 3 * j]
-        res_cost[j] = state[5 + 3 * j]
     rows = np.empty((m, 2))
     lo = np.empty(m)
     hi = np.empty(m)
     c = np.empty(m)
-    x = np.empty(m)
-    space = flags & 1
-    b0, b1 = fill_problem(space, R, g, p, t0, t1, table[0], table[6], res_joint, res_torque,
-                          res_cost, rows, lo, hi, c)
+    bad = hill_terms_kernel(lengths, R, v0, v1, table, (flags & 2) != 0, (flags & 4) != 0, g, p)
+    if bad >= 0:
+        return bad, rows, lo, hi, c, g, p, res_joint, res_torque, 0.0, 0.0
+    for j in range(k):
+        res_joint[j] = int(state[3 + 3 * j])
+        res_torque[j] = state[4 + 3 * j]
+        res_cost[j] = state[5 + 3 * j]
+    b0, b1 = fill_problem(flags & 1, R, g, p, t0, t1, table[0], table[6], res_joint, res_torque,
+                          res_cost, rows, lo, hi, c)  # fmt: skip
+    return -1, rows, lo, hi, c, g, p, res_joint, res_torque, b0, b1
+
+
+@kernel
+def solve_problem(problem, flags: int, t0: float, t1: float, state, out):
+    """Solve ``problem_at_state``'s problem (its lo, hi as they are now), compiled.
+
+    ``bounded_dual_newton_kernel`` warm-started from ``state``'s multiplier
+    (stopping test |b - M^T x|_inf <= 1e-10 max(1, |tau|_inf)), then
+    ``recover`` into ``out`` (2n + 2,): forces (N), activations, the reserves'
+    torque per joint (N m). On ``SOLVED`` the multiplier is stored in ``state``;
+    otherwise ``state`` and ``out`` are left as they were (the caller decides
+    whether the next solve starts cold).
+
+    Returns:
+        (status code, iterations).
+    """
+    _, rows, lo, hi, c, g, p, res_joint, res_torque, b0, b1 = problem
+    n = g.shape[0]
+    x = np.empty(rows.shape[0])
     tol_abs = DEFAULT_TOL * max(1.0, abs(t0), abs(t1))
     l0, l1, iters, code, _, _ = bounded_dual_newton_kernel(
         rows, c, lo, hi, b0, b1, state[0], state[1], state[2] != 0.0, tol_abs,
         DEFAULT_MAX_ITER, x)  # fmt: skip
     if code != SOLVED:
-        state[2] = 0.0
-        return code, iters, -1
+        return code, iters
     state[0] = l0
     state[1] = l1
     state[2] = 1.0
-    F = out[:n]
-    a = out[n:2 * n]
-    reserve_torque = out[2 * n:]
     reserve_activation = np.empty(2)
-    recover(space, x, g, p, res_joint, res_torque, F, a, reserve_torque, reserve_activation)
-    return SOLVED, iters, -1
+    recover(flags & 1, x, g, p, res_joint, res_torque, out[:n], out[n:2 * n], out[2 * n:],
+            reserve_activation)  # fmt: skip
+    return SOLVED, iters
