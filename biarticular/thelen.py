@@ -33,21 +33,36 @@ over a f_L); tendon strain ``e = l_T / l_s - 1``; tendon force over F_max.
   kToe = 3, Ftoe = 0.33, eToe = 99 e0T e^3 / (166 e^3 - 67) (the paper's 0.609 e0T),
   klin = 0.67 / (e0T - eToe) (the paper's 1.712 / e0T), so f_T(e0T) = 1.
 
-Each curve is one compiled scalar kernel (``biarticular._jit.kernel``,
-``*_kernel``, unchecked, for callers that evaluate one state at a time); the
-public functions check their input, broadcast it and run the same kernel over
-every element (a compiled loop).
+Each curve is one compiled scalar kernel (``biarticular.thelen_kernels``,
+``*_kernel``, unchecked, for callers that evaluate one state at a time;
+re-exported here); the public functions check their input, broadcast it and
+run the same kernel over every element (a compiled loop).
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
 
 import numpy as np
 
-from ._jit import kernel
 from ._validation import as_array, as_number, first_index
+from .thelen_kernels import (
+    ACTIVE,
+    PASSIVE,
+    TENDON,
+    TENDON_FTOE,
+    TENDON_KTOE,
+    TENDON_STRAIN,
+    active_force_length_kernel,
+    curve_loop,
+    force_velocity_inverse_kernel,
+    force_velocity_kernel,
+    force_velocity_loop,
+    passive_force_length_kernel,
+    tendon_force_length_kernel,
+    tendon_strain_kernel,
+    tendon_toe,
+)
 
 __all__ = [
     "OPENSIM_PROPERTIES",
@@ -74,9 +89,6 @@ __all__ = [
     "tendon_toe",
 ]
 
-#: Tendon toe-region shape kToe and the normalised force Ftoe where the toe ends.
-TENDON_KTOE = 3.0
-TENDON_FTOE = 33.0 / 100.0
 
 
 @dataclass(frozen=True)
@@ -156,140 +168,6 @@ def _params(params) -> ThelenCurveParameters:
     return params
 
 
-# --------------------------------------------------------------------------- scalar kernels
-
-
-@kernel
-def active_force_length_kernel(x: float, k: float, derivative: bool) -> float:
-    """f_L(l~) = exp(-(l~ - 1)^2 / k) (calcfal), or d f_L / d l~ = -2 (l~ - 1) / k f_L
-    (calcDfalDlceN)."""
-    d = x - 1.0
-    g = math.exp(-(d * d) / k)
-    return -2.0 * d / k * g if derivative else g
-
-
-@kernel
-def passive_force_length_kernel(x: float, kpe: float, e0: float, derivative: bool) -> float:
-    """f_PE(l~) (or d f_PE / d l~) of calcfpe / calcDfpeDlceN: 0 for l~ <= 1."""
-    if not x > 1.0:
-        return 0.0
-    g = math.exp(kpe * (x - 1.0) / e0)
-    return kpe / e0 * g / (math.exp(kpe) - 1.0) if derivative else (g - 1.0) / (math.exp(kpe) - 1.0)
-
-
-@kernel
-def tendon_toe(e0: float) -> tuple:
-    """(eToe, klin) of FmaxTendonStrain e0, with calcfse's arithmetic (its exp(3) is kToe's)."""
-    t1 = math.exp(TENDON_KTOE)
-    e_toe = (99.0 * e0 * t1) / (166.0 * t1 - 67.0)
-    return e_toe, (67.0 / 100.0) * 1.0 / (e0 - e_toe)
-
-
-@kernel
-def tendon_force_length_kernel(strain: float, e0: float, derivative: bool) -> float:
-    """f_T(e) (or d f_T / d e) of calcfse / calcDfseDtlN: 0 for e <= 0."""
-    e_toe, klin = tendon_toe(e0)
-    if strain > e_toe:
-        return klin if derivative else klin * (strain - e_toe) + TENDON_FTOE
-    if strain > 0.0:
-        scale = TENDON_FTOE / (math.exp(TENDON_KTOE) - 1.0)
-        g = math.exp(TENDON_KTOE * strain / e_toe)
-        return scale * TENDON_KTOE / e_toe * g if derivative else scale * (g - 1.0)
-    return 0.0
-
-
-@kernel
-def tendon_strain_kernel(force: float, e0: float) -> float:
-    """The strain e > 0 with f_T(e) = force, 0 for force <= 0."""
-    e_toe, klin = tendon_toe(e0)
-    if force > TENDON_FTOE:
-        return e_toe + (force - TENDON_FTOE) / klin
-    if force > 0.0:
-        return e_toe / TENDON_KTOE * math.log1p(force * (math.exp(TENDON_KTOE) - 1.0) / TENDON_FTOE)
-    return 0.0
-
-
-@kernel
-def _fv_end(f: float, c: float, af: float, flen: float) -> tuple:
-    """(v~, d v~ / d f_V) of eq. 6-7 at f_V = f inside the curve: b and db of calcdlceN."""
-    if f <= 1.0:
-        b, db = 1.0 + f / af, 1.0 / af
-    else:
-        b, db = (2.0 + 2.0 / af) * (flen - f) / (flen - 1.0), -(2.0 + 2.0 / af) / (flen - 1.0)
-    return c * (f - 1.0) / b, c / b - c * (f - 1.0) / (b * b) * db
-
-
-@kernel
-def force_velocity_inverse_kernel(f: float, a: float, af: float, flen: float, t: float,
-                                  derivative: bool) -> float:
-    """v~ at multiplier f_V = f and activation a (calcdlceN / (a f_L)), or d v~ / d f_V
-    (calcDdlceDaFalFv times a f_L): eq. 6-7 on 0 < f < t Flen, linear beyond."""
-    c = 0.25 + 0.75 * a
-    if f > 0.0 and f < flen * t:
-        v, dv = _fv_end(f, c, af, flen)
-        return dv if derivative else v
-    f0 = 0.0 if f <= 0.0 else t * flen
-    v0, dv = _fv_end(f0, c, af, flen)
-    return dv if derivative else v0 + dv * (f - f0)
-
-
-@kernel
-def force_velocity_kernel(v: float, a: float, af: float, flen: float, t: float,
-                          derivative: bool) -> float:
-    """f_V at v~ = v and activation a, the closed-form root of ``force_velocity_inverse_kernel``
-    clamped at 0 (calcfvInv), or d f_V / d v~ (0 where clamped)."""
-    c = 0.25 + 0.75 * a
-    if v < -c:  # the root is < 0 (concentric extrapolation): calcfvInv returns max(0, root)
-        return 0.0
-    if v <= 0.0:  # v (1 + f / Af) = c (f - 1)
-        f = (v + c) / (c - v / af)
-    else:
-        f0 = t * flen
-        v0, dv0 = _fv_end(f0, c, af, flen)
-        if v < v0:  # v k (Flen - f) = c (f - 1), k = (2 + 2 / Af) / (Flen - 1)
-            k = (2.0 + 2.0 / af) / (flen - 1.0)
-            f = (v * k * flen + c) / (c + v * k)
-        else:
-            f = f0 + (v - v0) / dv0
-    if not derivative:
-        return f
-    return 1.0 / force_velocity_inverse_kernel(f, a, af, flen, t, True)
-
-
-# --------------------------------------------------------------------------- compiled loops
-
-
-# The curves of one array argument, as ``_loop1``'s ``which``: one compiled loop for
-# the four of them (a branch per element is nothing beside an exp, and it keeps the
-# compile time and the cached kernels to one loop instead of four copies of it).
-_ACTIVE, _PASSIVE, _TENDON, _TENDON_STRAIN = range(4)
-
-
-@kernel
-def _loop1(which: int, x, p0: float, p1: float, derivative: bool, out) -> None:
-    """out[i] = curve ``which`` at x[i] (x, out (N,) float64; p0, p1 its parameters)."""
-    for i in range(x.shape[0]):
-        if which == _ACTIVE:
-            out[i] = active_force_length_kernel(x[i], p0, derivative)
-        elif which == _PASSIVE:
-            out[i] = passive_force_length_kernel(x[i], p0, p1, derivative)
-        elif which == _TENDON:
-            out[i] = tendon_force_length_kernel(x[i], p0, derivative)
-        else:
-            out[i] = tendon_strain_kernel(x[i], p0)
-
-
-@kernel
-def _loop_fv(inverse: bool, x, a, af: float, flen: float, t: float, derivative: bool,
-             out) -> None:
-    """out[i] = the force-velocity curve (or its inverse) at x[i], a[i] (all (N,) float64)."""
-    for i in range(x.shape[0]):
-        if inverse:
-            out[i] = force_velocity_inverse_kernel(x[i], a[i], af, flen, t, derivative)
-        else:
-            out[i] = force_velocity_kernel(x[i], a[i], af, flen, t, derivative)
-
-
 def _contiguous(x: np.ndarray) -> np.ndarray:
     # not np.ascontiguousarray, which turns a 0-d array into shape (1,)
     return np.require(x, dtype=float, requirements="C")
@@ -299,7 +177,7 @@ def _map1(which: int, name: str, x, p0: float, p1: float = 0.0,
           derivative: bool = False) -> np.ndarray:
     arr = _contiguous(as_array(name, x))
     out = np.empty(arr.shape)
-    _loop1(which, arr.reshape(-1), p0, p1, derivative, out.reshape(-1))
+    curve_loop(which, arr.reshape(-1), p0, p1, derivative, out.reshape(-1))
     return out
 
 
@@ -318,7 +196,7 @@ def _map_fv(inverse: bool, name: str, x, activation, params, derivative: bool) -
                          "do not broadcast") from exc
     arr, a = _contiguous(arr), _contiguous(a)
     out = np.empty(arr.shape)
-    _loop_fv(inverse, arr.reshape(-1), a.reshape(-1), p.af, p.flen,
+    force_velocity_loop(inverse, arr.reshape(-1), a.reshape(-1), p.af, p.flen,
              p.fv_linear_extrap_threshold, derivative, out.reshape(-1))
     return out
 
@@ -336,12 +214,12 @@ def active_force_length(l_norm, params=None) -> np.ndarray:
     Returns:
         f_L, same shape, in (0, 1], 1 at l~ = 1.
     """
-    return _map1(_ACTIVE, "l_norm", l_norm, _params(params).kshape_active)
+    return _map1(ACTIVE, "l_norm", l_norm, _params(params).kshape_active)
 
 
 def active_force_length_derivative(l_norm, params=None) -> np.ndarray:
     """d f_L / d l~ = -2 (l~ - 1) / KshapeActive f_L (calcDfalDlceN), same shape as ``l_norm``."""
-    return _map1(_ACTIVE, "l_norm", l_norm, _params(params).kshape_active, derivative=True)
+    return _map1(ACTIVE, "l_norm", l_norm, _params(params).kshape_active, derivative=True)
 
 
 def passive_force_length(l_norm, params=None) -> np.ndarray:
@@ -358,14 +236,14 @@ def passive_force_length(l_norm, params=None) -> np.ndarray:
         f_PE, same shape, >= 0; 1 at l~ = 1 + e0M.
     """
     p = _params(params)
-    return _map1(_PASSIVE, "l_norm", l_norm, p.kshape_passive, p.fmax_muscle_strain)
+    return _map1(PASSIVE, "l_norm", l_norm, p.kshape_passive, p.fmax_muscle_strain)
 
 
 def passive_force_length_derivative(l_norm, params=None) -> np.ndarray:
     """d f_PE / d l~ (calcDfpeDlceN): kPE / e0M exp(kPE (l~ - 1) / e0M) / (exp(kPE) - 1)
     for l~ > 1, else 0; same shape as ``l_norm``."""
     p = _params(params)
-    return _map1(_PASSIVE, "l_norm", l_norm, p.kshape_passive, p.fmax_muscle_strain, True)
+    return _map1(PASSIVE, "l_norm", l_norm, p.kshape_passive, p.fmax_muscle_strain, True)
 
 
 def force_velocity_inverse(f_v, activation, params=None) -> np.ndarray:
@@ -445,13 +323,13 @@ def tendon_force_length(strain, params=None) -> np.ndarray:
     Returns:
         f_T, same shape, >= 0.
     """
-    return _map1(_TENDON, "strain", strain, _params(params).fmax_tendon_strain)
+    return _map1(TENDON, "strain", strain, _params(params).fmax_tendon_strain)
 
 
 def tendon_force_length_derivative(strain, params=None) -> np.ndarray:
     """d f_T / d e (calcDfseDtlN; the tendon stiffness is F_max / l_s times this), same
     shape as ``strain``; 0 for e <= 0, continuous at eToe."""
-    return _map1(_TENDON, "strain", strain, _params(params).fmax_tendon_strain, derivative=True)
+    return _map1(TENDON, "strain", strain, _params(params).fmax_tendon_strain, derivative=True)
 
 
 def tendon_strain_at(force_norm, params=None) -> np.ndarray:
@@ -468,4 +346,4 @@ def tendon_strain_at(force_norm, params=None) -> np.ndarray:
     Returns:
         e, same shape, >= 0.
     """
-    return _map1(_TENDON_STRAIN, "force_norm", force_norm, _params(params).fmax_tendon_strain)
+    return _map1(TENDON_STRAIN, "force_norm", force_norm, _params(params).fmax_tendon_strain)
