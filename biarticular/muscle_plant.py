@@ -43,17 +43,20 @@ __all__ = ["MuscleSample", "PlantMuscles", "plant_muscle_kernel"]
 
 
 @kernel
-def plant_muscle_kernel(x, elbow_sign: float, elbow0_x: float, elbow0_y: float, seg_int,
+def plant_muscle_kernel(q0: float, q1: float, v0: float, v1: float, r0: float, r1: float,
+                        a, u, elbow_sign: float, elbow0_x: float, elbow0_y: float, seg_int,
                         seg_real, table, b: float, out) -> int:
     """The plant's muscles at one state (q, q', a), compiled (module docstring).
 
-    Few arguments on purpose: numba's call overhead grows with their number, and
-    this runs at every RK4 stage.
+    The state as floats and the activations and excitations as they are:
+    numba's call overhead grows with the array arguments, and packing the
+    state into one array costs more in Python than it saves (this runs at
+    every RK4 stage).
 
     Args:
-        x: (6 + 2n,) the state and inputs: q (rad), q' (rad/s), a torque added at
-            the joints (the reserve actuators', N m), the activations a (n,) and
-            the excitations u (n,) (held over the period).
+        (q0, q1): q (rad); (v0, v1): q' (rad/s); (r0, r1): a torque added at
+            the joints (the reserve actuators', N m).
+        a, u: (n,) the activations and the excitations (held over the period).
         elbow_sign ... seg_real: ``MuscleSet.kernel_tables`` of the plant's muscles.
         table: (8, n) the six rows of ``hill_terms.muscle_table`` (F_max 0 for a
             failed muscle), then tau_act and tau_deact (s).
@@ -66,7 +69,6 @@ def plant_muscle_kernel(x, elbow_sign: float, elbow0_x: float, elbow0_y: float, 
         -1, or the first muscle whose fibre length is <= 0 (outputs unset).
     """
     n = table.shape[1]
-    q0, q1, v0, v1 = x[0], x[1], x[2], x[3]
     L = np.empty(n)
     R = np.empty((n, 2))
     one_posture_geometry(q0, q1, elbow_sign, elbow0_x, elbow0_y, seg_int, seg_real, L, R)
@@ -77,10 +79,9 @@ def plant_muscle_kernel(x, elbow_sign: float, elbow0_x: float, elbow0_y: float, 
     bad = hill_terms_kernel(L, R, v0, v1, table, True, True, g, p)
     if bad >= 0:
         return bad
-    t0, t1 = x[4], x[5]
+    t0, t1 = r0, r1
     for i in range(n):
-        a = x[6 + i]
-        f = a * g[i] + p[i]
+        f = a[i] * g[i] + p[i]
         out[i] = f
         t0 += R[i, 0] * f
         t1 += R[i, 1] * f
@@ -89,7 +90,7 @@ def plant_muscle_kernel(x, elbow_sign: float, elbow0_x: float, elbow0_y: float, 
         l_m = math.sqrt(along * along + height * height)
         out[n + i] = l_m
         out[2 * n + i] = -(R[i, 0] * v0 + R[i, 1] * v1) * (along / l_m)
-        out[3 * n + i] = rate_kernel(x[6 + n + i], a, table[6, i], table[7, i], b)
+        out[3 * n + i] = rate_kernel(u[i], a[i], table[6, i], table[7, i], b)
     out[4 * n] = t0
     out[4 * n + 1] = t1
     return -1
@@ -141,39 +142,36 @@ class PlantMuscles:
         """Set the activation states (n,) (the run's start)."""
         self.activations = np.array(activations, dtype=float)
 
-    def _evaluate(self, q0, q1, v0, v1, a, u):
-        n = self.n
-        x = np.empty(6 + 2 * n)
-        x[0], x[1], x[2], x[3] = q0, q1, v0, v1
-        x[4], x[5] = self.reserve[0], self.reserve[1]
-        x[6:6 + n] = a
-        x[6 + n:] = u
-        out = np.empty(4 * n + 2)
-        code = plant_muscle_kernel(x, *self._geometry, self._table, SMOOTHING, out)
+    def _evaluate(self, q0, q1, v0, v1, a, u) -> np.ndarray:
+        """``plant_muscle_kernel``'s output (4n + 2,) at q, q' (floats) and a, u (n,)."""
+        out = np.empty(4 * self.n + 2)
+        r0, r1 = self.reserve.tolist()
+        code = plant_muscle_kernel(q0, q1, v0, v1, r0, r1, a, u, *self._geometry, self._table,
+                                   SMOOTHING, out)  # fmt: skip
         if code >= 0:
             raise ValueError(
                 f"the plant's muscle {self.names[code]} is not longer than its tendon at "
                 f"q = [{q0:.6g}, {q1:.6g}] rad: with a rigid tendon its fibre length would be <= 0"
             )
-        return out[:n], out[4 * n:], out[n:2 * n], out[2 * n:3 * n], out[3 * n:4 * n]
+        return out
 
     def sample(self, q: np.ndarray, v: np.ndarray) -> MuscleSample:
         """Forces, torque, fibre lengths and speeds at the true state q, v (2,) and the
         current activations (the record of a control instant)."""
         q0, q1 = q.tolist()
         v0, v1 = v.tolist()
-        F, tau, lengths, speeds, _ = self._evaluate(q0, q1, v0, v1, self.activations, self._none)
-        return MuscleSample(F, tau, lengths, speeds)
+        out, n = self._evaluate(q0, q1, v0, v1, self.activations, self._none), self.n
+        return MuscleSample(out[:n], out[4 * n:], out[n:2 * n], out[2 * n:3 * n])
 
     def advance(self, plant, q, v, u: np.ndarray, h: float, steps: int):
         """Integrate (q, q', a) over ``steps`` RK4 steps of h (s) with the excitations u
         (n,) held; returns the new (q, v) and updates ``activations``."""
         u = np.ascontiguousarray(u, dtype=float)
-        evaluate = self._evaluate
+        evaluate, n = self._evaluate, self.n
 
         def stage(x, w, a):
-            _, tau, _, _, rates = evaluate(x[0], x[1], w[0], w[1], a, u)
-            return tau, rates
+            out = evaluate(x[0], x[1], w[0], w[1], a, u)
+            return out[4 * n:], out[3 * n:4 * n]
 
         q, v, self.activations = rk4_step(plant.model, plant.data, q, v, h, stage, steps,
                                           activations=self.activations)  # fmt: skip
