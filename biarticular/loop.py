@@ -378,7 +378,7 @@ class ControlLoop:
             # model at the measured state and its model of the activations (it has no
             # force sensors, and is not told how the plant's muscles differ)
             self._model.activations = self._a_model
-            tau_now = self._model.sample(q_m, v_m).tau
+            tau_now = self._model.torque(q_m, v_m)
             if self.filtered:
                 sample = (q_m, v_m, NO_SAMPLE[2], 0.5 * (tau_now + self._tau_prev))
             elif self.exact_acceleration:  # the arm's true acceleration, the believed torque
@@ -417,7 +417,7 @@ class ControlLoop:
             now = pm.sample(q, v)
             self._model.start(a_des)
             self._model.reserve = pm.reserve
-            tau_now = self._model.sample(q_m, v_m).tau
+            tau_now = self._model.torque(q_m, v_m)
         n = self.n_muscles
         u, a_next, self.saturated = np.empty(n), np.empty(n), np.empty(n, dtype=np.bool_)
         excitation_kernel(self._a_model, a_des, self._t_act, self._t_deact, SMOOTHING, self._h,

@@ -163,6 +163,13 @@ class PlantMuscles:
         out, n = self._evaluate(q0, q1, v0, v1, self.activations, self._none), self.n
         return MuscleSample(out[:n], out[4 * n:], out[n:2 * n], out[2 * n:3 * n])
 
+    def torque(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The torque (2,) N m of ``sample`` alone (R^T F + reserve at q, v and the
+        current activations): the controller's belief in muscle mode, every period."""
+        q0, q1 = q.tolist()
+        v0, v1 = v.tolist()
+        return self._evaluate(q0, q1, v0, v1, self.activations, self._none)[4 * self.n:]
+
     def advance(self, plant, q, v, u: np.ndarray, h: float, steps: int):
         """Integrate (q, q', a) over ``steps`` RK4 steps of h (s) with the excitations u
         (n,) held; returns the new (q, v) and updates ``activations``."""

@@ -70,6 +70,13 @@ def test_applied_torque_is_the_hill_torque_of_the_recorded_state(muscle_run, arm
     np.testing.assert_allclose(r.tau, tau, rtol=0, atol=1e-9)
     np.testing.assert_allclose(r.fiber_lengths, state.fiber_length, rtol=0, atol=1e-12)
     np.testing.assert_allclose(r.fiber_velocities, state.fiber_velocity, rtol=0, atol=1e-12)
+    # the controller's torque-only call (PlantMuscles.torque) is the same Hill torque
+    from biarticular.muscle_plant import PlantMuscles
+
+    pm = PlantMuscles(muscles)
+    for k in range(0, len(r.t), 97):
+        pm.activations = np.ascontiguousarray(r.activations[k])
+        np.testing.assert_allclose(pm.torque(r.q[k], r.v[k]), tau[k], rtol=0, atol=1e-9)
 
 
 def test_the_plant_reaches_the_activations_the_inverse_aimed_at(muscle_run):
