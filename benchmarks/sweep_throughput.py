@@ -9,8 +9,12 @@ runs it): interpreter start, imports, validating the 16 scenarios, starting
 the worker processes, loading the compiled kernels (once, in the sweeping
 process before the workers are forked: docs/sweeps.md#workers-and-the-kernel-cache),
 the runs and the table. One untimed sweep first makes sure the numba cache
-is warm. The two worker counts alternate, repeat by repeat, so that a change
-in the machine's load hits both; the medians and their ratio are printed,
+is warm (and, the commands running with Python's default of writing
+bytecode even where the environment sets PYTHONDONTWRITEBYTECODE, as some
+containers do, that biarticular's ~70 modules are not compiled from source
+at every start: ~0.3 s of the serial start-up here). The two worker counts
+alternate, repeat by repeat, so that a change in the machine's load hits
+both; the medians and their ratio are printed,
 with the load average (the goal, 2 workers >= 1.6 x 1 worker, assumes two
 idle cores: on a machine shared with other jobs it says so).
 """
@@ -44,8 +48,9 @@ def sweep_seconds(sweep: Path, workers: int) -> float:
     with tempfile.TemporaryDirectory() as out:
         command = [sys.executable, "-m", "biarticular", "sweep", str(sweep), "--out", out,
                    "--workers", str(workers), "--no-progress", "--no-figures"]  # fmt: skip
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
         start = time.perf_counter()
-        subprocess.run(command, cwd=ROOT, check=True, capture_output=True)
+        subprocess.run(command, cwd=ROOT, env=env, check=True, capture_output=True)
         return time.perf_counter() - start
 
 
