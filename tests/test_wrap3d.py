@@ -1,0 +1,279 @@
+"""3-D wrapping (wrap_pose, wrap_cylinder, wrap_ellipsoid) against OpenSim 4.6 itself.
+
+Each OpenSim case is a small model built here: a body on a PinJoint whose
+axis is oblique (the joint frames' orientation), a muscle from a ground
+point to a body point, and a wrap object on the body with a non-trivial
+``xyz_body_rotation`` and ``translation``, added to the path with
+``addPathWrap``. The joint angle is swept densely; at each angle OpenSim's
+``GeometryPath.getLength`` is compared with ours, computed from the path
+points that OpenSim places in the wrap body's frame, mapped to the wrap
+frame by ``WrapPose`` (so the pose convention is tested too). arm26's own
+wrap objects (read from /work/data/arm26.osim by OpenSim) are one case.
+Gradients are checked against central finite differences, and the chain
+rule through the joint against OpenSim's ``computeMomentArm``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from biarticular.wrap_cylinder import (
+    MANDATORY_WRAP,
+    WRAPPED,
+    cylinder_wrap,
+    cylinder_wrap_gradient,
+)
+from biarticular.wrap_pose import WrapPose, body_fixed_xyz, parse_quadrant
+
+osim = pytest.importorskip("opensim")
+
+ARM26 = "/work/data/arm26.osim"
+ROT = (0.3, -0.5, 0.7)
+TRANS = (0.01, -0.02, 0.005)
+AXIS_ORIENTATION = (0.4, 0.2, -0.3)
+ORIGIN = (-0.05, 0.15, 0.02)  # on ground (m)
+INSERTION = (0.02, -0.2, 0.03)  # on the body (m)
+ANGLES = np.linspace(-np.pi, np.pi, 241)
+
+
+def _vec(v):
+    return np.array([v.get(i) for i in range(3)])
+
+
+def _model(wraps):
+    """A pendulum with one muscle; ``wraps`` is a list of configured WrapObjects."""
+    m = osim.Model()
+    m.setGravity(osim.Vec3(0.0))
+    body = osim.Body("b", 1.0, osim.Vec3(0.0), osim.Inertia(0.1))
+    m.addBody(body)
+    o = osim.Vec3(*AXIS_ORIENTATION)
+    m.addJoint(osim.PinJoint("j", m.getGround(), osim.Vec3(0.0), o, body, osim.Vec3(0.0), o))
+    mus = osim.Millard2012EquilibriumMuscle("mus", 100.0, 0.1, 0.1, 0.0)
+    mus.addNewPathPoint("o", m.getGround(), osim.Vec3(*ORIGIN))
+    mus.addNewPathPoint("i", body, osim.Vec3(*INSERTION))
+    m.addForce(mus)
+    for w in wraps:
+        body.addWrapObject(w)
+        mus.updGeometryPath().addPathWrap(w)
+    state = m.initSystem()
+    return m, state, mus, body
+
+
+def _cylinder(name="w", radius=0.03, length=0.2, quadrant="all", rot=ROT, trans=TRANS):
+    w = osim.WrapCylinder()
+    w.setName(name)
+    w.set_radius(radius)
+    w.set_length(length)
+    w.set_xyz_body_rotation(osim.Vec3(*rot))
+    w.set_translation(osim.Vec3(*trans))
+    w.set_quadrant(quadrant)
+    return w
+
+
+def _sweep(m, state, mus, frame, angles=ANGLES):
+    """OpenSim's lengths (n,), and each path point in ``frame`` (n, k, 3) m."""
+    coord = m.getCoordinateSet().get(0)
+    points = mus.getGeometryPath().getPathPointSet()
+    lengths, where = [], []
+    for q in angles:
+        coord.setValue(state, q)
+        m.realizePosition(state)
+        lengths.append(mus.getGeometryPath().getLength(state))
+        where.append([
+            _vec(points.get(k).getParentFrame().findStationLocationInAnotherFrame(
+                state, points.get(k).getLocation(state), frame))
+            for k in range(points.getSize())
+        ])
+    return np.array(lengths), np.array(where)
+
+
+def _away_from_switches(wrapped):
+    """Samples whose neighbours wrap as they do (on/off switches excluded)."""
+    keep = np.ones(wrapped.shape, dtype=bool)
+    change = np.flatnonzero(wrapped[1:] != wrapped[:-1])
+    keep[change] = keep[change + 1] = False
+    return keep
+
+
+# --- the pose ----------------------------------------------------------------
+
+
+def test_pose_matches_opensims_wrap_transform():
+    w = _cylinder()
+    _model([w])
+    x = w.getTransform()
+    rot = np.array([[x.R().get(i, j) for j in range(3)] for i in range(3)])
+    pose = WrapPose.from_opensim(TRANS, ROT)
+    np.testing.assert_allclose(pose.rotation, rot, atol=1e-15)
+    np.testing.assert_allclose(pose.translation, _vec(x.p()), atol=1e-15)
+    p = np.array([[0.1, -0.2, 0.3], [0.0, 0.05, -0.01]])
+    np.testing.assert_allclose(pose.to_body(pose.to_wrap(p)), p, atol=1e-15)
+    np.testing.assert_allclose(body_fixed_xyz(np.zeros(3)), np.eye(3))
+
+
+def test_quadrant_spellings_and_refusal():
+    assert parse_quadrant("all") == (0, 0)
+    assert parse_quadrant("+x") == parse_quadrant("X") == (0, 1)
+    assert parse_quadrant("-Z") == (2, -1)
+    with pytest.raises(ValueError, match=r"quadrant.*'xy'"):
+        parse_quadrant("xy")
+
+
+# --- the cylinder ------------------------------------------------------------
+
+
+@pytest.mark.parametrize("quadrant", ["all", "+x", "-x", "y", "-y", "z", "-z"])
+def test_cylinder_length_matches_opensim(quadrant):
+    m, state, mus, body = _model([_cylinder(quadrant=quadrant)])
+    lengths, pts = _sweep(m, state, mus, body)
+    pw = WrapPose.from_opensim(TRANS, ROT).to_wrap(pts)
+    ours = cylinder_wrap(pw[:, 0], pw[:, 1], 0.03, 0.2, quadrant)
+    assert ours.wrapped.sum() > 20 and (~ours.wrapped).sum() > 20, "the sweep must wrap and not"
+    keep = _away_from_switches(ours.wrapped)
+    err = np.abs(ours.length - lengths)[keep]
+    assert err.max() < 1e-9, f"{quadrant}: max |L - L_opensim| = {err.max():.2e} m"
+
+
+@pytest.mark.parametrize("quadrant", ["all", "+x", "-y", "z"])
+def test_cylinder_tangent_refinement_of_a_two_wrap_path_matches_opensim(quadrant):
+    """A second (never touched) PathWrap turns OpenSim's singleWrap off: refinement on."""
+    far = _cylinder(name="far", radius=0.01, length=0.01, trans=(3.0, 3.0, 3.0))
+    m, state, mus, body = _model([_cylinder(quadrant=quadrant), far])
+    lengths, pts = _sweep(m, state, mus, body)
+    pw = WrapPose.from_opensim(TRANS, ROT).to_wrap(pts)
+    ours = cylinder_wrap(pw[:, 0], pw[:, 1], 0.03, 0.2, quadrant, adjust_tangents=True)
+    keep = _away_from_switches(ours.wrapped)
+    rel = (np.abs(ours.length - lengths) / np.maximum(1.0, lengths))[keep]
+    assert ours.wrapped.sum() > 20
+    assert rel.max() < 1e-9, f"{quadrant}: max relative error {rel.max():.2e}"
+
+
+def _opensim_single_wrap(points, wrap):
+    """GeometryPath::applyWrapObjects for one cylinder: total length of a k-point path.
+
+    Each segment is wrapped; the first mandatory wrap is taken, else the wrap
+    that lengthens its segment least, else none.
+    """
+    seg = np.linalg.norm(points[1:] - points[:-1], axis=-1)
+    best, best_change = None, np.inf
+    for k in range(len(points) - 1):
+        res = wrap(points[k], points[k + 1])
+        if int(res.status) == MANDATORY_WRAP:
+            best = (k, float(res.length))
+            break
+        if int(res.status) == WRAPPED and float(res.length) - seg[k] < best_change:
+            best, best_change = (k, float(res.length)), float(res.length) - seg[k]
+    total = seg.sum()
+    if best is not None:
+        total += best[1] - seg[best[0]]
+    return total
+
+
+@pytest.mark.parametrize("muscle", ["TRIlat", "TRImed", "BRA"])
+def test_arm26_tri_cylinder_matches_opensim(muscle):
+    """arm26's TRI cylinder (on r_humerus, its own pose and size) over the elbow's range."""
+    m = osim.Model(ARM26)
+    state = m.initSystem()
+    w = m.getBodySet().get("r_humerus").getWrapObjectSet().get("TRI")
+    cyl = osim.WrapCylinder.safeDownCast(w)
+    pose = WrapPose.from_opensim(_vec(w.get_translation()), _vec(w.get_xyz_body_rotation()))
+    radius, length, quadrant = cyl.get_radius(), cyl.get_length(), w.get_quadrant()
+    mus = m.getMuscles().get(muscle)
+    points = mus.getGeometryPath().getPathPointSet()
+    elbow = m.getCoordinateSet().get("r_elbow_flex")
+    frame = m.getBodySet().get("r_humerus")
+    errors, wrapped = [], []
+    for q in np.linspace(elbow.getRangeMin(), elbow.getRangeMax(), 200):
+        elbow.setValue(state, q)
+        m.realizePosition(state)
+        pts = np.array([
+            _vec(points.get(k).getParentFrame().findStationLocationInAnotherFrame(
+                state, points.get(k).getLocation(state), frame))
+            for k in range(points.getSize())
+        ])
+        ours = _opensim_single_wrap(
+            pose.to_wrap(pts), lambda a, b: cylinder_wrap(a, b, radius, length, quadrant))
+        errors.append(abs(ours - mus.getGeometryPath().getLength(state)))
+        wrapped.append(mus.getGeometryPath().getCurrentPath(state).getSize() > points.getSize())
+    assert any(wrapped), f"{muscle} never wraps over TRI in the sweep"
+    assert max(errors) < 1e-9, f"{muscle}: max |L - L_opensim| = {max(errors):.2e} m"
+
+
+def _random_segments(n, seed=0):
+    rng = np.random.default_rng(seed)
+    return rng.normal(size=(n, 3)) * 0.08, rng.normal(size=(n, 3)) * 0.08
+
+
+@pytest.mark.parametrize("quadrant", ["all", "+x", "-y", "z"])
+@pytest.mark.parametrize("adjust", [False, True])
+def test_cylinder_gradient_matches_central_differences(quadrant, adjust):
+    p1, p2 = _random_segments(300, seed=len(quadrant) + adjust)
+    value, g1, g2 = cylinder_wrap_gradient(p1, p2, 0.03, 0.2, quadrant, adjust)
+    base = cylinder_wrap(p1, p2, 0.03, 0.2, quadrant, adjust)
+    np.testing.assert_allclose(value, base.length, rtol=1e-12, atol=1e-15)
+    h = 1e-6
+    fd = np.zeros((len(p1), 6))
+    for k in range(6):
+        d = np.zeros(6)
+        d[k] = h
+        up = cylinder_wrap(p1 + d[:3], p2 + d[3:], 0.03, 0.2, quadrant, adjust).length
+        down = cylinder_wrap(p1 - d[:3], p2 - d[3:], 0.03, 0.2, quadrant, adjust).length
+        fd[:, k] = (up - down) / (2 * h)
+    # Refinement that diverges (OpenSim's 1.5 overshoot, paths of metres) is chaotic.
+    sane = (base.length < 1.0) & base.wrapped
+    err = np.abs(fd - np.hstack([g1, g2])).max(axis=1)[sane]
+    assert sane.sum() > 30
+    # A few segments sit within h of a branch switch (the active side's choice of
+    # tangent points, a change in the refinement's number of rounds).
+    assert np.median(err) < 1e-9, f"median error {np.median(err):.2e}"
+    assert (err < 1e-6).mean() > 0.9, f"only {(err < 1e-6).mean():.0%} within 1e-6"
+    straight = ~base.wrapped
+    u = (p2 - p1) / np.linalg.norm(p2 - p1, axis=-1, keepdims=True)
+    np.testing.assert_allclose(g2[straight], u[straight], atol=1e-12)
+    np.testing.assert_allclose(g1[straight], -u[straight], atol=1e-12)
+
+
+def test_cylinder_moment_arm_by_the_chain_rule_matches_opensim():
+    """-dL/dq = -(g1 . dp1/dq + g2 . dp2/dq) against OpenSim's computeMomentArm."""
+    m, state, mus, body = _model([_cylinder()])
+    coord = m.getCoordinateSet().get(0)
+    pose = WrapPose.from_opensim(TRANS, ROT)
+    # The PinJoint turns about z of its frames, oriented as AXIS_ORIENTATION on both sides.
+    axis_f = body_fixed_xyz(AXIS_ORIENTATION)[:, 2]
+    checked = 0
+    for q in np.linspace(-0.3, 0.7, 21):
+        coord.setValue(state, q)
+        m.realizePosition(state)
+        _, pts = _sweep(m, state, mus, body, angles=[q])
+        pw = pose.to_wrap(pts[0])
+        res = cylinder_wrap(pw[0], pw[1], 0.03, 0.2)
+        _, g1, _ = cylinder_wrap_gradient(pw[0], pw[1], 0.03, 0.2)
+        # The ground point turns by -q about the joint axis (through the body origin)
+        # in the body frame; the body point is fixed there.
+        dp1 = -np.cross(axis_f, pts[0][0])
+        ours = -pose.gradient_to_body(g1) @ dp1
+        # -dL/dq of OpenSim's own length by central differences (h = 1e-6 rad).
+        up, _ = _sweep(m, state, mus, body, angles=[q + 1e-6])
+        down, _ = _sweep(m, state, mus, body, angles=[q - 1e-6])
+        fd = -(up[0] - down[0]) / 2e-6
+        coord.setValue(state, q)
+        m.realizePosition(state)
+        # OpenSim's computeMomentArm (forces along the straight pieces) is not exactly
+        # -dL/dq of its own, non-geodesic, cylinder path: a few 1e-6 m apart here.
+        arm = mus.getGeometryPath().computeMomentArm(state, coord)
+        checked += bool(res.wrapped)
+        assert abs(ours - fd) < 1e-8, f"q={q}: ours {ours}, -dL/dq of OpenSim {fd}"
+        assert abs(ours - arm) < 1e-5, f"q={q}: ours {ours}, computeMomentArm {arm}"
+    assert checked > 5
+
+
+def test_cylinder_bad_input_names_the_argument():
+    with pytest.raises(ValueError, match="radius"):
+        cylinder_wrap(np.ones(3), -np.ones(3), 0.0, 0.1)
+    with pytest.raises(ValueError, match="length"):
+        cylinder_wrap(np.ones(3), -np.ones(3), 0.1, -1.0)
+    with pytest.raises(ValueError, match="p2"):
+        cylinder_wrap(np.ones(3), [1.0, np.nan, 0.0], 0.1, 0.1)
+    with pytest.raises(ValueError, match="quadrant"):
+        cylinder_wrap(np.ones(3), -np.ones(3), 0.1, 0.1, quadrant="up")
