@@ -24,6 +24,7 @@ from biarticular.wrap_cylinder import (
     cylinder_wrap,
     cylinder_wrap_gradient,
 )
+from biarticular.wrap_ellipsoid import ellipsoid_wrap
 from biarticular.wrap_pose import WrapPose, body_fixed_xyz, parse_quadrant
 
 osim = pytest.importorskip("opensim")
@@ -277,3 +278,92 @@ def test_cylinder_bad_input_names_the_argument():
         cylinder_wrap(np.ones(3), [1.0, np.nan, 0.0], 0.1, 0.1)
     with pytest.raises(ValueError, match="quadrant"):
         cylinder_wrap(np.ones(3), -np.ones(3), 0.1, 0.1, quadrant="up")
+
+
+# --- the ellipsoid -----------------------------------------------------------
+
+DIMS = (0.07, 0.05, 0.06)
+
+
+def _ellipsoid(quadrant="all", dims=DIMS):
+    w = osim.WrapEllipsoid()
+    w.setName("e")
+    w.set_dimensions(osim.Vec3(*dims))
+    w.set_xyz_body_rotation(osim.Vec3(*ROT))
+    w.set_translation(osim.Vec3(*TRANS))
+    w.set_quadrant(quadrant)
+    return w
+
+
+def _ellipsoid_sweep(quadrant, method, dims=DIMS):
+    m, state, mus, body = _model([_ellipsoid(quadrant, dims)])
+    mus.updGeometryPath().updWrapSet().get(0).set_method(method)
+    state = m.initSystem()
+    lengths, pts = _sweep(m, state, mus, body, angles=np.linspace(-np.pi, np.pi, 121))
+    return lengths, WrapPose.from_opensim(TRANS, ROT).to_wrap(pts)
+
+
+@pytest.mark.parametrize("method", ["hybrid", "midpoint", "axial"])
+@pytest.mark.parametrize("quadrant", ["all", "+x", "-y", "z", "-z"])
+def test_ellipsoid_length_matches_opensim(quadrant, method):
+    lengths, pw = _ellipsoid_sweep(quadrant, method)
+    ours, refused = np.full(len(pw), np.nan), []
+    for k in range(len(pw)):
+        try:
+            ours[k] = float(ellipsoid_wrap(pw[k, 0], pw[k, 1], DIMS, quadrant, method).length)
+        except ValueError:
+            refused.append(k)
+    # Where we refuse, OpenSim's own length is NaN (its far-side polyline leaves the surface).
+    assert np.all(np.isnan(lengths[refused])), f"refused where OpenSim is finite: {refused}"
+    ok = ~np.isnan(ours)
+    wrapped = ellipsoid_wrap(pw[ok, 0], pw[ok, 1], DIMS, quadrant, method).wrapped
+    assert wrapped.sum() > 20
+    err = np.abs(ours[ok] - lengths[ok])[_away_from_switches(wrapped)]
+    # The same algorithm: equal to round-off but for the tangent points' damped
+    # Gauss-Newton, a few 1e-8 m from OpenSim's at worst (4x4 inverse round-off).
+    assert err.max() < 1e-7, f"{quadrant} {method}: max |L - L_opensim| = {err.max():.2e} m"
+    assert np.median(err) < 1e-12
+
+
+def test_arm26_biclong_ellipsoid_matches_opensim():
+    """arm26's BIClonghh (on r_humerus, quadrant -y) on BIClong's points 2-3, over both joints."""
+    m = osim.Model(ARM26)
+    state = m.initSystem()
+    w = m.getBodySet().get("r_humerus").getWrapObjectSet().get("BIClonghh")
+    ell = osim.WrapEllipsoid.safeDownCast(w)
+    pose = WrapPose.from_opensim(_vec(w.get_translation()), _vec(w.get_xyz_body_rotation()))
+    dims, quadrant = _vec(ell.get_dimensions()), w.get_quadrant()
+    mus = m.getMuscles().get("BIClong")
+    path = mus.getGeometryPath()
+    assert (path.getWrapSet().get(0).get_range(0), path.getWrapSet().get(0).get_range(1)) == (2, 3)
+    points = path.getPathPointSet()
+    frame = m.getBodySet().get("r_humerus")
+    shoulder = m.getCoordinateSet().get("r_shoulder_elev")
+    elbow = m.getCoordinateSet().get("r_elbow_flex")
+    errors, wraps = [], 0
+    for qs in np.linspace(shoulder.getRangeMin(), shoulder.getRangeMax(), 40):
+        for qe in (0.0, 1.2):
+            shoulder.setValue(state, qs)
+            elbow.setValue(state, qe)
+            m.realizePosition(state)
+            pts = pose.to_wrap(np.array([
+                _vec(points.get(k).getParentFrame().findStationLocationInAnotherFrame(
+                    state, points.get(k).getLocation(state), frame))
+                for k in range(points.getSize())
+            ]))
+            seg = np.linalg.norm(pts[1:] - pts[:-1], axis=-1)
+            res = ellipsoid_wrap(pts[1], pts[2], dims, quadrant, "hybrid")
+            wraps += bool(res.wrapped)
+            ours = seg.sum() - seg[1] + float(res.length)
+            errors.append(abs(ours - path.getLength(state)))
+    assert wraps > 5
+    assert max(errors) < 1e-9, f"BIClong: max |L - L_opensim| = {max(errors):.2e} m"
+
+
+def test_ellipsoid_bad_input_names_the_argument():
+    with pytest.raises(ValueError, match="dimensions"):
+        ellipsoid_wrap(np.ones(3), -np.ones(3), (0.1, 0.0, 0.1))
+    with pytest.raises(ValueError, match="method"):
+        ellipsoid_wrap(np.ones(3), -np.ones(3), DIMS, method="geodesic")
+    with pytest.raises(ValueError, match="p1"):
+        ellipsoid_wrap([np.inf, 0, 0], -np.ones(3), DIMS)
