@@ -24,7 +24,7 @@ from biarticular.wrap_cylinder import (
     cylinder_wrap,
     cylinder_wrap_gradient,
 )
-from biarticular.wrap_ellipsoid import ellipsoid_wrap
+from biarticular.wrap_ellipsoid import ellipsoid_wrap, ellipsoid_wrap_gradient
 from biarticular.wrap_pose import WrapPose, body_fixed_xyz, parse_quadrant
 
 osim = pytest.importorskip("opensim")
@@ -367,3 +367,40 @@ def test_ellipsoid_bad_input_names_the_argument():
         ellipsoid_wrap(np.ones(3), -np.ones(3), DIMS, method="geodesic")
     with pytest.raises(ValueError, match="p1"):
         ellipsoid_wrap([np.inf, 0, 0], -np.ones(3), DIMS)
+
+
+def _wrapping_ellipsoid_segments(quadrant, method, n=30, seed=1):
+    """n random segments that wrap DIMS (OpenSim's algorithm finite on each)."""
+    rng = np.random.default_rng(seed)
+    keep = []
+    while len(keep) < n:
+        p1 = rng.normal(size=3) * 0.1
+        p2 = -p1 + rng.normal(size=3) * 0.05
+        try:
+            res = ellipsoid_wrap(p1, p2, DIMS, quadrant, method)
+        except ValueError:
+            continue
+        if bool(res.wrapped) and float(res.length) < 1.0:
+            keep.append((p1, p2))
+    return np.array([k[0] for k in keep]), np.array([k[1] for k in keep])
+
+
+@pytest.mark.parametrize("method", ["hybrid", "midpoint", "axial"])
+@pytest.mark.parametrize("quadrant", ["all", "+x", "-y"])
+def test_ellipsoid_gradient_matches_central_differences(quadrant, method):
+    p1, p2 = _wrapping_ellipsoid_segments(quadrant, method)
+    value, g1, g2 = ellipsoid_wrap_gradient(p1, p2, DIMS, quadrant, method)
+    np.testing.assert_allclose(value, ellipsoid_wrap(p1, p2, DIMS, quadrant, method).length)
+    # A small h: OpenSim's L steps (piece count, ~1e-8 m) every millimetre of chord.
+    h = 1e-7
+    fd = np.zeros((len(p1), 6))
+    for k in range(6):
+        d = np.zeros(6)
+        d[k] = h
+        up = ellipsoid_wrap(p1 + d[:3], p2 + d[3:], DIMS, quadrant, method).length
+        down = ellipsoid_wrap(p1 - d[:3], p2 - d[3:], DIMS, quadrant, method).length
+        fd[:, k] = (up - down) / (2 * h)
+    err = np.abs(fd - np.hstack([g1, g2])).max(axis=1)
+    # Within h of such a step a few segments differ.
+    assert np.median(err) < 1e-8, f"median error {np.median(err):.2e}"
+    assert (err < 1e-6).mean() > 0.9, f"only {(err < 1e-6).mean():.0%} within 1e-6"
