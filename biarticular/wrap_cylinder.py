@@ -41,109 +41,40 @@ h^2 term is below double precision) wherever the branches are constant.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from ._validation import as_array
+from .wrap_math import (
+    COMPLEX_STEP,
+    atan2_cs,
+    closest_point_on_line,
+    dot,
+    dsign,
+    intersect_lines,
+    intersect_segment_plane,
+    norm,
+    normalize_or_zero,
+)
 from .wrap_pose import parse_quadrant
 
 #: OpenSim's ``WrapObject::WrapAction`` codes.
 NO_WRAP, INSIDE_RADIUS, WRAPPED, MANDATORY_WRAP = 0, 1, 2, 3
 
-#: SimTK::Eps (NormalizeOrZero), ROUNDOFF_ERROR (EQUAL_WITHIN_ERROR), LINE_EPSILON.
-_EPS = np.finfo(float).eps
-_ROUNDOFF = 2e-13
-_LINE_EPS = 1e-5
 #: _make_spiral_path's constants.
 _MAX_ITERATIONS = 100
 _TANGENCY_THRESHOLD = np.radians(0.1)
 _SEGMENT = 0.002
-#: The complex step.
-_H = 1e-100
 
 _Z = np.array([0.0, 0.0, 1.0])
 _P0 = np.array([0.0, 0.0, -1.0])
 
 
-def _dot(a, b):
-    return np.sum(a * b, axis=-1)
-
-
-def _norm(a):
-    # sqrt(a . a), not abs(): analytic in a complex step.
-    return np.sqrt(_dot(a, a))
-
-
-def _unit(v):
-    """WrapMath::NormalizeOrZero: (v / |v| or 0 when |v| < eps, |v|)."""
-    mag = _norm(v)
-    ok = np.real(mag) >= _EPS
-    safe = np.where(ok, mag, 1.0)
-    return np.where(ok[..., None], v / safe[..., None], 0.0), mag
-
-
-def _closest_on_line(pt, line_pt, line):
-    """WrapMath::GetClosestPointOnLineToPoint: closest point on (line_pt, line), (..., 3)."""
-    v1, mag = _unit(pt - line_pt)
-    v2, _ = _unit(np.broadcast_to(line, np.shape(pt)))
-    t = _dot(v1, v2) * mag
-    return line_pt + t[..., None] * v2
-
-
 def _dist2_to_axis(point):
     """WrapMath::CalcDistanceSquaredPointToLine to the z axis, (...,)."""
     d = _P0 - point
-    return _dot(d - _dot(d, _Z)[..., None] * _Z, d - _dot(d, _Z)[..., None] * _Z)
-
-
-def _det_rows(r0, r1, r2):
-    return _dot(r0, np.cross(r1, r2))
-
-
-def _intersect_lines(p1, p2, p3, p4):
-    """WrapMath::IntersectLines: closest points (..., 3) and parameters (...,) of two lines.
-
-    Parallel lines give NaN parameters and points (OpenSim leaves them unset).
-    """
-    vec1, mag1 = _unit(p2 - p1)
-    vec2, mag2 = _unit(np.broadcast_to(p4 - p3, np.shape(p1)))
-    cross = np.cross(vec1, vec2)
-    denom = _dot(cross, cross)
-    ok = np.abs(np.real(denom)) > _ROUNDOFF
-    denom = np.where(ok, denom, 1.0)
-    d13 = p3 - p1
-    t = _det_rows(d13, vec1, cross) / denom
-    s = _det_rows(d13, vec2, cross) / denom
-    int2 = p3 + t[..., None] * vec2
-    int1 = p1 + s[..., None] * vec1
-    nan = np.nan
-    s = np.where(ok, s / np.where(np.real(mag1) > 0, mag1, 1.0), nan)
-    t = np.where(ok, t / np.where(np.real(mag2) > 0, mag2, 1.0), nan)
-    return np.where(ok[..., None], int1, nan), s, np.where(ok[..., None], int2, nan), t
-
-
-def _intersect_segment_plane(pt1, pt2, normal, d):
-    """WrapMath::IntersectLineSegPlane: (hit (...,) bool, point (..., 3))."""
-    vec = pt2 - pt1
-    dp = _dot(vec, normal)
-    ok = np.abs(np.real(dp)) >= _LINE_EPS
-    dp = np.where(ok, dp, 1.0)
-    t = (-d - normal[..., 0] * pt1[..., 0] - normal[..., 1] * pt1[..., 1]
-         - normal[..., 2] * pt1[..., 2]) / dp
-    tr = np.real(t)
-    ok &= (tr >= -_LINE_EPS) & (tr <= 1.0 + _LINE_EPS)
-    return ok, pt1 + t[..., None] * vec
-
-
-def _atan2(y, x):
-    """atan2 that carries a complex step: atan2 of the real parts, derivative in Im."""
-    if not np.iscomplexobj(y) and not np.iscomplexobj(x):
-        return np.arctan2(y, x)
-    yr, xr = np.real(y), np.real(x)
-    return np.arctan2(yr, xr) + 1j * (xr * np.imag(y) - yr * np.imag(x)) / (xr * xr + yr * yr)
-
-
-def _dsign(x):
-    return np.where(np.real(x) >= 0.0, 1, -1)
+    return dot(d - dot(d, _Z)[..., None] * _Z, d - dot(d, _Z)[..., None] * _Z)
 
 
 def _rot_z(angle, v):
@@ -154,8 +85,8 @@ def _rot_z(angle, v):
 
 def _tangent_candidates(p, radius):
     """The two 2-D tangent points (..., 3) from p to the circle in p's plane z = z_p."""
-    foot = _closest_on_line(p, _P0, _Z)
-    vv, dist_axis = _unit(p - foot)
+    foot = closest_point_on_line(p, _P0, _Z)
+    vv, dist_axis = normalize_or_zero(p - foot)
     h = radius * (radius / dist_axis)
     pp = foot + h[..., None] * vv
     w = np.sqrt(radius * radius - h * h)
@@ -166,11 +97,11 @@ def _tangent_candidates(p, radius):
 def _choose_tangents(p1, p2, f1, f2, r1a, r1b, r2a, r2b, axis, sign):
     """OpenSim's choice of (r1, r2) among the candidates, and far_side / long flags."""
     if sign == 0:
-        a1, _ = _unit(r1a - f1)
-        b1, _ = _unit(r1b - f1)
-        a2, _ = _unit(r2a - f2)
-        b2, _ = _unit(r2b - f2)
-        d1, d2, d3, d4 = (np.real(_dot(x, y)) for x, y in ((a1, a2), (a1, b2), (b1, a2), (b1, b2)))
+        a1, _ = normalize_or_zero(r1a - f1)
+        b1, _ = normalize_or_zero(r1b - f1)
+        a2, _ = normalize_or_zero(r2a - f2)
+        b2, _ = normalize_or_zero(r2b - f2)
+        d1, d2, d3, d4 = (np.real(dot(x, y)) for x, y in ((a1, a2), (a1, b2), (b1, a2), (b1, b2)))
         case1 = (d1 > d2) & (d1 > d3) & (d1 > d4)
         case2 = ~case1 & (d2 > d3) & (d2 > d4)
         case3 = ~case1 & ~case2 & (d3 > d4)
@@ -183,13 +114,13 @@ def _choose_tangents(p1, p2, f1, f2, r1a, r1b, r2a, r2b, axis, sign):
 
     def ang(u, v):
         with np.errstate(invalid="ignore"):
-            return np.arccos(np.real(_dot(u, v)) / (np.real(_norm(u)) * np.real(_norm(v))))
+            return np.arccos(np.real(dot(u, v)) / (np.real(norm(u)) * np.real(norm(v))))
 
     ab = ang(r1a - f1, r2b - f2) > ang(r1b - f1, r2a - f2)
-    s1a = _dsign(r1a[..., axis]) == sign
-    s1b = _dsign(r1b[..., axis]) == sign
-    s2a = _dsign(r2a[..., axis]) == sign
-    s2b = _dsign(r2b[..., axis]) == sign
+    s1a = dsign(r1a[..., axis]) == sign
+    s1b = dsign(r1b[..., axis]) == sign
+    s2a = dsign(r2a[..., axis]) == sign
+    s2b = dsign(r2b[..., axis]) == sign
     # (r1a, r2b) or (r1b, r2a), in the order of WrapCylinder::wrapLine's cases.
     none_active = ~s1a & ~s1b & ~s2a & ~s2b
     rest = np.where(s1b, False, np.where(s2a, False, np.where(s2b, True, ab)))
@@ -199,7 +130,7 @@ def _choose_tangents(p1, p2, f1, f2, r1a, r1b, r2a, r2b, axis, sign):
     r2 = np.where(choose_a[..., None], r2b, r2a)
     sum_musc = (r1 - p1) + (r2 - p2)
     sum_r = (r1 - f1) + (r2 - f2)
-    long_wrap = np.real(_dot(sum_r, sum_musc)) < 0.0
+    long_wrap = np.real(dot(sum_r, sum_musc)) < 0.0
     return r1, r2, far, long_wrap
 
 
@@ -209,15 +140,15 @@ def _status(p1, p2, radius, length, axis, sign):
     inside = (np.real(_dist2_to_axis(p1)) < r2) | (np.real(_dist2_to_axis(p2)) < r2)
     start = np.array([0.0, 0.0, -0.5 * length])
     end = np.array([0.0, 0.0, 0.5 * length])
-    near12, t12, near00, _ = _intersect_lines(p1, p2, start, end)
+    near12, t12, near00, _ = intersect_lines(p1, p2, start, end)
     gap = near12 - near00
     t12 = np.real(t12)
-    crosses = (np.real(_dot(gap, gap)) < r2) & (t12 > 0.0) & (t12 < 1.0)
+    crosses = (np.real(dot(gap, gap)) < r2) & (t12 > 0.0) & (t12 < 1.0)
     if sign == 0:
         code = np.where(crosses, MANDATORY_WRAP, NO_WRAP)
     else:
-        s1, s2 = _dsign(p1[..., axis]), _dsign(p2[..., axis])
-        straddle = (s1 != s2) & (_dsign(near12[..., axis]) != sign)
+        s1, s2 = dsign(p1[..., axis]), dsign(p2[..., axis])
+        straddle = (s1 != s2) & (dsign(near12[..., axis]) != sign)
         # Neither point on the active side: OpenSim skips its checks and wraps.
         code = np.where(
             (s1 == sign) | (s2 == sign),
@@ -231,40 +162,40 @@ def _slide_to_plane(p1, p2, f1, f2, d1, d2, r1, r2, radius, far):
     """Step 4: slide r1, r2 along their generators to the plane (P1, P2, apex)."""
     t = d1 / (d1 + d2)
     mpt = p1 + t[..., None] * (p2 - p1)
-    axispt = _closest_on_line(mpt, _P0, _Z)
-    l1, _ = _unit(p1 - axispt)
-    l2, _ = _unit(p2 - axispt)
+    axispt = closest_point_on_line(mpt, _P0, _Z)
+    l1, _ = normalize_or_zero(p1 - axispt)
+    l2, _ = normalize_or_zero(p2 - axispt)
     c = np.cross(l1, l2)
-    normal, _ = _unit(c / _norm(c)[..., None])  # UnitVec3, then NormalizeOrZero
-    vert1, _ = _unit(np.cross(_Z, normal))
-    vert2, _ = _unit(np.cross(normal, _Z))
+    normal, _ = normalize_or_zero(c / norm(c)[..., None])  # UnitVec3, then NormalizeOrZero
+    vert1, _ = normalize_or_zero(np.cross(_Z, normal))
+    vert2, _ = normalize_or_zero(np.cross(normal, _Z))
     apex1 = axispt + radius * vert1
     apex2 = axispt + radius * vert2
-    nearer1 = np.real(_dot(mpt - apex1, mpt - apex1)) < np.real(_dot(mpt - apex2, mpt - apex2))
+    nearer1 = np.real(dot(mpt - apex1, mpt - apex1)) < np.real(dot(mpt - apex2, mpt - apex2))
     # The apex nearer the segment's point mpt, or the farther one for a far-side wrap.
     apex = np.where((nearer1 != far)[..., None], apex1, apex2)
-    uu, _ = _unit(p1 - apex)
-    vv, _ = _unit(p2 - apex)
+    uu, _ = normalize_or_zero(p1 - apex)
+    vv, _ = normalize_or_zero(p2 - apex)
     c = np.cross(uu, vv)
-    normal = c / _norm(c)[..., None]
+    normal = c / norm(c)[..., None]
     d = -p1[..., 0] * normal[..., 0] - p1[..., 1] * normal[..., 1] - p1[..., 2] * normal[..., 2]
     out = []
     for r, fa, fb in ((r1, f1, f2), (r2, f2, f1)):
-        hit, rp = _intersect_segment_plane(r - 10.0 * _Z, r + 10.0 * _Z, normal, d)
+        hit, rp = intersect_segment_plane(r - 10.0 * _Z, r + 10.0 * _Z, normal, d)
         # OpenSim passes the other foot point as the line's direction (both lie on the axis).
-        foot = _closest_on_line(rp, fa, fb)
-        between = np.real(_dot(foot - fb, foot - fb)) < np.real(_dot(fa - fb, fa - fb))
+        foot = closest_point_on_line(rp, fa, fb)
+        between = np.real(dot(foot - fb, foot - fb)) < np.real(dot(fa - fb, fa - fb))
         out.append(np.where((hit & between)[..., None], rp, r))
     return out
 
 
 def _spiral(r1, r2, radius, long_wrap):
     """The helix from r1 to r2: (theta (...,), axial distance (...,), length (...,))."""
-    a1 = _closest_on_line(r1, _P0, _Z)
-    a2 = _closest_on_line(r2, _P0, _Z)
-    axial = _dot(a2 - a1, _Z)
+    a1 = closest_point_on_line(r1, _P0, _Z)
+    a2 = closest_point_on_line(r2, _P0, _Z)
+    axial = dot(a2 - a1, _Z)
     uu, vv = r1 - a1, r2 - a2
-    theta = _atan2(_dot(np.cross(uu, vv), _Z), _dot(uu, vv))
+    theta = atan2_cs(dot(np.cross(uu, vv), _Z), dot(uu, vv))
     theta = np.where(long_wrap, 2.0 * np.pi - theta, theta)
     x = radius * theta
     return theta, axial, np.sqrt(x * x + axial * axial)
@@ -276,15 +207,15 @@ def _spiral_point(r1, theta, axial, sense, t):
 
 def _adjust(pt, r, w):
     """WrapCylinder::_adjust_tangent_point: (adjusted (...,), new r (..., 3))."""
-    pr, _ = _unit(r - pt)
-    rw, _ = _unit(w - r)
+    pr, _ = normalize_or_zero(r - pt)
+    rw, _ = normalize_or_zero(w - r)
     with np.errstate(invalid="ignore"):
         # acos of a rounded dot above 1 is NaN in C too, and NaN > x is false.
         gap = np.abs(np.arccos(np.real(pr[..., 2])) - np.arccos(np.real(rw[..., 2])))
     did = gap > _TANGENCY_THRESHOLD
-    p1a = _closest_on_line(pt, r, _Z)
-    w1a = _closest_on_line(w, r, _Z)
-    _, _, inter, _ = _intersect_lines(pt, w, p1a, w1a)
+    p1a = closest_point_on_line(pt, r, _Z)
+    w1a = closest_point_on_line(w, r, _Z)
+    _, _, inter, _ = intersect_lines(pt, w, p1a, w1a)
     return did, np.where(did[..., None], r + 1.5 * (inter - r), r)
 
 
@@ -322,21 +253,15 @@ def _wrap_line(p1, p2, radius, length, axis, sign, adjust):
     return code, r1, r2, np.where(wraps, surface, 0.0)
 
 
-class CylinderWrap(tuple):
-    """``(wrapped, length, tangent1, tangent2, surface_length, status)`` of ``cylinder_wrap``."""
+class CylinderWrap(NamedTuple):
+    """``cylinder_wrap``'s result; shapes as its docstring says."""
 
-    __slots__ = ()
-    _fields = ("wrapped", "length", "tangent1", "tangent2", "surface_length", "status")
-
-    def __new__(cls, *values):
-        return tuple.__new__(cls, values)
-
-    wrapped = property(lambda self: self[0], doc="(...,) bool: the segment wraps")
-    length = property(lambda self: self[1], doc="(...,) m: the segment's length")
-    tangent1 = property(lambda self: self[2], doc="(..., 3) m: T1 (P1 where straight)")
-    tangent2 = property(lambda self: self[3], doc="(..., 3) m: T2 (P2 where straight)")
-    surface_length = property(lambda self: self[4], doc="(...,) m: the helix (0 straight)")
-    status = property(lambda self: self[5], doc="(...,) int: OpenSim's WrapAction code")
+    wrapped: np.ndarray
+    length: np.ndarray
+    tangent1: np.ndarray
+    tangent2: np.ndarray
+    surface_length: np.ndarray
+    status: np.ndarray
 
 
 def _checked(p1, p2, radius, length, quadrant):
@@ -384,18 +309,19 @@ def _result(a, b, code, t1, t2, surface, lead):
     wraps = code >= WRAPPED
     t1 = np.where(wraps[..., None], t1, a)
     t2 = np.where(wraps[..., None], t2, b)
-    total = np.where(wraps, _norm(t1 - a) + surface + _norm(b - t2), _norm(b - a))
+    total = np.where(wraps, norm(t1 - a) + surface + norm(b - t2), norm(b - a))
     return CylinderWrap(
-        wraps.reshape(lead), total.reshape(lead), t1.reshape(lead + (3,)),
-        t2.reshape(lead + (3,)), surface.reshape(lead), code.reshape(lead),
+        wrapped=wraps.reshape(lead), length=total.reshape(lead), tangent1=t1.reshape(lead + (3,)),
+        tangent2=t2.reshape(lead + (3,)), surface_length=surface.reshape(lead),
+        status=code.reshape(lead),
     )
 
 
 def cylinder_wrap_gradient(p1, p2, radius, length, quadrant="all", adjust_tangents=False):
     """The length (...,) m of ``cylinder_wrap`` and its exact gradients dL/dp1, dL/dp2 (..., 3).
 
-    Complex step (module docstring): six evaluations of the same algorithm,
-    each with one coordinate of p1 or p2 perturbed by i h. Gradients are in
+    Complex step (module docstring): one evaluation of the same algorithm
+    per coordinate of p1 and p2 (3 + 3), that coordinate perturbed by i h. Gradients are in
     the cylinder's frame; ``WrapPose.gradient_to_body`` maps them to the body
     frame. At a wrap / no-wrap switch, or where ``adjust_tangents`` changes
     its number of rounds, L is not differentiable and the gradient is that of
@@ -404,11 +330,11 @@ def cylinder_wrap_gradient(p1, p2, radius, length, quadrant="all", adjust_tangen
     (a, b), lead, r, ln, axis, sign = _checked(p1, p2, radius, length, quadrant)
     n = a.shape[0]
     step = np.zeros((6, n, 6), dtype=complex)
-    step[np.arange(6), :, np.arange(6)] = 1j * _H
+    step[np.arange(6), :, np.arange(6)] = 1j * COMPLEX_STEP
     ac = (a[None] + step[..., :3]).reshape(-1, 3)
     bc = (b[None] + step[..., 3:]).reshape(-1, 3)
     code, t1, t2, surface = _wrap_line(ac, bc, r, ln, axis, sign, bool(adjust_tangents))
     res = _result(ac, bc, code, t1, t2, surface, (6, n))
-    grad = (np.imag(res.length) / _H).T  # (n, 6)
+    grad = (np.imag(res.length) / COMPLEX_STEP).T  # (n, 6)
     value = np.real(res.length[0])
     return value.reshape(lead), grad[:, :3].reshape(lead + (3,)), grad[:, 3:].reshape(lead + (3,))
