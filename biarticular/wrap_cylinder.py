@@ -26,11 +26,12 @@ theta the angle from T1 to T2 about the axis (``2 pi - theta`` for OpenSim's
    projects between the two points' axial feet);
 5. no wrap if both tangent points lie beyond the cylinder's ends |z| > l / 2;
 6. the helix length above. With ``adjust_tangents`` (what OpenSim does when
-   the path has more than one wrap, or its visualizer is on:
-   ``GeometryPath::applyWrapObjects`` sets ``singleWrap`` for a path with one
-   ``PathWrap``), the tangent points are moved along the generator until the
-   straight pieces meet the helix within 0.1 degree (at most 100 rounds,
-   OpenSim's ``_adjust_tangent_point``; the helix is sampled at 2 mm).
+   the path has more than one ``PathWrap``: ``GeometryPath::applyWrapObjects``
+   sets ``singleWrap`` for a path with one, and ``_make_spiral_path`` then
+   skips the refinement, visualizer on or off), the tangent points are moved
+   along the generator until the straight pieces meet the helix within
+   0.1 degree (at most 100 rounds, OpenSim's ``_adjust_tangent_point``; the
+   helix is sampled at 2 mm).
 
 Derivatives: ``cylinder_wrap_gradient`` differentiates this same algorithm
 by the complex step, f'(x) = Im f(x + i h) / h with h = 1e-100: every
@@ -321,10 +322,11 @@ def cylinder_wrap_gradient(p1, p2, radius, length, quadrant="all", adjust_tangen
     """The length (...,) m of ``cylinder_wrap`` and its exact gradients dL/dp1, dL/dp2 (..., 3).
 
     Complex step (module docstring): one evaluation of the same algorithm
-    per coordinate of p1 and p2 (3 + 3), that coordinate perturbed by i h. Gradients are in
-    the cylinder's frame; ``WrapPose.gradient_to_body`` maps them to the body
-    frame. At a wrap / no-wrap switch, or where ``adjust_tangents`` changes
-    its number of rounds, L is not differentiable and the gradient is that of
+    per coordinate of p1 and p2 (3 + 3), that coordinate perturbed by i h;
+    the length is ``cylinder_wrap``'s. Gradients are in the cylinder's
+    frame; ``WrapPose.gradient_to_body`` maps them to the body frame. At a
+    wrap / no-wrap switch, or where ``adjust_tangents`` changes its number of
+    rounds, L is not differentiable and the gradient is that of
     the branch taken.
     """
     (a, b), lead, r, ln, axis, sign = _checked(p1, p2, radius, length, quadrant)
@@ -336,5 +338,6 @@ def cylinder_wrap_gradient(p1, p2, radius, length, quadrant="all", adjust_tangen
     code, t1, t2, surface = _wrap_line(ac, bc, r, ln, axis, sign, bool(adjust_tangents))
     res = _result(ac, bc, code, t1, t2, surface, (6, n))
     grad = (np.imag(res.length) / COMPLEX_STEP).T  # (n, 6)
-    value = np.real(res.length[0])
-    return value.reshape(lead), grad[:, :3].reshape(lead + (3,)), grad[:, 3:].reshape(lead + (3,))
+    code, t1, t2, surface = _wrap_line(a, b, r, ln, axis, sign, bool(adjust_tangents))
+    value = _result(a, b, code, t1, t2, surface, lead).length
+    return value, grad[:, :3].reshape(lead + (3,)), grad[:, 3:].reshape(lead + (3,))

@@ -218,7 +218,7 @@ def test_cylinder_gradient_matches_central_differences(quadrant, adjust):
     p1, p2 = _random_segments(300, seed=len(quadrant) + adjust)
     value, g1, g2 = cylinder_wrap_gradient(p1, p2, 0.03, 0.2, quadrant, adjust)
     base = cylinder_wrap(p1, p2, 0.03, 0.2, quadrant, adjust)
-    np.testing.assert_allclose(value, base.length, rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(value, base.length)
     h = 1e-6
     fd = np.zeros((len(p1), 6))
     for k in range(6):
