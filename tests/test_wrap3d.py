@@ -8,7 +8,7 @@ point to a body point, and a wrap object on the body with a non-trivial
 ``GeometryPath.getLength`` is compared with ours, computed from the path
 points that OpenSim places in the wrap body's frame, mapped to the wrap
 frame by ``WrapPose`` (so the pose convention is tested too). arm26's own
-wrap objects (read from /work/data/arm26.osim by OpenSim) are one case, and
+wrap objects (read from tests/data/arm26.osim by OpenSim) are one case, and
 whole arm26 paths (TRIlong over three wrap objects) are rebuilt from our
 segments by a restatement of GeometryPath's wrap loop (``_opensim_whole_path``).
 Gradients are checked against central finite differences, and the chain
@@ -18,6 +18,7 @@ rule through the joint against OpenSim's ``computeMomentArm``.
 from __future__ import annotations
 
 import itertools
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -35,7 +36,7 @@ from biarticular.wrap_pose import WrapPose, body_fixed_xyz, parse_quadrant
 
 osim = pytest.importorskip("opensim")
 
-ARM26 = "/work/data/arm26.osim"
+ARM26 = str(Path(__file__).parent / "data" / "arm26.osim")
 ROT = (0.3, -0.5, 0.7)
 TRANS = (0.01, -0.02, 0.005)
 AXIS_ORIENTATION = (0.4, 0.2, -0.3)
