@@ -367,6 +367,29 @@ def test_arm26_biclong_ellipsoid_matches_opensim():
     assert max(errors) < 1e-9, f"BIClong: max |L - L_opensim| = {max(errors):.2e} m"
 
 
+def test_ellipsoid_moment_arm_by_the_chain_rule_matches_opensim():
+    """-dL/dq from ellipsoid_wrap_gradient against central differences of OpenSim's L."""
+    m, state, mus, body = _model([_ellipsoid()])
+    coord = m.getCoordinateSet().get(0)
+    pose = WrapPose.from_opensim(TRANS, ROT)
+    axis_f = body_fixed_xyz(AXIS_ORIENTATION)[:, 2]
+    errors, gaps = [], []
+    for q in np.linspace(-0.45, 1.15, 17):
+        _, pts = _sweep(m, state, mus, body, angles=[q])
+        pw = pose.to_wrap(pts[0])
+        assert bool(ellipsoid_wrap(pw[0], pw[1], DIMS).wrapped), f"q={q} should wrap"
+        _, g1, _ = ellipsoid_wrap_gradient(pw[0], pw[1], DIMS)
+        ours = pose.gradient_to_body(g1) @ np.cross(axis_f, pts[0][0])
+        up, _ = _sweep(m, state, mus, body, angles=[q + 1e-6])
+        down, _ = _sweep(m, state, mus, body, angles=[q - 1e-6])
+        errors.append(abs(ours + (up[0] - down[0]) / 2e-6))
+        _sweep(m, state, mus, body, angles=[q])
+        gaps.append(abs(ours - mus.getGeometryPath().computeMomentArm(state, coord)))
+    assert max(errors) < 1e-8, f"max |R - (-dL/dq of OpenSim)| = {max(errors):.2e} m"
+    # OpenSim's computeMomentArm is not -dL/dq of its own (non-geodesic) ellipsoid path.
+    assert max(gaps) > 1e-3
+
+
 def test_ellipsoid_bad_input_names_the_argument():
     with pytest.raises(ValueError, match="dimensions"):
         ellipsoid_wrap(np.ones(3), -np.ones(3), (0.1, 0.0, 0.1))
