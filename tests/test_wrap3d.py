@@ -1,0 +1,558 @@
+"""3-D wrapping (wrap_pose, wrap_cylinder, wrap_ellipsoid) against OpenSim 4.6 itself.
+
+Each OpenSim case is a small model built here: a body on a PinJoint whose
+axis is oblique (the joint frames' orientation), a muscle from a ground
+point to a body point, and a wrap object on the body with a non-trivial
+``xyz_body_rotation`` and ``translation``, added to the path with
+``addPathWrap``. The joint angle is swept densely; at each angle OpenSim's
+``GeometryPath.getLength`` is compared with ours, computed from the path
+points that OpenSim places in the wrap body's frame, mapped to the wrap
+frame by ``WrapPose`` (so the pose convention is tested too). arm26's own
+wrap objects (read from tests/data/arm26.osim by OpenSim) are one case, and
+whole arm26 paths (TRIlong over three wrap objects) are rebuilt from our
+segments by a restatement of GeometryPath's wrap loop (``_opensim_whole_path``).
+Gradients are checked against central finite differences, and the chain
+rule through the joint against OpenSim's ``computeMomentArm``.
+"""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from biarticular.wrap_cylinder import (
+    INSIDE_RADIUS,
+    MANDATORY_WRAP,
+    NO_WRAP,
+    WRAPPED,
+    cylinder_wrap,
+    cylinder_wrap_gradient,
+)
+from biarticular.wrap_ellipsoid import ellipsoid_wrap, ellipsoid_wrap_gradient
+from biarticular.wrap_pose import WrapPose, body_fixed_xyz, parse_quadrant
+
+osim = pytest.importorskip("opensim")
+
+ARM26 = str(Path(__file__).parent / "data" / "arm26.osim")
+ROT = (0.3, -0.5, 0.7)
+TRANS = (0.01, -0.02, 0.005)
+AXIS_ORIENTATION = (0.4, 0.2, -0.3)
+ORIGIN = (-0.05, 0.15, 0.02)  # on ground (m)
+INSERTION = (0.02, -0.2, 0.03)  # on the body (m)
+ANGLES = np.linspace(-np.pi, np.pi, 241)
+
+
+def _vec(v):
+    return np.array([v.get(i) for i in range(3)])
+
+
+def _model(wraps):
+    """A pendulum with one muscle; ``wraps`` is a list of configured WrapObjects."""
+    m = osim.Model()
+    m.setGravity(osim.Vec3(0.0))
+    body = osim.Body("b", 1.0, osim.Vec3(0.0), osim.Inertia(0.1))
+    m.addBody(body)
+    o = osim.Vec3(*AXIS_ORIENTATION)
+    m.addJoint(osim.PinJoint("j", m.getGround(), osim.Vec3(0.0), o, body, osim.Vec3(0.0), o))
+    mus = osim.Millard2012EquilibriumMuscle("mus", 100.0, 0.1, 0.1, 0.0)
+    mus.addNewPathPoint("o", m.getGround(), osim.Vec3(*ORIGIN))
+    mus.addNewPathPoint("i", body, osim.Vec3(*INSERTION))
+    m.addForce(mus)
+    for w in wraps:
+        body.addWrapObject(w)
+        mus.updGeometryPath().addPathWrap(w)
+    state = m.initSystem()
+    return m, state, mus, body
+
+
+def _cylinder(name="w", radius=0.03, length=0.2, quadrant="all", rot=ROT, trans=TRANS):
+    w = osim.WrapCylinder()
+    w.setName(name)
+    w.set_radius(radius)
+    w.set_length(length)
+    w.set_xyz_body_rotation(osim.Vec3(*rot))
+    w.set_translation(osim.Vec3(*trans))
+    w.set_quadrant(quadrant)
+    return w
+
+
+def _sweep(m, state, mus, frame, angles=ANGLES):
+    """OpenSim's lengths (n,), and each path point in ``frame`` (n, k, 3) m."""
+    coord = m.getCoordinateSet().get(0)
+    points = mus.getGeometryPath().getPathPointSet()
+    lengths, where = [], []
+    for q in angles:
+        coord.setValue(state, q)
+        m.realizePosition(state)
+        lengths.append(mus.getGeometryPath().getLength(state))
+        where.append([
+            _vec(points.get(k).getParentFrame().findStationLocationInAnotherFrame(
+                state, points.get(k).getLocation(state), frame))
+            for k in range(points.getSize())
+        ])
+    return np.array(lengths), np.array(where)
+
+
+def _away_from_switches(wrapped):
+    """Samples whose neighbours wrap as they do (on/off switches excluded)."""
+    keep = np.ones(wrapped.shape, dtype=bool)
+    change = np.flatnonzero(wrapped[1:] != wrapped[:-1])
+    keep[change] = keep[change + 1] = False
+    return keep
+
+
+# --- the pose ----------------------------------------------------------------
+
+
+def test_pose_matches_opensims_wrap_transform():
+    w = _cylinder()
+    _model([w])
+    x = w.getTransform()
+    rot = np.array([[x.R().get(i, j) for j in range(3)] for i in range(3)])
+    pose = WrapPose.from_opensim(TRANS, ROT)
+    np.testing.assert_allclose(pose.rotation, rot, atol=1e-15)
+    np.testing.assert_allclose(pose.translation, _vec(x.p()), atol=1e-15)
+    p = np.array([[0.1, -0.2, 0.3], [0.0, 0.05, -0.01]])
+    np.testing.assert_allclose(pose.to_body(pose.to_wrap(p)), p, atol=1e-15)
+    np.testing.assert_allclose(body_fixed_xyz(np.zeros(3)), np.eye(3))
+
+
+def test_quadrant_spellings_and_refusal():
+    assert parse_quadrant("all") == (0, 0)
+    assert parse_quadrant("+x") == parse_quadrant("X") == (0, 1)
+    assert parse_quadrant("-Z") == (2, -1)
+    with pytest.raises(ValueError, match=r"quadrant.*'xy'"):
+        parse_quadrant("xy")
+
+
+# --- the cylinder ------------------------------------------------------------
+
+
+@pytest.mark.parametrize("quadrant", ["all", "+x", "-x", "y", "-y", "z", "-z"])
+def test_cylinder_length_matches_opensim(quadrant):
+    m, state, mus, body = _model([_cylinder(quadrant=quadrant)])
+    lengths, pts = _sweep(m, state, mus, body)
+    pw = WrapPose.from_opensim(TRANS, ROT).to_wrap(pts)
+    ours = cylinder_wrap(pw[:, 0], pw[:, 1], 0.03, 0.2, quadrant)
+    assert ours.wrapped.sum() > 20 and (~ours.wrapped).sum() > 20, "the sweep must wrap and not"
+    keep = _away_from_switches(ours.wrapped)
+    err = np.abs(ours.length - lengths)[keep]
+    assert err.max() < 1e-9, f"{quadrant}: max |L - L_opensim| = {err.max():.2e} m"
+
+
+@pytest.mark.parametrize("quadrant", ["all", "+x", "-y", "z"])
+def test_cylinder_tangent_refinement_of_a_two_wrap_path_matches_opensim(quadrant):
+    """A second (never touched) PathWrap turns OpenSim's singleWrap off: refinement on."""
+    far = _cylinder(name="far", radius=0.01, length=0.01, trans=(3.0, 3.0, 3.0))
+    m, state, mus, body = _model([_cylinder(quadrant=quadrant), far])
+    lengths, pts = _sweep(m, state, mus, body)
+    pw = WrapPose.from_opensim(TRANS, ROT).to_wrap(pts)
+    ours = cylinder_wrap(pw[:, 0], pw[:, 1], 0.03, 0.2, quadrant, adjust_tangents=True)
+    keep = _away_from_switches(ours.wrapped)
+    rel = (np.abs(ours.length - lengths) / np.maximum(1.0, lengths))[keep]
+    assert ours.wrapped.sum() > 20
+    assert rel.max() < 1e-9, f"{quadrant}: max relative error {rel.max():.2e}"
+
+
+def _opensim_single_wrap(points, wrap):
+    """GeometryPath::applyWrapObjects for one cylinder: total length of a k-point path.
+
+    Each segment is wrapped; the first mandatory wrap is taken, else the wrap
+    that lengthens its segment least, else none.
+    """
+    seg = np.linalg.norm(points[1:] - points[:-1], axis=-1)
+    best, best_change = None, np.inf
+    for k in range(len(points) - 1):
+        res = wrap(points[k], points[k + 1])
+        if int(res.status) == MANDATORY_WRAP:
+            best = (k, float(res.length))
+            break
+        if int(res.status) == WRAPPED and float(res.length) - seg[k] < best_change:
+            best, best_change = (k, float(res.length)), float(res.length) - seg[k]
+    total = seg.sum()
+    if best is not None:
+        total += best[1] - seg[best[0]]
+    return total
+
+
+@pytest.mark.parametrize("muscle", ["TRIlat", "TRImed", "BRA"])
+def test_arm26_tri_cylinder_matches_opensim(muscle):
+    """arm26's TRI cylinder (on r_humerus, its own pose and size) over the elbow's range."""
+    m = osim.Model(ARM26)
+    state = m.initSystem()
+    w = m.getBodySet().get("r_humerus").getWrapObjectSet().get("TRI")
+    cyl = osim.WrapCylinder.safeDownCast(w)
+    pose = WrapPose.from_opensim(_vec(w.get_translation()), _vec(w.get_xyz_body_rotation()))
+    radius, length, quadrant = cyl.get_radius(), cyl.get_length(), w.get_quadrant()
+    mus = m.getMuscles().get(muscle)
+    points = mus.getGeometryPath().getPathPointSet()
+    elbow = m.getCoordinateSet().get("r_elbow_flex")
+    frame = m.getBodySet().get("r_humerus")
+    errors, wrapped = [], []
+    for q in np.linspace(elbow.getRangeMin(), elbow.getRangeMax(), 200):
+        elbow.setValue(state, q)
+        m.realizePosition(state)
+        pts = np.array([
+            _vec(points.get(k).getParentFrame().findStationLocationInAnotherFrame(
+                state, points.get(k).getLocation(state), frame))
+            for k in range(points.getSize())
+        ])
+        ours = _opensim_single_wrap(
+            pose.to_wrap(pts), lambda a, b: cylinder_wrap(a, b, radius, length, quadrant))
+        errors.append(abs(ours - mus.getGeometryPath().getLength(state)))
+        wrapped.append(mus.getGeometryPath().getCurrentPath(state).getSize() > points.getSize())
+    assert any(wrapped), f"{muscle} never wraps over TRI in the sweep"
+    assert max(errors) < 1e-9, f"{muscle}: max |L - L_opensim| = {max(errors):.2e} m"
+
+
+def _random_segments(n, seed=0):
+    rng = np.random.default_rng(seed)
+    return rng.normal(size=(n, 3)) * 0.08, rng.normal(size=(n, 3)) * 0.08
+
+
+@pytest.mark.parametrize("quadrant", ["all", "+x", "-y", "z"])
+@pytest.mark.parametrize("adjust", [False, True])
+def test_cylinder_gradient_matches_central_differences(quadrant, adjust):
+    p1, p2 = _random_segments(300, seed=len(quadrant) + adjust)
+    value, g1, g2 = cylinder_wrap_gradient(p1, p2, 0.03, 0.2, quadrant, adjust)
+    base = cylinder_wrap(p1, p2, 0.03, 0.2, quadrant, adjust)
+    np.testing.assert_array_equal(value, base.length)
+    h = 1e-6
+    fd = np.zeros((len(p1), 6))
+    for k in range(6):
+        d = np.zeros(6)
+        d[k] = h
+        up = cylinder_wrap(p1 + d[:3], p2 + d[3:], 0.03, 0.2, quadrant, adjust).length
+        down = cylinder_wrap(p1 - d[:3], p2 - d[3:], 0.03, 0.2, quadrant, adjust).length
+        fd[:, k] = (up - down) / (2 * h)
+    # Refinement that diverges (OpenSim's 1.5 overshoot, paths of metres) is chaotic.
+    sane = (base.length < 1.0) & base.wrapped
+    err = np.abs(fd - np.hstack([g1, g2])).max(axis=1)[sane]
+    assert sane.sum() > 30
+    # A few segments sit within h of a branch switch (the active side's choice of
+    # tangent points, a change in the refinement's number of rounds).
+    assert np.median(err) < 1e-9, f"median error {np.median(err):.2e}"
+    assert (err < 1e-6).mean() > 0.9, f"only {(err < 1e-6).mean():.0%} within 1e-6"
+    straight = ~base.wrapped
+    u = (p2 - p1) / np.linalg.norm(p2 - p1, axis=-1, keepdims=True)
+    np.testing.assert_allclose(g2[straight], u[straight], atol=1e-12)
+    np.testing.assert_allclose(g1[straight], -u[straight], atol=1e-12)
+
+
+def test_cylinder_moment_arm_by_the_chain_rule_matches_opensim():
+    """-dL/dq = -(g1 . dp1/dq + g2 . dp2/dq) against OpenSim's computeMomentArm."""
+    m, state, mus, body = _model([_cylinder()])
+    coord = m.getCoordinateSet().get(0)
+    pose = WrapPose.from_opensim(TRANS, ROT)
+    # The PinJoint turns about z of its frames, oriented as AXIS_ORIENTATION on both sides.
+    axis_f = body_fixed_xyz(AXIS_ORIENTATION)[:, 2]
+    checked = 0
+    for q in np.linspace(-0.3, 0.7, 21):
+        coord.setValue(state, q)
+        m.realizePosition(state)
+        _, pts = _sweep(m, state, mus, body, angles=[q])
+        pw = pose.to_wrap(pts[0])
+        res = cylinder_wrap(pw[0], pw[1], 0.03, 0.2)
+        _, g1, _ = cylinder_wrap_gradient(pw[0], pw[1], 0.03, 0.2)
+        # The ground point turns by -q about the joint axis (through the body origin)
+        # in the body frame; the body point is fixed there.
+        dp1 = -np.cross(axis_f, pts[0][0])
+        ours = -pose.gradient_to_body(g1) @ dp1
+        # -dL/dq of OpenSim's own length by central differences (h = 1e-6 rad).
+        up, _ = _sweep(m, state, mus, body, angles=[q + 1e-6])
+        down, _ = _sweep(m, state, mus, body, angles=[q - 1e-6])
+        fd = -(up[0] - down[0]) / 2e-6
+        coord.setValue(state, q)
+        m.realizePosition(state)
+        # OpenSim's computeMomentArm (forces along the straight pieces) is not exactly
+        # -dL/dq of its own, non-geodesic, cylinder path: a few 1e-6 m apart here.
+        arm = mus.getGeometryPath().computeMomentArm(state, coord)
+        checked += bool(res.wrapped)
+        assert abs(ours - fd) < 1e-8, f"q={q}: ours {ours}, -dL/dq of OpenSim {fd}"
+        assert abs(ours - arm) < 1e-5, f"q={q}: ours {ours}, computeMomentArm {arm}"
+    assert checked > 5
+
+
+def test_cylinder_bad_input_names_the_argument():
+    with pytest.raises(ValueError, match="radius"):
+        cylinder_wrap(np.ones(3), -np.ones(3), 0.0, 0.1)
+    with pytest.raises(ValueError, match="length"):
+        cylinder_wrap(np.ones(3), -np.ones(3), 0.1, -1.0)
+    with pytest.raises(ValueError, match="p2"):
+        cylinder_wrap(np.ones(3), [1.0, np.nan, 0.0], 0.1, 0.1)
+    with pytest.raises(ValueError, match="quadrant"):
+        cylinder_wrap(np.ones(3), -np.ones(3), 0.1, 0.1, quadrant="up")
+
+
+# --- the ellipsoid -----------------------------------------------------------
+
+DIMS = (0.07, 0.05, 0.06)
+
+
+def _ellipsoid(quadrant="all", dims=DIMS):
+    w = osim.WrapEllipsoid()
+    w.setName("e")
+    w.set_dimensions(osim.Vec3(*dims))
+    w.set_xyz_body_rotation(osim.Vec3(*ROT))
+    w.set_translation(osim.Vec3(*TRANS))
+    w.set_quadrant(quadrant)
+    return w
+
+
+def _ellipsoid_sweep(quadrant, method, dims=DIMS):
+    m, state, mus, body = _model([_ellipsoid(quadrant, dims)])
+    mus.updGeometryPath().updWrapSet().get(0).set_method(method)
+    state = m.initSystem()
+    lengths, pts = _sweep(m, state, mus, body, angles=np.linspace(-np.pi, np.pi, 121))
+    return lengths, WrapPose.from_opensim(TRANS, ROT).to_wrap(pts)
+
+
+@pytest.mark.parametrize("method", ["hybrid", "midpoint", "axial"])
+@pytest.mark.parametrize("quadrant", ["all", "+x", "-y", "z", "-z"])
+def test_ellipsoid_length_matches_opensim(quadrant, method):
+    lengths, pw = _ellipsoid_sweep(quadrant, method)
+    ours, refused = np.full(len(pw), np.nan), []
+    for k in range(len(pw)):
+        try:
+            ours[k] = float(ellipsoid_wrap(pw[k, 0], pw[k, 1], DIMS, quadrant, method).length)
+        except ValueError:
+            refused.append(k)
+    # Where we refuse, OpenSim's own length is NaN (its far-side polyline leaves the surface).
+    assert np.all(np.isnan(lengths[refused])), f"refused where OpenSim is finite: {refused}"
+    ok = ~np.isnan(ours)
+    wrapped = ellipsoid_wrap(pw[ok, 0], pw[ok, 1], DIMS, quadrant, method).wrapped
+    assert wrapped.sum() > 20
+    err = np.abs(ours[ok] - lengths[ok])[_away_from_switches(wrapped)]
+    # The same algorithm: equal to round-off but for the tangent points' damped
+    # Gauss-Newton, a few 1e-8 m from OpenSim's at worst (4x4 inverse round-off).
+    assert err.max() < 1e-7, f"{quadrant} {method}: max |L - L_opensim| = {err.max():.2e} m"
+    assert np.median(err) < 1e-12
+
+
+def test_arm26_biclong_ellipsoid_matches_opensim():
+    """arm26's BIClonghh (on r_humerus, quadrant -y) on BIClong's points 2-3, over both joints."""
+    m = osim.Model(ARM26)
+    state = m.initSystem()
+    w = m.getBodySet().get("r_humerus").getWrapObjectSet().get("BIClonghh")
+    ell = osim.WrapEllipsoid.safeDownCast(w)
+    pose = WrapPose.from_opensim(_vec(w.get_translation()), _vec(w.get_xyz_body_rotation()))
+    dims, quadrant = _vec(ell.get_dimensions()), w.get_quadrant()
+    mus = m.getMuscles().get("BIClong")
+    path = mus.getGeometryPath()
+    assert (path.getWrapSet().get(0).get_range(0), path.getWrapSet().get(0).get_range(1)) == (2, 3)
+    points = path.getPathPointSet()
+    frame = m.getBodySet().get("r_humerus")
+    shoulder = m.getCoordinateSet().get("r_shoulder_elev")
+    elbow = m.getCoordinateSet().get("r_elbow_flex")
+    errors, wraps = [], 0
+    for qs in np.linspace(shoulder.getRangeMin(), shoulder.getRangeMax(), 40):
+        for qe in (0.0, 1.2):
+            shoulder.setValue(state, qs)
+            elbow.setValue(state, qe)
+            m.realizePosition(state)
+            pts = pose.to_wrap(np.array([
+                _vec(points.get(k).getParentFrame().findStationLocationInAnotherFrame(
+                    state, points.get(k).getLocation(state), frame))
+                for k in range(points.getSize())
+            ]))
+            seg = np.linalg.norm(pts[1:] - pts[:-1], axis=-1)
+            res = ellipsoid_wrap(pts[1], pts[2], dims, quadrant, "hybrid")
+            wraps += bool(res.wrapped)
+            ours = seg.sum() - seg[1] + float(res.length)
+            errors.append(abs(ours - path.getLength(state)))
+    assert wraps > 5
+    assert max(errors) < 1e-9, f"BIClong: max |L - L_opensim| = {max(errors):.2e} m"
+
+
+def test_ellipsoid_moment_arm_by_the_chain_rule_matches_opensim():
+    """-dL/dq from ellipsoid_wrap_gradient against central differences of OpenSim's L."""
+    m, state, mus, body = _model([_ellipsoid()])
+    coord = m.getCoordinateSet().get(0)
+    pose = WrapPose.from_opensim(TRANS, ROT)
+    axis_f = body_fixed_xyz(AXIS_ORIENTATION)[:, 2]
+    errors, gaps = [], []
+    for q in np.linspace(-0.45, 1.15, 17):
+        _, pts = _sweep(m, state, mus, body, angles=[q])
+        pw = pose.to_wrap(pts[0])
+        assert bool(ellipsoid_wrap(pw[0], pw[1], DIMS).wrapped), f"q={q} should wrap"
+        _, g1, _ = ellipsoid_wrap_gradient(pw[0], pw[1], DIMS)
+        ours = pose.gradient_to_body(g1) @ np.cross(axis_f, pts[0][0])
+        up, _ = _sweep(m, state, mus, body, angles=[q + 1e-6])
+        down, _ = _sweep(m, state, mus, body, angles=[q - 1e-6])
+        errors.append(abs(ours + (up[0] - down[0]) / 2e-6))
+        _sweep(m, state, mus, body, angles=[q])
+        gaps.append(abs(ours - mus.getGeometryPath().computeMomentArm(state, coord)))
+    assert max(errors) < 1e-8, f"max |R - (-dL/dq of OpenSim)| = {max(errors):.2e} m"
+    # OpenSim's computeMomentArm is not -dL/dq of its own (non-geodesic) ellipsoid path.
+    assert max(gaps) > 1e-3
+
+
+def test_ellipsoid_bad_input_names_the_argument():
+    with pytest.raises(ValueError, match="dimensions"):
+        ellipsoid_wrap(np.ones(3), -np.ones(3), (0.1, 0.0, 0.1))
+    with pytest.raises(ValueError, match="method"):
+        ellipsoid_wrap(np.ones(3), -np.ones(3), DIMS, method="geodesic")
+    with pytest.raises(ValueError, match="p1"):
+        ellipsoid_wrap([np.inf, 0, 0], -np.ones(3), DIMS)
+
+
+def _wrapping_ellipsoid_segments(quadrant, method, n=30, seed=1):
+    """n random segments that wrap DIMS (OpenSim's algorithm finite on each)."""
+    rng = np.random.default_rng(seed)
+    keep = []
+    while len(keep) < n:
+        p1 = rng.normal(size=3) * 0.1
+        p2 = -p1 + rng.normal(size=3) * 0.05
+        try:
+            res = ellipsoid_wrap(p1, p2, DIMS, quadrant, method)
+        except ValueError:
+            continue
+        if bool(res.wrapped) and float(res.length) < 1.0:
+            keep.append((p1, p2))
+    return np.array([k[0] for k in keep]), np.array([k[1] for k in keep])
+
+
+@pytest.mark.parametrize("method", ["hybrid", "midpoint", "axial"])
+@pytest.mark.parametrize("quadrant", ["all", "+x", "-y"])
+def test_ellipsoid_gradient_matches_central_differences(quadrant, method):
+    p1, p2 = _wrapping_ellipsoid_segments(quadrant, method)
+    value, g1, g2 = ellipsoid_wrap_gradient(p1, p2, DIMS, quadrant, method)
+    np.testing.assert_allclose(value, ellipsoid_wrap(p1, p2, DIMS, quadrant, method).length)
+    # A small h: OpenSim's L steps (piece count, ~1e-8 m) every millimetre of chord.
+    h = 1e-7
+    fd = np.zeros((len(p1), 6))
+    for k in range(6):
+        d = np.zeros(6)
+        d[k] = h
+        up = ellipsoid_wrap(p1 + d[:3], p2 + d[3:], DIMS, quadrant, method).length
+        down = ellipsoid_wrap(p1 - d[:3], p2 - d[3:], DIMS, quadrant, method).length
+        fd[:, k] = (up - down) / (2 * h)
+    err = np.abs(fd - np.hstack([g1, g2])).max(axis=1)
+    # Within h of such a step a few segments differ.
+    assert np.median(err) < 1e-8, f"median error {np.median(err):.2e}"
+    assert (err < 1e-6).mean() > 0.9, f"only {(err < 1e-6).mean():.0%} within 1e-6"
+
+
+# --- a whole path with several wrap objects (arm26's TRIlong) -----------------
+
+
+def _wrap_of(path_wrap, state, several):
+    """(segment wrap in the wrap frame, ground -> wrap frame, wrap frame -> ground)."""
+    wo = path_wrap.getWrapObject()
+    x = osim.PhysicalFrame.safeDownCast(wo.getFrame()).getTransformInGround(state)
+    rot = np.array([[x.R().get(i, j) for j in range(3)] for i in range(3)])
+    origin = _vec(x.p())
+    pose = WrapPose.from_opensim(_vec(wo.get_translation()), _vec(wo.get_xyz_body_rotation()))
+    quadrant = wo.get_quadrant()
+    if wo.getConcreteClassName() == "WrapCylinder":
+        c = osim.WrapCylinder.safeDownCast(wo)
+        radius, length = c.get_radius(), c.get_length()
+
+        def wrap(a, b):
+            return cylinder_wrap(a, b, radius, length, quadrant, adjust_tangents=several)
+    else:
+        dims = _vec(osim.WrapEllipsoid.safeDownCast(wo).get_dimensions())
+        method = path_wrap.get_method()
+
+        def wrap(a, b):
+            return ellipsoid_wrap(a, b, dims, quadrant, method)
+
+    return (wrap, lambda g: pose.to_wrap((g - origin) @ rot),
+            lambda w: pose.to_body(w) @ rot.T + origin)
+
+
+def _opensim_whole_path(state, path):
+    """GeometryPath::applyWrapObjects and calcLengthAfterPathComputation, from our segments.
+
+    Up to 8 passes over the wrap objects in order, each removing its two
+    points and wrapping the first segment in range that must wrap (else the
+    one lengthened least), until the length changes by less than 0.5 mm.
+    One OpenSim detail matters: a wrap point's location in ground
+    (Point::getLocationInGround) is cached the first time it is asked for in
+    a state and not refreshed when a later pass moves the point, so lengths
+    (and length changes) use each wrap point's first position while the
+    wrapping itself uses the current one.
+    """
+    points, wraps = path.getPathPointSet(), path.getWrapSet()
+    n_points, n_wraps = points.getSize(), wraps.getSize()
+    objs = [_wrap_of(wraps.get(i), state, n_wraps > 1) for i in range(n_wraps)]
+    # entries: (wrap index or None, point index or 1 / 2 for a wrap's points, ground, surface)
+    current = [(None, k, _vec(points.get(k).getLocationInGround(state)), 0.0)
+               for k in range(n_points)]
+    cached = {}
+
+    def ground(e):
+        return e[2] if e[0] is None else cached.setdefault(e[:2], e[2])
+
+    def total(current):
+        out = 0.0
+        for a, b in itertools.pairwise(current):
+            same = a[0] is not None and a[0] == b[0]
+            out += b[3] if same else np.linalg.norm(ground(b) - ground(a))
+        return out
+
+    order, last = list(range(n_wraps)), np.inf
+    for kk in range(8 if n_wraps > 1 else 1):
+        result = [NO_WRAP] * n_wraps
+        for i, w in enumerate(order):
+            wrap, to_wrap, to_ground = objs[w]
+            current = [e for e in current if e[0] != w]
+            first, last_point = (wraps.get(w).get_range(k) for k in (0, 1))
+            first = 0 if first < 1 else first - 1
+            last_point = n_points - 1 if last_point < 1 else last_point - 1
+            start = next(j for j, e in enumerate(current) if e[0] is None and e[1] == first)
+            end = next(j for j, e in enumerate(current) if e[0] is None and e[1] == last_point)
+            best, least = None, np.inf
+            for j in range(start, end):
+                a, b = current[j], current[j + 1]
+                if a[0] is not None and a[0] == b[0]:
+                    continue
+                res = wrap(to_wrap(a[2]), to_wrap(b[2]))
+                result[i] = int(res.status)
+                if result[i] == MANDATORY_WRAP:
+                    best = (j + 1, res)
+                    break
+                if result[i] == WRAPPED:
+                    ga, gb = ground(a), ground(b)
+                    change = (np.linalg.norm(ga - to_ground(res.tangent1))
+                              + float(res.surface_length)
+                              + np.linalg.norm(gb - to_ground(res.tangent2))
+                              - np.linalg.norm(gb - ga))
+                    if change < least:
+                        best, least = (j + 1, res), change
+            if best is not None:
+                j, res = best
+                current[j:j] = [(w, 1, to_ground(res.tangent1), 0.0),
+                                (w, 2, to_ground(res.tangent2), float(res.surface_length))]
+        length = total(current)
+        if abs(length - last) < 0.0005:
+            break
+        last = length
+        if kk == 0 and n_wraps > 1 and result[0] == NO_WRAP and result[1] == INSIDE_RADIUS:
+            order[:2] = [1, 0]
+            current = [e for e in current if e[0] != 0]
+    return total(current)
+
+
+@pytest.mark.parametrize("muscle", ["TRIlong", "BIClong", "TRIlat"])
+def test_arm26_whole_paths_match_opensim(muscle):
+    """TRIlong: TRI and TRIlongglen (cylinders, refinement on) and TRIlonghh together."""
+    m = osim.Model(ARM26)
+    state = m.initSystem()
+    path = m.getMuscles().get(muscle).getGeometryPath()
+    shoulder = m.getCoordinateSet().get("r_shoulder_elev")
+    elbow = m.getCoordinateSet().get("r_elbow_flex")
+    errors, most_points = [], 0
+    for qs in np.linspace(shoulder.getRangeMin(), shoulder.getRangeMax(), 12):
+        for qe in np.linspace(elbow.getRangeMin(), elbow.getRangeMax(), 8):
+            shoulder.setValue(state, qs)
+            elbow.setValue(state, qe)
+            m.realizePosition(state)
+            errors.append(abs(_opensim_whole_path(state, path) - path.getLength(state)))
+            most_points = max(most_points, path.getCurrentPath(state).getSize())
+    if muscle == "TRIlong":
+        assert most_points == 5 + 2 * 3, "some posture should wrap all three objects"
+    assert max(errors) < 1e-9, f"{muscle}: max |L - L_opensim| = {max(errors):.2e} m"
