@@ -1,0 +1,328 @@
+"""numeric_regressor against Pinocchio itself, finite differences of crba and identities.
+
+Three models: our planar arm (``load_arm``), OpenSim's arm26 (two revolute
+joints 6.5 deg apart, read by ``biarticular.osim``) and a 3-joint chain built
+here with tilted axes and off-axis centres of mass. The Christoffel matrix is
+computed here independently, from fourth-order central differences of
+``pinocchio.crba``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from biarticular import dynamics
+from biarticular.model import load_arm
+from biarticular.numeric_regressor import (
+    BaseParameters,
+    base_parameters_of,
+    base_regressor_numeric,
+    numeric_base_parameters,
+    pivoted_qr_diagonal,
+    reference_regressor,
+    standard_parameter_names,
+    standard_parameters,
+)
+from biarticular.osim import osim_pinocchio_model, read_osim
+
+ARM26 = Path(__file__).resolve().parent / "data" / "arm26.osim"
+MODELS = ("planar", "arm26", "chain3")
+N_STATES = 60
+
+
+def chain3() -> pin.Model:
+    """A spatial 3R chain: tilted unit axes, rotated joint placements, off-axis COMs."""
+    model = pin.Model()
+    axes = np.array([[0.1, 1.0, 0.2], [1.0, 0.3, -0.2], [0.2, -0.4, 1.0]])
+    rpys = ([0.0, 0.0, 0.0], [0.3, -0.2, 0.5], [-0.4, 0.6, 0.1])
+    offsets = ([0.0, 0.0, 0.0], [0.3, 0.05, 0.02], [0.02, 0.25, -0.04])
+    parent = 0
+    for i in range(3):
+        axis = axes[i] / np.linalg.norm(axes[i])
+        placement = pin.SE3(pin.rpy.rpyToMatrix(np.array(rpys[i])), np.array(offsets[i]))
+        jid = model.addJoint(
+            parent,
+            pin.JointModelRevoluteUnaligned(*axis),
+            placement,
+            f"j{i + 1}",
+            np.array([50.0]),
+            np.array([10.0]),
+            np.array([-2.0]),
+            np.array([2.5]),
+        )
+        com = np.array([0.12, 0.03 * (i + 1), -0.02])
+        rot = pin.rpy.rpyToMatrix(np.array([0.2 * i, 0.1, -0.3]))
+        inertia = rot @ np.diag([0.011, 0.004 + 0.001 * i, 0.009]) @ rot.T
+        model.appendBodyToJoint(jid, pin.Inertia(1.5 - 0.3 * i, com, inertia), pin.SE3.Identity())
+        parent = jid
+    return model
+
+
+def _model(name: str) -> pin.Model:
+    if name == "planar":
+        return load_arm().model
+    if name == "arm26":
+        return osim_pinocchio_model(read_osim(ARM26))
+    return chain3()
+
+
+@pytest.fixture(scope="module", params=MODELS)
+def case(request):
+    model = _model(request.param)
+    return request.param, model, numeric_base_parameters(model)
+
+
+def _states(model: pin.Model, n: int, seed: int):
+    """n random (q, v, w, a) within the joint limits (nq == nv for these models)."""
+    rng = np.random.default_rng(seed)
+    lo, hi = model.lowerPositionLimit, model.upperPositionLimit
+    for _ in range(n):
+        yield (
+            rng.uniform(lo, hi),
+            rng.uniform(-3.0, 3.0, model.nv),
+            rng.uniform(-3.0, 3.0, model.nv),
+            rng.uniform(-20.0, 20.0, model.nv),
+        )
+
+
+def _mass(model, data, q) -> np.ndarray:
+    M = np.array(pin.crba(model, data, q))
+    return np.triu(M) + np.triu(M, 1).T
+
+
+def _mass_gradient(model, data, q, h: float = 1e-3) -> np.ndarray:
+    """dH/dq_k (k, i, j) by fourth-order central differences of crba (error ~1e-13)."""
+    out = np.empty((model.nv, model.nv, model.nv))
+    for k in range(model.nv):
+        e = np.zeros(model.nv)
+        e[k] = h
+        out[k] = (
+            -_mass(model, data, q + 2 * e)
+            + 8 * _mass(model, data, q + e)
+            - 8 * _mass(model, data, q - e)
+            + _mass(model, data, q - 2 * e)
+        ) / (12 * h)
+    return out
+
+
+def _christoffel(dH: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """C_ij = sum_k Gamma_ijk v_k, Gamma_ijk = (dH_ij/dq_k + dH_ik/dq_j - dH_jk/dq_i) / 2."""
+    d = np.transpose(dH, (1, 2, 0))  # d[i, j, k] = dH_ij / dq_k
+    gamma = 0.5 * (d + np.transpose(d, (0, 2, 1)) - np.transpose(d, (2, 1, 0)))
+    return gamma @ v
+
+
+# ----------------------------------------------------------------- base parameters
+def test_base_regressor_reproduces_rnea(case):
+    _, model, base = case
+    data = model.createData()
+    theta = base_parameters_of(model, base)
+    err = max(
+        np.max(np.abs(base_regressor_numeric(model, base, q, v, a) @ theta - pin.rnea(model, data, q, v, a)))
+        for q, v, _, a in _states(model, N_STATES, 11)
+    )
+    assert err <= 1e-10
+
+
+def test_reduction_holds_for_any_parameters(case):
+    """Y pi = Y_b (P pi) for random pi, not only the model's: the regrouping is structural."""
+    _, model, base = case
+    data = model.createData()
+    rng = np.random.default_rng(5)
+    for q, v, _, a in _states(model, 20, 12):
+        pi = rng.normal(size=base.n_standard)
+        Y = pin.computeJointTorqueRegressor(model, data, q, v, a)
+        Yb = base_regressor_numeric(model, base, q, v, a)
+        assert np.max(np.abs(Y @ pi - Yb @ (base.P @ pi))) <= 1e-10 * max(1.0, np.abs(Y @ pi).max())
+
+
+def test_rank_is_the_rank_of_the_stacked_regressor(case):
+    """b against numpy's SVD rank of W at other states than the reduction drew."""
+    name, model, base = case
+    data = model.createData()
+    W = np.vstack(
+        [pin.computeJointTorqueRegressor(model, data, q, v, a) for q, v, _, a in _states(model, 100, 13)]
+    )
+    s = np.linalg.svd(W, compute_uv=False)
+    assert base.rank == int(np.sum(s > 1e-8 * s[0]))
+    assert base.rank == {"planar": 6, "arm26": 10, "chain3": 17}[name]
+    assert base.P.shape == (base.rank, base.n_standard) and len(base.names) == base.rank
+    assert not base.P.flags.writeable
+
+
+def test_base_structure_does_not_depend_on_the_inertias(case):
+    _, model, base = case
+    heavier = model.copy()
+    heavier.inertias[model.njoints - 1] = pin.Inertia.Random()
+    other = numeric_base_parameters(heavier)
+    np.testing.assert_array_equal(other.columns, base.columns)
+    np.testing.assert_allclose(other.P, base.P, atol=1e-9)
+
+
+def test_standard_parameters_are_pinocchios():
+    model = load_arm().model
+    pi = standard_parameters(model)
+    names = standard_parameter_names(model)
+    assert len(pi) == len(names) == 20 and names[:2] == ("m1", "m1 c1x")
+    assert pi[names.index("m2")] == pytest.approx(1.18)
+    np.testing.assert_allclose(pi[10:], model.inertias[2].toDynamicParameters(), atol=0)
+
+
+def test_pivoted_qr_matches_scipy():
+    scipy_linalg = pytest.importorskip("scipy.linalg")
+    rng = np.random.default_rng(3)
+    W = rng.normal(size=(40, 12)) @ np.diag(np.logspace(0, -5, 12))
+    W[:, 4] = W[:, 1] - 2 * W[:, 7]  # a dependent column
+    _, diag = pivoted_qr_diagonal(W)
+    _, R, _ = scipy_linalg.qr(W, pivoting=True, mode="economic")
+    np.testing.assert_allclose(diag, np.abs(np.diag(R)), rtol=1e-9, atol=1e-14)
+
+
+def test_planar_rank_and_span_against_the_closed_form():
+    """Our arm has 6 base parameters, not the closed form's 5: the closed form
+    assumes each centre of mass on the link line (no m c_z column) and splits
+    m2 c2x into m2 d1 c2 and g m2 c2. What it spans for the real parameters does
+    lie in span(Y_b): its columns 1, 3, 4 and d1 Y_2 + g Y_5 (the column of
+    m2 c2), to 1e-10 by least squares; its column 2 alone does not."""
+    arm = load_arm()
+    model, p = arm.model, arm.params
+    base = numeric_base_parameters(model)
+    assert base.rank == 6
+    Yb, Yc = [], []
+    for q, v, _, a in _states(model, 80, 14):
+        Yb.append(base_regressor_numeric(model, base, q, v, a))
+        Yc.append(dynamics.base_regressor(p, q, v, a))
+    Yb, Yc = np.vstack(Yb), np.vstack(Yc)
+    inside = np.column_stack([Yc[:, 0], Yc[:, 2], Yc[:, 3], p.d1 * Yc[:, 1] + p.g * Yc[:, 4]])
+    coef = np.linalg.lstsq(Yb, inside, rcond=None)[0]
+    assert np.max(np.abs(Yb @ coef - inside)) <= 1e-10
+    alone = np.linalg.lstsq(Yb, Yc[:, 1], rcond=None)[0]
+    assert np.max(np.abs(Yb @ alone - Yc[:, 1])) > 1e-2
+    # and the torques agree: Y_b theta_b == Y_closed theta_closed.
+    theta_b, theta_c = base_parameters_of(model, base), dynamics.base_parameters(p)
+    assert np.max(np.abs(Yb @ theta_b - Yc @ theta_c)) <= 1e-10
+
+
+# ------------------------------------------------------------ reference regressor
+def test_reference_regressor_is_christoffel_and_skew(case):
+    _, model, base = case
+    data = model.createData()
+    theta = base_parameters_of(model, base)
+    err = skew = 0.0
+    for q, v, w, a in _states(model, 25, 15):
+        dH = _mass_gradient(model, data, q)
+        C = _christoffel(dH, v)
+        want = _mass(model, data, q) @ a + C @ w + pin.computeGeneralizedGravity(model, data, q)
+        got = reference_regressor(model, base, q, v, w, a) @ theta
+        err = max(err, np.max(np.abs(got - want)))
+        N = np.tensordot(v, dH, axes=1) - 2 * C  # H' - 2C
+        skew = max(skew, np.max(np.abs(N + N.T)))
+    assert err <= 1e-10
+    assert skew <= 1e-7
+
+
+def test_reference_regressor_with_v_r_equal_v_is_the_base_regressor(case):
+    _, model, base = case
+    for q, v, _, a in _states(model, 10, 16):
+        np.testing.assert_allclose(
+            reference_regressor(model, base, q, v, v, a),
+            base_regressor_numeric(model, base, q, v, a),
+            rtol=0,
+            atol=1e-10,
+        )
+
+
+def test_pinocchio_coriolis_matrix_against_christoffel(case):
+    """Pinocchio's computeCoriolisMatrix is the Christoffel C on these 1-DoF
+    revolute chains (and H' - 2C skew for it too): measured, docs/dynamics.md."""
+    _, model, _ = case
+    data = model.createData()
+    diff = skew = 0.0
+    for q, v, _, _ in _states(model, 25, 17):
+        dH = _mass_gradient(model, data, q)
+        C = _christoffel(dH, v)
+        C_pin = np.array(pin.computeCoriolisMatrix(model, data, q, v))
+        diff = max(diff, np.max(np.abs(C_pin - C)))
+        N = np.tensordot(v, dH, axes=1) - 2 * C_pin
+        skew = max(skew, np.max(np.abs(N + N.T)))
+    assert diff <= 1e-10
+    assert skew <= 1e-7
+
+
+def test_planar_reference_regressor_matches_the_closed_form():
+    arm = load_arm()
+    model, p = arm.model, arm.params
+    base = numeric_base_parameters(model)
+    theta_b, theta_c = base_parameters_of(model, base), dynamics.base_parameters(p)
+    err = 0.0
+    for q, v, w, a in _states(model, N_STATES, 18):
+        ours = reference_regressor(model, base, q, v, w, a) @ theta_b
+        closed = dynamics.slotine_li_regressor(p, q, v, w, a) @ theta_c
+        err = max(err, np.max(np.abs(ours - closed)))
+    assert err <= 1e-10
+
+
+# ---------------------------------------------------------------------- bad input
+@pytest.fixture(scope="module")
+def planar():
+    model = load_arm().model
+    return model, numeric_base_parameters(model)
+
+
+@pytest.mark.parametrize("arg", ["q", "v", "v_r", "a_r"])
+@pytest.mark.parametrize("bad", [[0.1], [0.1, 0.2, 0.3], [[0.1, 0.2]], [np.nan, 0.0], [0.0, np.inf], "x"])
+def test_reference_regressor_refuses_bad_arrays(planar, arg, bad):
+    model, base = planar
+    state = {"q": np.zeros(2), "v": np.zeros(2), "v_r": np.zeros(2), "a_r": np.zeros(2)}
+    state[arg] = bad
+    with pytest.raises(ValueError, match=rf"^{arg} "):
+        reference_regressor(model, base, **state)
+
+
+@pytest.mark.parametrize("arg", ["q", "v", "a"])
+@pytest.mark.parametrize("bad", [[0.1], np.zeros((2, 2)), [np.nan, 0.0], [True, False]])
+def test_base_regressor_refuses_bad_arrays(planar, arg, bad):
+    model, base = planar
+    state = {"q": np.zeros(2), "v": np.zeros(2), "a": np.zeros(2)}
+    state[arg] = bad
+    with pytest.raises(ValueError, match=rf"^{arg} "):
+        base_regressor_numeric(model, base, **state)
+
+
+def test_refuses_a_base_of_another_model(planar):
+    _, base = planar
+    other = chain3()
+    with pytest.raises(ValueError, match="^base was computed"):
+        base_regressor_numeric(other, base, np.zeros(3), np.zeros(3), np.zeros(3))
+    with pytest.raises(TypeError, match="^base must be"):
+        reference_regressor(other, "base", np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))
+    with pytest.raises(TypeError, match="^model must be"):
+        base_parameters_of(load_arm(), base)
+
+
+@pytest.mark.parametrize(
+    "kwargs, exc, pattern",
+    [
+        ({"samples": 5}, ValueError, "^samples must be >= 10"),
+        ({"samples": 20.0}, TypeError, "^samples must be an int"),
+        ({"seed": None}, TypeError, "^seed must be an int"),
+        ({"tol": 0.0}, ValueError, r"^tol must be in \(0, 1\)"),
+        ({"tol": float("nan")}, ValueError, "^tol must be in"),
+        ({"tol": "1e-8"}, TypeError, "^tol must be a number"),
+    ],
+)
+def test_numeric_base_parameters_refuses_bad_options(planar, kwargs, exc, pattern):
+    model, _ = planar
+    with pytest.raises(exc, match=pattern):
+        numeric_base_parameters(model, **kwargs)
+
+
+def test_base_parameters_is_frozen(planar):
+    _, base = planar
+    assert isinstance(base, BaseParameters)
+    with pytest.raises(AttributeError):
+        base.rank = 3
