@@ -152,8 +152,8 @@ def _sampling_box(model: pin.Model) -> tuple[np.ndarray, np.ndarray]:
     missing (infinite, huge, or lower == upper as in limitless URDFs)."""
     lo = np.array(model.lowerPositionLimit, dtype=float)
     hi = np.array(model.upperPositionLimit, dtype=float)
-    open_ = ~(np.isfinite(lo) & np.isfinite(hi)) | (hi <= lo) | (np.abs(lo) > 1e6) | (
-        np.abs(hi) > 1e6
+    open_ = (
+        ~(np.isfinite(lo) & np.isfinite(hi)) | (hi <= lo) | (np.abs(lo) > 1e6) | (np.abs(hi) > 1e6)
     )
     lo[open_], hi[open_] = -np.pi, np.pi
     return lo, hi
@@ -276,9 +276,7 @@ def numeric_base_parameters(
     P[:, dependent] = K
     names_std = standard_parameter_names(model)
     dep_names = tuple(names_std[i] for i in dependent)
-    names = tuple(
-        _combination(names_std[c], K[k], dep_names) for k, c in enumerate(independent)
-    )
+    names = tuple(_combination(names_std[c], K[k], dep_names) for k, c in enumerate(independent))
     P.flags.writeable = False
     independent.flags.writeable = False
     return BaseParameters(P, independent, names, rank, model.nv, n_std)

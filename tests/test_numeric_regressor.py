@@ -122,7 +122,12 @@ def test_base_regressor_reproduces_rnea(case):
     data = model.createData()
     theta = base_parameters_of(model, base)
     err = max(
-        np.max(np.abs(base_regressor_numeric(model, base, q, v, a) @ theta - pin.rnea(model, data, q, v, a)))
+        np.max(
+            np.abs(
+                base_regressor_numeric(model, base, q, v, a) @ theta
+                - pin.rnea(model, data, q, v, a)
+            )
+        )
         for q, v, _, a in _states(model, N_STATES, 11)
     )
     assert err <= 1e-10
@@ -145,7 +150,10 @@ def test_rank_is_the_rank_of_the_stacked_regressor(case):
     name, model, base = case
     data = model.createData()
     W = np.vstack(
-        [pin.computeJointTorqueRegressor(model, data, q, v, a) for q, v, _, a in _states(model, 100, 13)]
+        [
+            pin.computeJointTorqueRegressor(model, data, q, v, a)
+            for q, v, _, a in _states(model, 100, 13)
+        ]
     )
     s = np.linalg.svd(W, compute_uv=False)
     assert base.rank == int(np.sum(s > 1e-8 * s[0]))
@@ -274,7 +282,9 @@ def planar():
 
 
 @pytest.mark.parametrize("arg", ["q", "v", "v_r", "a_r"])
-@pytest.mark.parametrize("bad", [[0.1], [0.1, 0.2, 0.3], [[0.1, 0.2]], [np.nan, 0.0], [0.0, np.inf], "x"])
+@pytest.mark.parametrize(
+    "bad", [[0.1], [0.1, 0.2, 0.3], [[0.1, 0.2]], [np.nan, 0.0], [0.0, np.inf], "x"]
+)
 def test_reference_regressor_refuses_bad_arrays(planar, arg, bad):
     model, base = planar
     state = {"q": np.zeros(2), "v": np.zeros(2), "v_r": np.zeros(2), "a_r": np.zeros(2)}
@@ -296,11 +306,11 @@ def test_base_regressor_refuses_bad_arrays(planar, arg, bad):
 def test_refuses_a_base_of_another_model(planar):
     _, base = planar
     other = chain3()
-    with pytest.raises(ValueError, match="^base was computed"):
+    with pytest.raises(ValueError, match=r"^base was computed"):
         base_regressor_numeric(other, base, np.zeros(3), np.zeros(3), np.zeros(3))
-    with pytest.raises(TypeError, match="^base must be"):
+    with pytest.raises(TypeError, match=r"^base must be"):
         reference_regressor(other, "base", np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))
-    with pytest.raises(TypeError, match="^model must be"):
+    with pytest.raises(TypeError, match=r"^model must be"):
         base_parameters_of(load_arm(), base)
 
 
