@@ -28,9 +28,8 @@ h(u) = C(q, u) u + G(q) = rnea(q, u, 0), so
     Y_r = Y(q, 0, a_r) + (Y(q, v + v_r, 0) - Y(q, v - v_r, 0)) / 4
 
 satisfies Y_r theta_b = H(q) a_r + C(q, v) v_r + G(q) exactly (Y is quadratic
-in v, no finite-difference error). docs/dynamics.md#any-pinocchio-arm-numeric-
-base-parameters-and-the-reference-regressor gives the equations and the
-measured numbers.
+in v, no finite-difference error). docs/dynamics.md, "Any Pinocchio arm",
+gives the equations and the measured numbers.
 
 One state per call; inputs checked (a ValueError naming the argument).
 Units: rad, rad/s, rad/s^2, N m. Joint vectors q (nq,), v, a (nv,).
