@@ -79,9 +79,14 @@ _V_RANGE, _A_RANGE = 2.0, 10.0
 # (a Data is scratch memory); biarticular runs in processes, never threads, over a model.
 _DATA: dict[int, tuple[pin.Model, pin.Data]] = {}
 _DATA_MAX = 16
+# (id(model), id(base)) -> (model, base) pairs whose probe matched, kept alive like _DATA
+# (a model edited in place after its first match is not probed again).
+_MATCHED: dict[tuple[int, int], tuple[pin.Model, BaseParameters]] = {}
+#: Relative tolerance of the probe: a regressor entry that differs by more is another model.
+_PROBE_TOL = 1e-9
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class BaseParameters:
     """The base parameters of a model's kinematic structure: theta_b = P pi.
 
@@ -96,6 +101,10 @@ class BaseParameters:
         rank: b, the number of base parameters.
         nv: the model's velocity dimension.
         n_standard: 10 n_b, the number of standard parameters.
+        probe: (q, v, a, Y) read-only: Pinocchio's full regressor Y (nv, 10 n_b)
+            at one fixed state of the model the reduction ran on. Y depends on
+            the kinematics and gravity alone, so a model whose Y differs there
+            is another structure and is refused.
 
     P depends on the joints' kinematics and gravity only, never on the inertias:
     a model with other masses (a payload) keeps the same ``BaseParameters``.
@@ -107,6 +116,7 @@ class BaseParameters:
     rank: int
     nv: int
     n_standard: int
+    probe: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
 def _check_model(model) -> None:
@@ -278,7 +288,20 @@ def numeric_base_parameters(
     names = tuple(_combination(names_std[c], K[k], dep_names) for k, c in enumerate(independent))
     P.flags.writeable = False
     independent.flags.writeable = False
-    return BaseParameters(P, independent, names, rank, model.nv, n_std)
+    return BaseParameters(P, independent, names, rank, model.nv, n_std, _probe(model))
+
+
+def _probe(model: pin.Model) -> tuple[np.ndarray, ...]:
+    """(q, v, a, Y(q, v, a)) at a fixed state inside the sampling box (read-only)."""
+    lo, hi = _sampling_box(model)
+    q = pin.normalize(model, lo + (hi - lo) * np.linspace(0.31, 0.73, model.nq))
+    v = np.linspace(0.7, -1.1, model.nv)
+    a = np.linspace(-2.3, 1.9, model.nv)
+    Y = np.array(pin.computeJointTorqueRegressor(model, _data(model), q, v, a))
+    out = (q, v, a, Y)
+    for x in out:
+        x.flags.writeable = False
+    return out
 
 
 def base_parameters_of(model, base: BaseParameters) -> np.ndarray:
@@ -292,11 +315,26 @@ def _check_base(model, base) -> None:
     if not isinstance(base, BaseParameters):
         raise TypeError(f"base must be a BaseParameters, got {type(base).__name__}")
     n_std = 10 * (model.njoints - 1)
-    if base.nv != model.nv or base.n_standard != n_std:
+    if base.nv != model.nv or base.n_standard != n_std or base.probe[0].shape != (model.nq,):
         raise ValueError(
             f"base was computed for a model with nv = {base.nv} and {base.n_standard} "
             f"parameters, not this one (nv = {model.nv}, {n_std} parameters)"
         )
+    key = (id(model), id(base))
+    entry = _MATCHED.get(key)
+    if entry is not None and entry[0] is model and entry[1] is base:
+        return
+    q, v, a, Y = base.probe
+    here = pin.computeJointTorqueRegressor(model, _data(model), q, v, a)
+    gap = float(np.max(np.abs(here - Y), initial=0.0))
+    if not gap <= _PROBE_TOL * max(1.0, float(np.max(np.abs(Y), initial=0.0))):
+        raise ValueError(
+            "base was computed for a model of other kinematics or gravity: Pinocchio's "
+            f"regressor differs by {gap:.3g} at the base's probe state"
+        )
+    if len(_MATCHED) >= _DATA_MAX:
+        _MATCHED.clear()
+    _MATCHED[key] = (model, base)
 
 
 def _state(model, **arrays) -> list[np.ndarray]:

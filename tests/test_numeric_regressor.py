@@ -163,12 +163,52 @@ def test_rank_is_the_rank_of_the_stacked_regressor(case):
 
 
 def test_base_structure_does_not_depend_on_the_inertias(case):
+    """A payload (other inertias) keeps P, and the base of the original model serves it."""
     _, model, base = case
     heavier = model.copy()
-    heavier.inertias[model.njoints - 1] = pin.Inertia.Random()
+    heavier.inertias[model.njoints - 1] = pin.Inertia(
+        2.5, np.array([0.05, 0.1, -0.02]), np.diag([0.03, 0.02, 0.025])
+    )
     other = numeric_base_parameters(heavier)
     np.testing.assert_array_equal(other.columns, base.columns)
     np.testing.assert_allclose(other.P, base.P, atol=1e-9)
+    data = heavier.createData()
+    theta = base_parameters_of(heavier, base)
+    for q, v, _, a in _states(heavier, 10, 19):
+        tau = base_regressor_numeric(heavier, base, q, v, a) @ theta
+        assert np.max(np.abs(tau - pin.rnea(heavier, data, q, v, a))) <= 1e-10
+
+
+def test_joints_with_nq_above_nv():
+    """A continuous joint (cos, sin: nq 2, nv 1) then a spherical one (quaternion: nq 4,
+    nv 3): rnea reproduced, Y_r symmetric in (v, v_r) and equal to Y_b at v_r = v."""
+    model = pin.Model()
+    j1 = model.addJoint(0, pin.JointModelRUBY(), pin.SE3.Identity(), "continuous")
+    body = pin.Inertia(1.2, np.array([0.1, 0.02, -0.03]), np.diag([0.012, 0.008, 0.01]))
+    model.appendBodyToJoint(j1, body, pin.SE3.Identity())
+    place = pin.SE3(np.eye(3), np.array([0.3, 0.0, 0.1]))
+    j2 = model.addJoint(j1, pin.JointModelSpherical(), place, "ball")
+    body = pin.Inertia(0.9, np.array([0.04, -0.06, 0.15]), np.diag([0.006, 0.009, 0.004]))
+    model.appendBodyToJoint(j2, body, pin.SE3.Identity())
+    assert (model.nq, model.nv) == (6, 4)
+    base = numeric_base_parameters(model)
+    theta = base_parameters_of(model, base)
+    data = model.createData()
+    rng = np.random.default_rng(20)
+    for _ in range(20):
+        q = pin.normalize(model, rng.uniform(-1.0, 1.0, model.nq))
+        v, w, a = rng.uniform(-3.0, 3.0, (3, model.nv))
+        tau = base_regressor_numeric(model, base, q, v, a) @ theta
+        assert np.max(np.abs(tau - pin.rnea(model, data, q, v, a))) <= 1e-10
+        vw = reference_regressor(model, base, q, v, w, a) @ theta
+        wv = reference_regressor(model, base, q, w, v, a) @ theta
+        assert np.max(np.abs(vw - wv)) <= 1e-10
+        np.testing.assert_allclose(
+            reference_regressor(model, base, q, v, v, a),
+            base_regressor_numeric(model, base, q, v, a),
+            rtol=0,
+            atol=1e-10,
+        )
 
 
 def test_standard_parameters_are_pinocchios():
@@ -312,6 +352,14 @@ def test_refuses_a_base_of_another_model(planar):
         reference_regressor(other, "base", np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))
     with pytest.raises(TypeError, match=r"^model must be"):
         base_parameters_of(load_arm(), base)
+
+
+def test_refuses_a_base_of_other_kinematics_of_the_same_size(planar):
+    """arm26 and our arm both have nv = 2 and 20 parameters; so has our arm without gravity."""
+    _, base = planar
+    for other in (_model("arm26"), load_arm(gravity=False).model):
+        with pytest.raises(ValueError, match=r"^base was computed for a model of other kinematics"):
+            base_regressor_numeric(other, base, np.zeros(2), np.zeros(2), np.zeros(2))
 
 
 @pytest.mark.parametrize(
