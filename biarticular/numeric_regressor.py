@@ -37,6 +37,7 @@ Units: rad, rad/s, rad/s^2, N m. Joint vectors q (nq,), v, a (nv,).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -84,6 +85,8 @@ _DATA_MAX = 16
 _MATCHED: dict[tuple[int, int], tuple[pin.Model, BaseParameters]] = {}
 #: Relative tolerance of the probe: a regressor entry that differs by more is another model.
 _PROBE_TOL = 1e-9
+# The fast path's test of a state vector: an ndarray of exactly this dtype.
+_ND, _F64 = np.ndarray, np.dtype(np.float64)
 
 
 @dataclass(frozen=True, eq=False)
@@ -338,9 +341,28 @@ def _check_base(model, base) -> None:
 
 
 def _state(model, **arrays) -> list[np.ndarray]:
+    """The state vectors, checked: q (nq,), the others (nv,), finite (ValueError naming one).
+
+    Fast path (the per-step call of a controller): float64 C-contiguous ndarrays
+    of the right lengths whose entries sum to a finite number (a NaN or an
+    infinity makes the sum non-finite) are returned as they are; anything else,
+    an overflowing sum included, goes through ``as_vector``, which names the
+    argument. The shape test and the sum cost about 1 us, ``as_vector`` about
+    5 us an array.
+    """
+    nq, nv = model.nq, model.nv
+    total = 0.0
+    for name, x in arrays.items():
+        n = nq if name == "q" else nv
+        if not (type(x) is _ND and x.dtype is _F64 and x.shape == (n,) and x.flags.c_contiguous):
+            break
+        total += sum(x.tolist())
+    else:
+        if math.isfinite(total):
+            return list(arrays.values())
     out = []
     for name, value in arrays.items():
-        n = model.nq if name == "q" else model.nv
+        n = nq if name == "q" else nv
         out.append(np.ascontiguousarray(as_vector(name, value, n)))
     return out
 
@@ -359,7 +381,7 @@ def base_regressor_numeric(model, base: BaseParameters, q, v, a) -> np.ndarray:
     _check_base(model, base)
     q, v, a = _state(model, q=q, v=v, a=a)
     data = _data(model)
-    return pin.computeJointTorqueRegressor(model, data, q, v, a)[:, base.columns]
+    return pin.computeJointTorqueRegressor(model, data, q, v, a).take(base.columns, axis=1)
 
 
 def reference_regressor(model, base: BaseParameters, q, v, v_r, a_r) -> np.ndarray:
@@ -383,7 +405,10 @@ def reference_regressor(model, base: BaseParameters, q, v, v_r, a_r) -> np.ndarr
     q, v, v_r, a_r = _state(model, q=q, v=v, v_r=v_r, a_r=a_r)
     data, cols = _data(model), base.columns
     zero = np.zeros(model.nv)
-    out = pin.computeJointTorqueRegressor(model, data, q, zero, a_r)[:, cols]
-    out += 0.25 * pin.computeJointTorqueRegressor(model, data, q, v + v_r, zero)[:, cols]
-    out -= 0.25 * pin.computeJointTorqueRegressor(model, data, q, v - v_r, zero)[:, cols]
+    # take copies the base columns out of whatever array Pinocchio returns (a view of its
+    # Data would be overwritten by the next call); in place from then on.
+    out = pin.computeJointTorqueRegressor(model, data, q, v + v_r, zero).take(cols, axis=1)
+    out -= pin.computeJointTorqueRegressor(model, data, q, v - v_r, zero).take(cols, axis=1)
+    out *= 0.25
+    out += pin.computeJointTorqueRegressor(model, data, q, zero, a_r).take(cols, axis=1)
     return out

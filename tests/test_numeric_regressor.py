@@ -321,10 +321,22 @@ def planar():
     return model, numeric_base_parameters(model)
 
 
+# float64 ndarrays of the right shape take the fast path (tested by a sum): NaN and inf in it.
+BAD_STATES = [
+    [0.1],
+    [0.1, 0.2, 0.3],
+    [[0.1, 0.2]],
+    [np.nan, 0.0],
+    [0.0, np.inf],
+    "x",
+    np.array([np.nan, 0.0]),
+    np.array([np.inf, -np.inf]),
+    np.array([0.0, -np.inf]),
+]
+
+
 @pytest.mark.parametrize("arg", ["q", "v", "v_r", "a_r"])
-@pytest.mark.parametrize(
-    "bad", [[0.1], [0.1, 0.2, 0.3], [[0.1, 0.2]], [np.nan, 0.0], [0.0, np.inf], "x"]
-)
+@pytest.mark.parametrize("bad", BAD_STATES)
 def test_reference_regressor_refuses_bad_arrays(planar, arg, bad):
     model, base = planar
     state = {"q": np.zeros(2), "v": np.zeros(2), "v_r": np.zeros(2), "a_r": np.zeros(2)}
@@ -334,13 +346,33 @@ def test_reference_regressor_refuses_bad_arrays(planar, arg, bad):
 
 
 @pytest.mark.parametrize("arg", ["q", "v", "a"])
-@pytest.mark.parametrize("bad", [[0.1], np.zeros((2, 2)), [np.nan, 0.0], [True, False]])
+@pytest.mark.parametrize("bad", [*BAD_STATES, np.zeros((2, 2)), [True, False]])
 def test_base_regressor_refuses_bad_arrays(planar, arg, bad):
     model, base = planar
     state = {"q": np.zeros(2), "v": np.zeros(2), "a": np.zeros(2)}
     state[arg] = bad
     with pytest.raises(ValueError, match=rf"^{arg} "):
         base_regressor_numeric(model, base, **state)
+
+
+def test_fast_and_checked_paths_agree(planar):
+    """float64 (2,) arrays (the fast path) and every other form of the same numbers
+    (lists, int arrays, strided views, a finite state whose sum overflows)."""
+    model, base = planar
+    q, v, w, a = np.array([0.3, 0.8]), np.array([0.5, -1.0]), np.array([0.4, 0.2]), np.ones(2)
+    fast = reference_regressor(model, base, q, v, w, a)
+    assert fast.shape == (2, base.rank)
+    strided = np.array([0.3, 9.0, 0.8])[::2]
+    for args in (
+        ([0.3, 0.8], v.tolist(), w, a),
+        (strided, v.reshape(1, 2)[0], w, np.ones(2, dtype=int)),
+    ):
+        np.testing.assert_array_equal(reference_regressor(model, base, *args), fast)
+    huge = np.array([1e308, 1e308])
+    np.testing.assert_array_equal(
+        base_regressor_numeric(model, base, q, v, huge),
+        base_regressor_numeric(model, base, q, v, huge.tolist()),
+    )
 
 
 def test_refuses_a_base_of_another_model(planar):
