@@ -100,7 +100,7 @@ class BaseParameters:
         columns: (b,) int, read-only: the independent columns of Pinocchio's
             regressor, ascending; Y_b = Y[:, columns].
         names: b readable combinations of ``standard_parameter_names``, e.g.
-            "I1yy + 0.0793 m2 + 0.2817 m2 c2x".
+            "I1yy + 0.0793549 m2" (our arm: m2 d1^2 regrouped into I1yy).
         rank: b, the number of base parameters.
         nv: the model's velocity dimension.
         n_standard: 10 n_b, the number of standard parameters.
@@ -270,6 +270,9 @@ def numeric_base_parameters(
     if diag[0] == 0.0:
         raise ValueError("model's regressor is zero at every state: no identifiable parameter")
     rank = int(np.count_nonzero(diag > tol * diag[0]))
+    # The pivots (sorted) are the base: the best-conditioned choice, the strong columns
+    # first. Where two columns' norms nearly tie, which one is kept can change with the
+    # sample (seed, samples); the rank, span(Y_b) and Y_b theta_b do not.
     independent = np.sort(perm[:rank])
     dependent = np.setdiff1d(np.arange(n_std), independent)
     W1, W2 = W[:, independent], W[:, dependent]

@@ -162,6 +162,27 @@ def test_rank_is_the_rank_of_the_stacked_regressor(case):
     assert not base.P.flags.writeable
 
 
+def test_other_samples_give_the_same_rank_span_and_torque(case):
+    """Another seed and the fewest samples allowed: the chosen columns may differ (nearly
+    tied norms), never the rank, span(Y_b) (least squares both ways) or Y_b theta_b."""
+    _, model, base = case
+    fewest = -(-base.n_standard // model.nv)
+    for seed, samples in ((7, fewest), (3, 500)):
+        other = numeric_base_parameters(model, samples=samples, seed=seed)
+        assert other.rank == base.rank
+        Y, Z = [], []
+        for q, v, _, a in _states(model, 40, 21):
+            Y.append(base_regressor_numeric(model, base, q, v, a))
+            Z.append(base_regressor_numeric(model, other, q, v, a))
+        Y, Z = np.vstack(Y), np.vstack(Z)
+        for A, B in ((Y, Z), (Z, Y)):
+            coef = np.linalg.lstsq(A, B, rcond=None)[0]
+            assert np.max(np.abs(A @ coef - B)) <= 1e-10
+        tau = Y @ base_parameters_of(model, base)
+        sigma = Z @ base_parameters_of(model, other)
+        assert np.max(np.abs(tau - sigma)) <= 1e-10
+
+
 def test_base_structure_does_not_depend_on_the_inertias(case):
     """A payload (other inertias) keeps P, and the base of the original model serves it."""
     _, model, base = case
