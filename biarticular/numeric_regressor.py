@@ -246,14 +246,17 @@ def numeric_base_parameters(
 
     Raises:
         TypeError: model is not a pinocchio.Model; samples or seed not an int.
-        ValueError: samples too small, tol not in (0, 1), a model with no
-            body, or a regressor whose dependent columns are not combinations
-            of the independent ones (the sample is degenerate: raise samples).
+        ValueError: samples too small, seed < 0, tol not in (0, 1), a model
+            with no body, a regressor that is not finite, or one whose
+            dependent columns are not combinations of the independent ones
+            (the sample is degenerate: raise samples).
     """
     _check_model(model)
     for name, value in (("samples", samples), ("seed", seed)):
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
             raise TypeError(f"{name} must be an int, got {value!r}")
+    if seed < 0:
+        raise ValueError(f"seed must be >= 0, got {seed}")
     n_std = 10 * (model.njoints - 1)
     if n_std == 0 or model.nv == 0:
         raise ValueError("model has no joint with a body: no parameters to reduce")
@@ -266,6 +269,11 @@ def numeric_base_parameters(
         raise ValueError(f"tol must be in (0, 1), got {tol!r}")
 
     W = _random_regressors(model, int(samples), int(seed))
+    if not np.all(np.isfinite(W)):
+        raise ValueError(
+            "model's regressor is not finite at a random state: check its joint placements, "
+            "axes and gravity"
+        )
     perm, diag = pivoted_qr_diagonal(W)
     if diag[0] == 0.0:
         raise ValueError("model's regressor is zero at every state: no identifiable parameter")

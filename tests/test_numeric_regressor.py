@@ -421,6 +421,7 @@ def test_refuses_a_base_of_other_kinematics_of_the_same_size(planar):
         ({"samples": 5}, ValueError, "^samples must be >= 10"),
         ({"samples": 20.0}, TypeError, "^samples must be an int"),
         ({"seed": None}, TypeError, "^seed must be an int"),
+        ({"seed": -1}, ValueError, "^seed must be >= 0"),
         ({"tol": 0.0}, ValueError, r"^tol must be in \(0, 1\)"),
         ({"tol": float("nan")}, ValueError, "^tol must be in"),
         ({"tol": "1e-8"}, TypeError, "^tol must be a number"),
@@ -437,3 +438,14 @@ def test_base_parameters_is_frozen(planar):
     assert isinstance(base, BaseParameters)
     with pytest.raises(AttributeError):
         base.rank = 3
+
+
+def test_refuses_a_model_whose_regressor_is_not_finite():
+    model = pin.Model()
+    place = pin.SE3(np.eye(3), np.array([np.nan, 0.0, 0.0]))
+    jid = model.addJoint(0, pin.JointModelRY(), place, "j")
+    model.appendBodyToJoint(jid, pin.Inertia(1.0, np.zeros(3), np.eye(3)), pin.SE3.Identity())
+    with pytest.raises(ValueError, match="regressor is not finite"):
+        numeric_base_parameters(model)
+    with pytest.raises(ValueError, match="no joint with a body"):
+        numeric_base_parameters(pin.Model())
