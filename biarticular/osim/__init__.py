@@ -6,15 +6,18 @@ records of ``records``, the XML helpers of ``_xml``, the muscles of
 ``osim_pinocchio_model`` builds its Pinocchio model (``pinocchio_model``);
 ``StraightPath`` / ``path_lengths`` / ``path_moment_arms`` give a muscle's
 length and moment arms along straight segments between its path points
-(``path3d``). OpenSim itself is not needed (tests use it as the reference).
+(``path3d``); ``OsimMuscleSet`` is the set of its muscles with their Hill
+parameters, curve families and paths, as ``StaticOptimization`` takes it
+(``muscle_set``). OpenSim itself is not needed (tests use it as the reference).
 docs/osim.md says what is read, what is refused and how closely the results
 agree with OpenSim 4.6.
 """
 
+from .muscle_set import OsimArm, OsimMuscleSet
 from .path3d import StraightPath, path_lengths, path_moment_arms
 from .pinocchio_model import osim_pinocchio_model
 from .reader import read_osim
 from .records import OsimModel
 
-__all__ = ["OsimModel", "StraightPath", "osim_pinocchio_model", "path_lengths",
-           "path_moment_arms", "read_osim"]
+__all__ = ["OsimArm", "OsimModel", "OsimMuscleSet", "StraightPath", "osim_pinocchio_model",
+           "path_lengths", "path_moment_arms", "read_osim"]

@@ -17,6 +17,19 @@ speed (v~ < -1) the published curve turns negative, which would make a muscle
 push when activated; a muscle shortening that fast makes no active force, so
 g_i = 0 there and its activation cannot change its force.
 
+Curve families. Each muscle's f_L, f_V and f_PE come from one family, named
+by the muscles' optional ``curves`` attribute, one entry per muscle:
+"degroote2016" (``biarticular.hill``, the default: a set without ``curves``
+keeps exactly these) or "thelen2003" (``biarticular.thelen``, with the
+muscle's ``ThelenCurveParameters`` from ``muscles.thelen_parameters``, as
+``osim.OsimMuscleSet`` gives them). Thelen's f_V depends on activation
+(c = 0.25 + 0.75 a scales the maximum speed); the gain is evaluated at a = 1,
+as OpenSim's StaticOptimization scales each muscle by
+``calcInextensibleTendonActiveFiberForce(s, 1.0)``, so F = a g stays affine in
+a. Both families share the rigid-tendon fibre state of ``hill.fiber_state``
+(constant fibre height, the pennation model of OpenSim's
+``MuscleFixedWidthPennationModel``).
+
 ``hill_terms`` evaluates this with ``biarticular.hill`` (numpy, checked: a fibre
 length <= 0 raises ``ValueError`` naming the muscle); ``hill_terms_kernel`` is
 the same arithmetic compiled for one state, the control loop's path, whose
@@ -31,10 +44,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import hill
+from .. import hill, thelen
 from .._jit import kernel
 
-__all__ = ["HillTerms", "hill_terms", "hill_terms_kernel", "muscle_table"]
+__all__ = ["CURVE_FAMILIES", "HillTerms", "curve_families", "hill_terms", "hill_terms_kernel",
+           "muscle_table"]
+
+#: The curve families a muscle's ``curves`` entry may name (module docstring).
+CURVE_FAMILIES = ("degroote2016", "thelen2003")
 
 _B = hill.ACTIVE_FORCE_LENGTH_PARAMS
 _B11, _B21, _B31, _B41 = _B[0]
@@ -102,6 +119,19 @@ def hill_terms(muscles, lengths, velocities, *, passive: bool = True,
            else np.ones_like(f_l))
     form = getattr(muscles, "passive_form", None) or "degroote2016"
     f_pe = hill.passive_force_length(state.l_norm, form) if passive else np.zeros_like(f_l)
+    families = curve_families(muscles)
+    if families is not None:
+        # the Thelen muscles' entries replace the De Groote ones, per muscle
+        params = muscles.thelen_parameters
+        for i, family in enumerate(families):
+            if family != "thelen2003":
+                continue
+            p = params[i]
+            f_l[i] = thelen.active_force_length(state.l_norm[i], p)
+            if force_velocity:  # at activation 1 (module docstring); >= 0 by construction
+                f_v[i] = thelen.force_velocity(state.v_norm[i], 1.0, p)
+            if passive:
+                f_pe[i] = thelen.passive_force_length(state.l_norm[i], p)
     f_max = np.asarray(muscles.f_max if f_max is None else f_max, dtype=float)
     cos_a = state.cos_pennation
     return HillTerms(
@@ -109,6 +139,35 @@ def hill_terms(muscles, lengths, velocities, *, passive: bool = True,
         l_norm=state.l_norm, v_norm=state.v_norm, f_l=f_l, f_v=f_v, f_pe=f_pe,
         cos_pennation=cos_a,
     )  # fmt: skip
+
+
+def curve_families(muscles) -> tuple[str, ...] | None:
+    """The checked ``curves`` of ``muscles`` (one family name per muscle), or None
+    when it has none or names only "degroote2016" (``biarticular.hill`` throughout).
+
+    Raises:
+        ValueError: ``curves`` of the wrong length or naming an unknown family, or
+            a "thelen2003" muscle without a ``ThelenCurveParameters`` in
+            ``muscles.thelen_parameters``, naming the muscle.
+    """
+    curves = getattr(muscles, "curves", None)
+    if curves is None:
+        return None
+    names = tuple(muscles.names)
+    curves = tuple(curves)
+    if len(curves) != len(names):
+        raise ValueError(f"muscles.curves has {len(curves)} entries for {len(names)} muscles")
+    params = getattr(muscles, "thelen_parameters", None)
+    for i, family in enumerate(curves):
+        if family not in CURVE_FAMILIES:
+            raise ValueError(f"muscles.curves of {names[i]} is {family!r}; it must be one of "
+                             f"{CURVE_FAMILIES}")
+        if family == "thelen2003" and not (
+                params is not None and len(params) == len(names)
+                and isinstance(params[i], thelen.ThelenCurveParameters)):
+            raise ValueError(f"muscle {names[i]} uses the thelen2003 curves but "
+                             "muscles.thelen_parameters gives it no ThelenCurveParameters")
+    return None if all(c == "degroote2016" for c in curves) else curves
 
 
 def muscle_table(muscles, f_max=None) -> np.ndarray:

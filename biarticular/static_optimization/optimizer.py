@@ -43,10 +43,10 @@ from ..errors import InfeasibleTorque
 from ..zonotope import interval_excess
 from .criteria import CRITERIA, QUADRATIC, muscle_costs, space_of
 from .cubic import cubic_multiplier_start, solve_cubic
-from .hill_terms import hill_terms, muscle_table
+from .hill_terms import curve_families, hill_terms, muscle_table
 from .least_violation import least_violation
 from .minmax import solve_minmax
-from .problem import fill_problem, recover
+from .problem import ACTIVATION, fill_problem, recover
 from .quadratic import INFEASIBLE, SOLVED, WarmStart, quadratic_step_kernel, solve_quadratic
 from .result import StaticOptimizationResult
 
@@ -60,7 +60,11 @@ class StaticOptimization:
 
     Args:
         muscles: a ``MuscleSet`` (lengths, moment arms, Hill parameters, and
-            ``arm.joint_names`` for the reserves).
+            ``arm.joint_names`` for the reserves), or any set with that
+            interface (``osim.OsimMuscleSet``); its optional ``curves`` picks
+            each muscle's curve family (``hill_terms``). Without compiled
+            geometry (``kernel_tables``) or with Thelen curves,
+            ``solve_unchecked`` goes through ``solve``.
         criterion: "activation2" (default, OpenSim's), "force2", "volume2",
             "activation3" or "minmax" (``criteria``).
         passive: include the passive force p_i (True) or leave it out (False,
@@ -100,6 +104,8 @@ class StaticOptimization:
         self.names = tuple(muscles.names)
         self.n = len(self.names)
         self.joint_names = tuple(muscles.arm.joint_names)
+        # the planar arm's joints by their words, an imported model's by its coordinates
+        self._joint_words = JOINT_NAMES if hasattr(muscles, "kernel_tables") else self.joint_names
         self.reserves = self._checked_reserves(reserves)
         self.weights = self._checked_weights(weights)
         self.solver = self._checked_solver(solver)
@@ -113,7 +119,14 @@ class StaticOptimization:
         self._res_cost = np.ones(len(joints))
         self._optimal = np.zeros(2)
         self._optimal[self._res_joint] = self._res_torque
-        self._fused = criterion in QUADRATIC and self.solver == "exact"
+        self._a_lo, self._a_hi = _activation_bounds(muscles, self.names)
+        self._bounded = bool(np.any(self._a_lo != 0.0) or np.any(self._a_hi != 1.0))
+        # the fused kernel computes the geometry from the set's compiled tables and the
+        # De Groote curves, with activations in [0, 1]; any other set takes ``solve``
+        degroote = curve_families(muscles) is None  # checks the set's curves
+        self._fused = (criterion in QUADRATIC and self.solver == "exact"
+                       and hasattr(muscles, "kernel_tables") and degroote
+                       and not self._bounded)
         self._flags = self._space + 2 * self.passive + 4 * self.force_velocity
         self._out_size = 2 * self.n + 2
         if self._fused:
@@ -282,6 +295,8 @@ class StaticOptimization:
         b0, b1 = fill_problem(self._space, R, g, p, float(tau[0]), float(tau[1]), self._f_max,
                               self._cost, self._res_joint, self._res_torque, self._res_cost,
                               rows, lo, hi, c)  # fmt: skip
+        if self._bounded:
+            self._narrow_bounds(lo, hi, g, p)
         b = np.array([b0, b1])
         scale = max(1.0, float(np.max(np.abs(tau))))
         x, code, iters = self._solve_problem(rows, b, lo, hi, c, scale)
@@ -301,6 +316,19 @@ class StaticOptimization:
             active_gains=g.copy(), reserve_torques=reserve, reserve_activations=reserve_a,
             reserve_optimal_torques=self._optimal.copy(),
         )  # fmt: skip
+
+    def _narrow_bounds(self, lo, hi, g, p) -> None:
+        """The muscles' activation bounds [a_lo, a_hi] in place of [0, 1] in lo, hi (m,):
+        in activations a_lo <= a <= a_hi, in forces p + a_lo g <= F <= p + a_hi g; a
+        failed muscle (F_max = 0) keeps 0 <= a <= 0."""
+        n = self.n
+        alive = self._f_max > 0.0
+        if self._space == ACTIVATION:
+            lo[:n] = np.where(alive, self._a_lo, 0.0)
+            hi[:n] = np.where(alive, self._a_hi, 0.0)
+        else:
+            lo[:n] = p + self._a_lo * g
+            hi[:n] = p + self._a_hi * g
 
     def _solve_problem(self, rows, b, lo, hi, c, scale) -> tuple[np.ndarray, int, int]:
         """(x, status code, iterations) of the criterion on the problem's arrays."""
@@ -377,8 +405,8 @@ class StaticOptimization:
             f"StaticOptimization ({self.criterion}): tau = [{tau[0]:.6g}, {tau[1]:.6g}] N m "
             f"cannot be produced at q = [{q[0]:.6g}, {q[1]:.6g}] rad, q' = [{v[0]:.6g}, "
             f"{v[1]:.6g}] rad/s with {made}; the closest reachable torque falls short by "
-            f"{shortfall[0]:.6g} N m at the {JOINT_NAMES[0]} and {shortfall[1]:.6g} N m at the "
-            f"{JOINT_NAMES[1]}"
+            f"{shortfall[0]:.6g} N m at the {self._joint_words[0]} and {shortfall[1]:.6g} N m "
+            f"at the {self._joint_words[1]}"
         )
         saturated = [self.names[i] for i in range(self.n) if self._f_max[i] > 0 and a[i] >= 1.0]
         if saturated:
@@ -387,3 +415,21 @@ class StaticOptimization:
             msg += "; reserves={joint: optimal torque} would make up the difference"
         raise InfeasibleTorque(msg, forces=F, shortfall=shortfall, tau=tau, activations=a,
                                reserve_torques=reserve)
+
+
+def _activation_bounds(muscles, names) -> tuple[np.ndarray, np.ndarray]:
+    """(a_lo, a_hi) (n,) of the muscles' optional ``min_control`` / ``max_control``
+    (OpenSim's names; absent: 0 and 1), checked 0 <= a_lo <= a_hi <= 1."""
+    n = len(names)
+    out = []
+    for attr, default in (("min_control", 0.0), ("max_control", 1.0)):
+        value = getattr(muscles, attr, None)
+        out.append(np.full(n, default) if value is None
+                   else as_vector(f"muscles.{attr}", value, n).copy())
+    lo, hi = out
+    bad = np.flatnonzero((lo < 0.0) | (hi > 1.0) | (lo > hi))
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(f"muscles.min_control / max_control of {names[i]} are {lo[i]!r}, "
+                         f"{hi[i]!r}; they must satisfy 0 <= min_control <= max_control <= 1")
+    return lo, hi
