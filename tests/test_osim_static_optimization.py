@@ -34,11 +34,11 @@ from biarticular.static_optimization.hill_terms import hill_terms
 osim = pytest.importorskip("opensim")
 
 ARM26 = Path(__file__).parent / "data" / "arm26.osim"
-#: lengths and moment arms vs OpenSim, m (measured 2e-16)
+#: lengths and moment arms vs OpenSim, m (measured 1.9e-16)
 PATH_TOL = 1e-9
 #: active gains vs calcInextensibleTendonActiveFiberForce, relative: at rest f_V = 1
-#: (measured 2e-15); moving, OpenSim's calcfvInv stops its Newton iteration once the
-#: velocity residual is below 1e-6 (then takes one more step; measured 9e-11)
+#: (measured 1.8e-15); moving, OpenSim's calcfvInv stops its Newton iteration once the
+#: velocity residual is below 1e-6 (then takes one more step; measured 5.6e-11)
 GAIN_RTOL_REST = 1e-12
 GAIN_RTOL_MOVING = 2e-10
 #: activations vs OpenSim's StaticOptimization (measured 6.8e-8; IPOPT stops at its
@@ -188,7 +188,7 @@ def test_thelen_passive_matches_opensim_at_the_rigid_fibre_length(muscles, refer
         stretched += int(np.sum(theirs > 1.0))
         worst = max(worst, float(np.max(np.abs(terms.passive - theirs))))
     assert stretched > 0  # some fibres beyond l_opt, where f_PE > 0
-    assert worst < 1e-9, worst
+    assert worst < 1e-9, worst  # N, of forces up to 800 N (measured 1.4e-14)
 
 
 # --------------------------------------------------------------------------- static optimization

@@ -3,6 +3,9 @@
     minimise   criterion(a, reserves)
     subject to sum_i (a_i g_i + p_i) r_i + sum_j a_j T_j e_{k_j} = tau,   0 <= a_i <= 1
 
+(a_lo,i <= a_i <= a_hi,i instead when the muscles give ``min_control`` /
+``max_control``, OpenSim's activation bounds, as ``osim.OsimMuscleSet`` does)
+
 with the Hill terms g_i = F_max f_L f_V cos(alpha), p_i = F_max f_PE cos(alpha)
 at the fibre state of (q, q') (``hill_terms``), the criteria of ``criteria``
 and optional reserve actuators (``reserves={"shoulder": T}``: a torque a_j T
@@ -63,8 +66,9 @@ class StaticOptimization:
             ``arm.joint_names`` for the reserves), or any set with that
             interface (``osim.OsimMuscleSet``); its optional ``curves`` picks
             each muscle's curve family (``hill_terms``). Without compiled
-            geometry (``kernel_tables``) or with Thelen curves,
-            ``solve_unchecked`` goes through ``solve``.
+            geometry (``kernel_tables``), with Thelen curves or with
+            activation bounds (``min_control`` / ``max_control``, (n,) in
+            [0, 1]) other than [0, 1], ``solve_unchecked`` goes through ``solve``.
         criterion: "activation2" (default, OpenSim's), "force2", "volume2",
             "activation3" or "minmax" (``criteria``).
         passive: include the passive force p_i (True) or leave it out (False,
