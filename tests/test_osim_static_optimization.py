@@ -14,7 +14,9 @@ straight paths in both engines) against OpenSim 4.6 itself.
   both coordinates, at the same states: q from the coordinates file, q' and q''
   from OpenSim's own splines (``GCVSplineSet`` of degree 5 through q, then
   through q', as ``formCompleteStorages`` and ``StaticOptimization::begin`` build
-  them), tau = Pinocchio's rnea on them.
+  them), tau = Pinocchio's rnea on them;
+* the same with every second muscle turned into a DeGrooteFregly2016Muscle
+  (each muscle takes its own curve family).
 """
 
 from __future__ import annotations
@@ -219,30 +221,41 @@ def _opensim_derivatives(coordinates: Path) -> tuple[np.ndarray, np.ndarray, np.
     return t, v, a
 
 
-def test_activations_match_opensims_static_optimization(straight_file, muscles, tmp_path):
+#: the motion: both coordinates, smooth sines inside their ranges, over 2 s of data;
+#: the middle second analysed (the splines are least accurate at the data's ends)
+TIMES = np.arange(-50, 151) / 100.0
+_W = 2.0 * np.pi
+MOTION = np.stack([0.25 + 0.2 * np.sin(_W * TIMES), 1.1 - 0.7 * np.cos(_W * TIMES)], axis=1)
+
+
+def _against_opensim(path: Path, muscles, out: Path) -> tuple[float, int]:
+    """(worst activation difference, count of activations at their lower bound) of
+    ``StaticOptimization(muscles, "activation2", passive=False)`` vs OpenSim's
+    StaticOptimization on ``path`` along ``MOTION``, at OpenSim's states."""
     from biarticular.export.opensim_static_optimization import opensim_static_optimization
 
-    # both coordinates, smooth sines inside their ranges, over 2 s of data; the
-    # middle second analysed (the splines are least accurate at the data's ends)
-    times = np.arange(-50, 151) / 100.0
-    w = 2.0 * np.pi
-    q = np.stack([0.25 + 0.2 * np.sin(w * times), 1.1 - 0.7 * np.cos(w * times)], axis=1)
     t_so, names, theirs = opensim_static_optimization(
-        straight_file, times, q, t_start=0.0, t_end=1.0, results_dir=tmp_path)
+        path, TIMES, MOTION, t_start=0.0, t_end=1.0, results_dir=out)
     assert names == list(muscles.names)
     assert len(t_so) == 101
-    t_spline, v, a = _opensim_derivatives(tmp_path / "coordinates.sto")
-    assert np.allclose(t_spline, times, atol=1e-12)
+    t_spline, v, a = _opensim_derivatives(out / "coordinates.sto")
+    assert np.allclose(t_spline, TIMES, atol=1e-12)
     so = StaticOptimization(muscles, "activation2", passive=False)
     data = muscles.model.createData()
     worst, at_bound = 0.0, 0
     for k, t in enumerate(t_so):
-        i = int(np.argmin(np.abs(times - t)))
-        assert abs(times[i] - t) < 1e-9
-        tau = pin.rnea(muscles.model, data, q[i], v[i], a[i])
-        ours = so.solve(q[i], v[i], tau).check().activations
+        i = int(np.argmin(np.abs(TIMES - t)))
+        assert abs(TIMES[i] - t) < 1e-9
+        q = MOTION[i]
+        tau = pin.rnea(muscles.model, data, q, v[i], a[i])
+        ours = so.solve(q, v[i], tau).check().activations
         worst = max(worst, float(np.max(np.abs(ours - theirs[k]))))
         at_bound += int(np.sum(ours <= muscles.min_control + 1e-9))
+    return worst, at_bound
+
+
+def test_activations_match_opensims_static_optimization(straight_file, muscles, tmp_path):
+    worst, at_bound = _against_opensim(straight_file, muscles, tmp_path)
     assert at_bound > 0  # OpenSim's lower bound 0.01 is active along the motion
     assert worst < ACTIVATION_TOL, worst
 
@@ -282,6 +295,71 @@ def test_a_path_object_can_be_dropped_in(muscles):
         OsimMuscleSet(muscles.osim, muscles.model, paths=straight[:-1])
     with pytest.raises(ValueError, match=r"BRA.*lengths_and_moment_arms"):
         OsimMuscleSet(muscles.osim, muscles.model, paths=[*straight[:-1], object()])
+
+
+# --------------------------------------------------------------------------- mixed curves
+
+#: Thelen2003Muscle properties a DeGrooteFregly2016Muscle does not have (OpenSim refuses
+#: optimal_force on it)
+_THELEN_ONLY = ("optimal_force", "FmaxTendonStrain", "FmaxMuscleStrain", "KshapeActive",
+                "KshapePassive", "Af", "Flen", "activation_time_constant",
+                "deactivation_time_constant")
+
+
+def _with_degroote(text: str, names, pennated: bool) -> str:
+    """The XML with the Thelen2003Muscles ``names`` turned into DeGrooteFregly2016Muscles
+    (same Hill parameters and path; unpennated unless ``pennated``)."""
+    for name in names:
+        m = re.search(rf'<Thelen2003Muscle name="{name}">(.*?)</Thelen2003Muscle>', text, re.S)
+        body = m.group(1)
+        for tag in _THELEN_ONLY:
+            body = re.sub(rf"<{tag}>[^<]*</{tag}>", "", body)
+        if not pennated:
+            body = re.sub(r"<pennation_angle_at_optimal>[^<]*</pennation_angle_at_optimal>",
+                          "<pennation_angle_at_optimal>0</pennation_angle_at_optimal>", body)
+        text = (text[:m.start()] + f'<DeGrooteFregly2016Muscle name="{name}">{body}'
+                "</DeGrooteFregly2016Muscle>" + text[m.end():])
+    return text
+
+
+def _mixed_file(tmp_path, muscles, pennated: bool) -> Path:
+    path = tmp_path / f"arm26_mixed_{'pennated' if pennated else 'unpennated'}.osim"
+    path.write_text(_with_degroote(without_wraps(ARM26.read_text()), muscles.names[1::2],
+                                   pennated))
+    return path
+
+
+@pytest.mark.parametrize("pennated", [False, True])
+def test_mixed_curves_gains_match_opensim(muscles, tmp_path, pennated):
+    """Every second muscle a DeGrooteFregly2016Muscle: each muscle takes its own family.
+    OpenSim's De Groote calcInextensibleTendonActiveFiberForce is the force along the
+    fibre, F_max f_L f_V, without the cos(alpha) of hill_terms (docs/osim.md)."""
+    path = _mixed_file(tmp_path, muscles, pennated)
+    mixed = OsimMuscleSet(read_osim(path))
+    degroote = np.array([c == "degroote2016" for c in mixed.curves])
+    assert degroote.sum() == mixed.n // 2 and not degroote[0]
+    assert np.all(mixed.min_control[degroote] == 0.0)
+    model = osim.Model(str(path))
+    state = model.initSystem()
+    ref = (model, state, model.getCoordinateSet(), model.getMuscles())
+    worst, cos_seen = 0.0, 1.0
+    for q, v in _random_states(mixed, 30, seed=3):
+        _set_state(ref, q, v)
+        L, R = mixed.lengths_and_moment_arms(q)
+        terms = hill_terms(mixed, L, -(R @ v), passive=False)
+        theirs = np.array([ref[3].get(i).calcInextensibleTendonActiveFiberForce(state, 1.0)
+                           for i in range(mixed.n)])
+        ours = np.where(degroote, terms.gains / terms.cos_pennation, terms.gains)
+        cos_seen = min(cos_seen, float(np.min(terms.cos_pennation[degroote])))
+        worst = max(worst, float(np.max(np.abs(ours / theirs - 1.0))))
+    assert worst < GAIN_RTOL_MOVING, worst
+    assert (cos_seen < 0.99) == pennated
+
+
+def test_mixed_curves_activations_match_opensim(muscles, tmp_path):
+    path = _mixed_file(tmp_path, muscles, pennated=False)
+    worst, _ = _against_opensim(path, OsimMuscleSet(read_osim(path)), tmp_path / "so")
+    assert worst < ACTIVATION_TOL, worst
 
 
 # --------------------------------------------------------------------------- refusals
