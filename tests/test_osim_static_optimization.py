@@ -260,6 +260,21 @@ def test_activations_match_opensims_static_optimization(straight_file, muscles, 
     assert worst < ACTIVATION_TOL, worst
 
 
+def test_the_planar_set_keeps_its_fused_step(arm):
+    """A MuscleSet (compiled geometry, no ``curves``, no bounds) still takes the fused
+    compiled step, with the same answer as ``solve``."""
+    import biarticular
+
+    planar = biarticular.load_muscles(arm)
+    so = StaticOptimization(planar, "activation2", passive=False)
+    assert so.fused_problem is not None
+    q, v = np.array([0.6, 0.9]), np.array([0.4, -0.7])
+    tau = np.array([3.0, 1.5])
+    forces, act, _ = so.solve_unchecked(q, v, tau)
+    r = so.solve(q, v, tau)
+    assert np.allclose(act, r.activations, atol=1e-9) and np.allclose(forces, r.forces)
+
+
 def test_solve_unchecked_takes_the_checked_path(muscles):
     so = StaticOptimization(muscles, "activation2", passive=False)
     assert so.fused_problem is None
@@ -270,6 +285,20 @@ def test_solve_unchecked_takes_the_checked_path(muscles):
     forces, act, _ = so.solve_unchecked(q, v, tau)
     assert np.array_equal(forces, r.forces) and np.array_equal(act, r.activations)
     assert np.all(r.activations >= muscles.min_control - 1e-12)
+
+
+@pytest.mark.parametrize("criterion", ["activation2", "force2", "volume2", "activation3",
+                                       "minmax"])
+def test_every_criterion_keeps_opensims_bounds(muscles, criterion):
+    so = StaticOptimization(muscles, criterion, passive=False)
+    for q, v in _random_states(muscles, 5, seed=4):
+        # a torque the muscles make at activations in (0.01, 1): reachable, not at a bound
+        L, R = muscles.lengths_and_moment_arms(q)
+        g = hill_terms(muscles, L, -(R @ v), passive=False).gains
+        tau = R.T @ (0.3 * g)
+        r = so.solve(q, v, tau).check()
+        assert np.all(r.activations >= muscles.min_control - 1e-9), r.activations
+        assert np.all(r.activations <= muscles.max_control + 1e-9)
 
 
 def test_a_path_object_can_be_dropped_in(muscles):
