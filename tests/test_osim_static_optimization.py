@@ -391,6 +391,22 @@ def test_mixed_curves_activations_match_opensim(muscles, tmp_path):
     assert worst < ACTIVATION_TOL, worst
 
 
+def test_opensims_static_optimization_has_no_passive_force(muscles, tmp_path):
+    """OpenSim replaces each muscle's tension by a_i g_i, so ``ignore_passive_fiber_force``
+    changes nothing (here on De Groote muscles with up to 40 N of passive force along
+    the motion): ``passive=False`` is its problem."""
+    from biarticular.export.opensim_static_optimization import opensim_static_optimization
+
+    path = _mixed_file(tmp_path, muscles, pennated=False)
+    mixed = OsimMuscleSet(read_osim(path))
+    passive = max(float(np.max(hill_terms(mixed, mixed.lengths(q), np.zeros(mixed.n)).passive))
+                  for q in MOTION[50:151:10])
+    assert passive > 10.0
+    runs = [opensim_static_optimization(path, TIMES, MOTION, t_start=0.0, t_end=1.0,
+                                        ignore_passive=flag)[2] for flag in (True, False)]
+    assert np.array_equal(runs[0], runs[1])
+
+
 # --------------------------------------------------------------------------- refusals
 
 

@@ -18,6 +18,9 @@ splines are least accurate at the ends). ``ignore_passive=True`` turns the
 muscles' passive fibre force off (``ignore_passive_fiber_force``), which is
 then the QP of ``biarticular.box_qp`` on the moment arms scaled by
 F_max f_L f_V cos(alpha) (docs/export.md, "Static optimization in OpenSim").
+(OpenSim's analysis overrides each muscle's tension by a_i times that
+scale, so the passive force does not enter it either way: the activations are
+the same with the flag on or off, tests/test_osim_static_optimization.py.)
 
 Needs the ``opensim`` package (``pip install opensim``; in the ``test`` extra).
 """
