@@ -453,3 +453,7 @@ def test_unknown_curve_families_are_refused(muscles):
     short = Renamed(muscles, ("thelen2003",))
     with pytest.raises(ValueError, match=f"1 entries for {muscles.n} muscles"):
         StaticOptimization(short, "activation2")
+    three = Renamed(muscles, muscles.curves)
+    three.arm = type(muscles.arm)(muscles.model, ("a", "b", "c"))
+    with pytest.raises(ValueError, match=r"two joints; muscles\.arm has 3"):
+        StaticOptimization(three, "activation2")

@@ -108,6 +108,9 @@ class StaticOptimization:
         self.names = tuple(muscles.names)
         self.n = len(self.names)
         self.joint_names = tuple(muscles.arm.joint_names)
+        if len(self.joint_names) != 2:
+            raise ValueError(f"StaticOptimization solves for two joints; muscles.arm has "
+                             f"{len(self.joint_names)}: {self.joint_names}")
         # the planar arm's joints by their words, an imported model's by its coordinates
         self._joint_words = JOINT_NAMES if hasattr(muscles, "kernel_tables") else self.joint_names
         self.reserves = self._checked_reserves(reserves)
