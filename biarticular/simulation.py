@@ -39,7 +39,6 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 
@@ -130,19 +129,7 @@ def simulate(
 def _run(scenario: Scenario, n: int, size: float, progress: bool, ctrl_c: _CtrlC) -> Result:
     """``simulate`` once the scenario and its size are checked; ``ctrl_c`` is
     true once Ctrl-C was pressed (``_ctrl_c_kept``)."""
-    try:
-        arm = scenario.load_arm()
-        muscles = scenario.load_muscles(arm) if scenario.distribution != "none" else None
-        plant_muscles = None
-        if scenario.actuation == "muscle":  # the plant's own muscles (docs/control.md)
-            plant_muscles = PlantMuscles(scenario.load_plant_muscles(arm, muscles))
-        loop = ControlLoop(scenario, arm, muscles, plant_muscles)
-        if ctrl_c:
-            raise KeyboardInterrupt
-    except KeyboardInterrupt as exc:
-        raise SimulationInterrupted(
-            "simulate: interrupted (Ctrl-C) before the first sample", result=None
-        ) from exc
+    arm, muscles, plant_muscles, loop = _build(scenario, ctrl_c)
     sources = {"arm": _source(arm.urdf_path)}
     if muscles is not None:
         sources["muscles"] = _source(muscles.source)
@@ -152,27 +139,9 @@ def _run(scenario: Scenario, n: int, size: float, progress: bool, ctrl_c: _CtrlC
     dt = loop.dt
     h = dt / scenario.substeps
     law = loop.law
-    # forces and activations are (N, 6) zeros without muscles (the result file's layout)
-    n_m = loop.n_muscles or 6
-
     payload_events = list(scenario.payload)
     failure_events = sorted((t, name) for name, t in scenario.muscle_failures.items())
-    plant_segments = [(0, plant.params)]  # (first sample, true ArmParams) for the true values
-
-    out = {"forces": np.zeros((n, n_m)), "estimates": np.empty((n, law.estimate.shape[0]))}
-    # the static optimization's own activations, recorded per step; the other
-    # distributions' are the Hill inverse of their forces, computed after the run
-    if loop.optimizing:
-        out["activations"] = np.zeros((n, n_m))
-    if plant_muscles is not None:
-        for name in MUSCLE_RECORDS:
-            out[name] = np.zeros((n, n_m), dtype=bool if name == "saturated" else float)
-    # The joint-vector records, 14 raw doubles per step made arrays after the
-    # run: cheaper than seven (2,) row assignments per step, and compact.
-    joint_rows = array.array("d")
-    infeasible = np.zeros(n, dtype=bool)
-    limit_violation = np.zeros(n, dtype=bool)
-    (qmin1, qmin2), (qmax1, qmax2) = arm.q_min.tolist(), arm.q_max.tolist()
+    rec = _Recorder(n, loop, arm, plant.params)
 
     q = np.array(scenario.q0, dtype=float) if scenario.q0 is not None else loop.trajectory.offset
     q, v = q.copy(), np.zeros(2)
@@ -190,30 +159,14 @@ def _run(scenario: Scenario, n: int, size: float, progress: bool, ctrl_c: _CtrlC
             # events, applied from the first sample at or after their time
             while payload_events and payload_events[0][0] <= t + 1e-12:
                 plant.set_payload(payload_events.pop(0)[1])
-                plant_segments.append((k, plant.params))
+                rec.plant_segments.append((k, plant.params))
             while failure_events and failure_events[0][0] <= t + 1e-12:
                 loop.fail(failure_events.pop(0)[1])
 
             tau = loop.step(t, q, v, plant)
-
-            des, s, tau_cmd = loop.desired, loop.s, loop.tau_cmd
-            q1, q2 = q.tolist()
-            joint_rows.extend((
-                q1, q2, *v.tolist(), *des[0].tolist(), *des[1].tolist(), *s.tolist(),
-                *tau_cmd.tolist(), *tau.tolist(),
-            ))  # fmt: skip
-            out["estimates"][k] = loop.estimate_used
-            if muscles is not None:
-                out["forces"][k] = loop.forces
-                infeasible[k] = loop.infeasible
-                if loop.optimizing:
-                    out["activations"][k] = loop.activations
-                if plant_muscles is not None:
-                    for name in MUSCLE_RECORDS:
-                        out[name][k] = getattr(loop, name)
-            limit_violation[k] = q1 < qmin1 or q2 < qmin2 or q1 > qmax1 or q2 > qmax2
+            rec.record(k, q, v, tau, loop)
             done = k + 1
-            check_divergence(t, q, v, law.estimate, tau_cmd, law.labels)
+            check_divergence(t, q, v, law.estimate, loop.tau_cmd, law.labels)
             if k == n - 1:
                 break
             if plant_muscles is None:
@@ -232,14 +185,38 @@ def _run(scenario: Scenario, n: int, size: float, progress: bool, ctrl_c: _CtrlC
         stop = ("diverged", str(exc), exc)
     finally:
         bar.close()
+    return _finish(scenario, loop, muscles, rec, done, dt, stop, ctrl_c, t, sources)
 
-    records = _Records(joint_rows, out, infeasible, limit_violation, plant_segments)
+
+def _build(scenario: Scenario, ctrl_c: _CtrlC):
+    """(arm, muscles or None, plant muscles or None, ``ControlLoop``) of ``scenario``;
+    a Ctrl-C while loading (and compiling) them is ``SimulationInterrupted`` with no result."""
+    try:
+        arm = scenario.load_arm()
+        muscles = scenario.load_muscles(arm) if scenario.distribution != "none" else None
+        plant_muscles = None
+        if scenario.actuation == "muscle":  # the plant's own muscles (docs/control.md)
+            plant_muscles = PlantMuscles(scenario.load_plant_muscles(arm, muscles))
+        loop = ControlLoop(scenario, arm, muscles, plant_muscles)
+        if ctrl_c:
+            raise KeyboardInterrupt
+    except KeyboardInterrupt as exc:
+        raise SimulationInterrupted(
+            "simulate: interrupted (Ctrl-C) before the first sample", result=None
+        ) from exc
+    return arm, muscles, plant_muscles, loop
+
+
+def _finish(scenario, loop, muscles, rec, done: int, dt: float, stop, ctrl_c, t: float,
+            sources) -> Result:  # fmt: skip
+    """The run's ``Result`` from its record, or the exception that ended it, raised
+    with the result of the samples kept (``SimulationDiverged``, ``SimulationInterrupted``)."""
     status = "ok" if stop is None else stop[0]
     message = "" if stop is None else stop[1]
     if stop is None and ctrl_c:  # pressed during the last step: the record is whole
         status, message = "interrupted", f"interrupted (Ctrl-C) at the end, t = {t:.6g} s"
         stop = (status, message, KeyboardInterrupt())
-    result = _result(scenario, loop, muscles, records, done, dt, status, message, sources)
+    result = _result(scenario, loop, muscles, rec, done, dt, status, message, sources)
     if stop is None and ctrl_c:  # pressed while the record was finished
         result.status, result.message = "interrupted", "interrupted (Ctrl-C) at the end"
         stop = (result.status, result.message, KeyboardInterrupt())
@@ -299,18 +276,59 @@ def _ctrl_c_kept():
         signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
-class _Records(NamedTuple):
-    """What the loop recorded, for ``_result``: the raw joint rows (14 doubles a
-    sample), the preallocated arrays and the payload segments."""
+class _Recorder:
+    """What the loop records, sample by sample, for ``_result``.
 
-    joint_rows: array.array
-    out: dict
-    infeasible: np.ndarray
-    limit_violation: np.ndarray
-    plant_segments: list
+    The joint-vector records are 14 raw doubles a sample in ``joint_rows``
+    (made arrays after the run: cheaper than seven (2,) row assignments per
+    step, and compact); the muscle records are preallocated (N, n) arrays in
+    ``out`` (zeros without muscles: the result file's layout);
+    ``plant_segments`` lists (first sample, true ``ArmParams``) per payload.
+    """
+
+    def __init__(self, n: int, loop, arm, params) -> None:
+        # forces and activations are (N, 6) zeros without muscles (the result file's layout)
+        n_m = loop.n_muscles or 6
+        self.out = {"forces": np.zeros((n, n_m)),
+                    "estimates": np.empty((n, loop.law.estimate.shape[0]))}  # fmt: skip
+        # the static optimization's own activations, recorded per step; the other
+        # distributions' are the Hill inverse of their forces, computed after the run
+        if loop.optimizing:
+            self.out["activations"] = np.zeros((n, n_m))
+        self.muscle_mode = loop.plant_muscles is not None
+        if self.muscle_mode:
+            for name in MUSCLE_RECORDS:
+                self.out[name] = np.zeros((n, n_m), dtype=bool if name == "saturated" else float)
+        self.joint_rows = array.array("d")
+        self.infeasible = np.zeros(n, dtype=bool)
+        self.limit_violation = np.zeros(n, dtype=bool)
+        self.plant_segments = [(0, params)]
+        self._limits = (*arm.q_min.tolist(), *arm.q_max.tolist())
+
+    def record(self, k: int, q, v, tau, loop) -> None:
+        """Sample k: the state q, v (2,), the applied torque tau (2,) and what
+        ``loop``'s last step left in its attributes."""
+        des, s, tau_cmd = loop.desired, loop.s, loop.tau_cmd
+        q1, q2 = q.tolist()
+        self.joint_rows.extend((
+            q1, q2, *v.tolist(), *des[0].tolist(), *des[1].tolist(), *s.tolist(),
+            *tau_cmd.tolist(), *tau.tolist(),
+        ))  # fmt: skip
+        out = self.out
+        out["estimates"][k] = loop.estimate_used
+        if loop.muscles is not None:
+            out["forces"][k] = loop.forces
+            self.infeasible[k] = loop.infeasible
+            if loop.optimizing:
+                out["activations"][k] = loop.activations
+            if self.muscle_mode:
+                for name in MUSCLE_RECORDS:
+                    out[name][k] = getattr(loop, name)
+        qmin1, qmin2, qmax1, qmax2 = self._limits
+        self.limit_violation[k] = q1 < qmin1 or q2 < qmin2 or q1 > qmax1 or q2 > qmax2
 
 
-def _result(scenario, loop, muscles, rec: _Records, m: int, dt, status, message, sources):
+def _result(scenario, loop, muscles, rec: _Recorder, m: int, dt, status, message, sources):
     """The ``Result`` of the first ``m`` recorded samples (None if m == 0).
 
     The true values and the activations are computed after the run, on the
