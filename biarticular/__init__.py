@@ -36,6 +36,7 @@ from .export import export_mjcf, export_model, export_osim
 from .loop import ControlLoop
 from .model import Arm, ArmParams, default_urdf, example_robot_urdf, load_arm
 from .muscles import MuscleSet, load_muscles
+from .osim import import_osim
 from .scenario import Scenario
 from .simulation import Result, simulate
 from .static_optimization import StaticOptimization
@@ -80,6 +81,7 @@ __all__ = [
     "export_model",
     "export_osim",
     "hill",
+    "import_osim",
     "load_arm",
     "load_muscles",
     "run_sweep",

@@ -1,4 +1,5 @@
-"""Command-line interface: ``biarticular verify | reproduce | simulate | view | export | sweep``.
+"""Command-line interface: ``biarticular verify | reproduce | simulate | view | export | import
+| sweep``.
 
 This module parses the arguments, dispatches to the sub-command's handler and
 maps errors to exit status 1 with a one-line message (``biarticular CMD:
@@ -6,7 +7,7 @@ error: ...``, naming the file or the argument; every ``OSError`` included, so
 an unwritable output path is one line, not a traceback), and Ctrl-C to exit
 status 130 with one line. Each handler has its own
 file (``cli/verify.py``, ``cli/reproduce.py``, ``cli/simulate.py``,
-``cli/view.py``, ``cli/export.py``, ``cli/sweep.py``) and calls the library
+``cli/view.py``, ``cli/export.py``, ``cli/import_model.py``, ``cli/sweep.py``) and calls the library
 modules that own the work; a handler
 is imported only when its sub-command runs (``view`` loads meshcat, which the
 others do not need).
@@ -78,6 +79,13 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(handler=_export)
 
+    p = sub.add_parser("import", help="write an OpenSim model as a URDF and a muscle TOML")
+    p.add_argument("model", help="the OpenSim model file MODEL.osim")
+    p.add_argument("--out", required=True,
+                   help="directory for MODEL.urdf and MODEL_muscles.toml")  # fmt: skip
+    p.add_argument("--force", action="store_true", help="replace those files if they exist")
+    p.set_defaults(handler=_import)
+
     p = sub.add_parser("sweep", help="run a sweep file (many scenarios) into a resumable table")
     p.add_argument("sweep", help="sweep TOML file (docs/sweeps.md)")
     p.add_argument("--out", required=True, help="output directory (DIR/runs.csv, figures)")
@@ -122,6 +130,12 @@ def _export(args: argparse.Namespace) -> int:
     from .export import cli_export
 
     return cli_export(args)
+
+
+def _import(args: argparse.Namespace) -> int:
+    from .import_model import cli_import
+
+    return cli_import(args)
 
 
 def _sweep(args: argparse.Namespace) -> int:

@@ -8,16 +8,24 @@ records of ``records``, the XML helpers of ``_xml``, the muscles of
 length and moment arms along straight segments between its path points
 (``path3d``); ``OsimMuscleSet`` is the set of its muscles with their Hill
 parameters, curve families and paths, as ``StaticOptimization`` takes it
-(``muscle_set``). OpenSim itself is not needed (tests use it as the reference).
+(``muscle_set``); ``osim_urdf_text`` (``urdf_writer``) and ``write_muscles_toml`` /
+``read_muscles_toml`` (``muscle_toml``) write it in our own formats, and
+``write_imported`` / ``read_imported`` / ``import_osim`` (``imported``) write
+both files and load them back. OpenSim itself is not needed (tests use it as the reference).
 docs/osim.md says what is read, what is refused and how closely the results
 agree with OpenSim 4.6.
 """
 
+from .imported import import_osim, read_imported, write_imported
 from .muscle_set import OsimArm, OsimMuscleSet
+from .muscle_toml import read_muscles_toml, write_muscles_toml
 from .path3d import StraightPath, path_lengths, path_moment_arms
 from .pinocchio_model import osim_pinocchio_model
 from .reader import read_osim
 from .records import OsimModel
+from .urdf_writer import osim_urdf_text
 
-__all__ = ["OsimArm", "OsimModel", "OsimMuscleSet", "StraightPath", "osim_pinocchio_model",
-           "path_lengths", "path_moment_arms", "read_osim"]
+__all__ = ["OsimArm", "OsimModel", "OsimMuscleSet", "StraightPath", "import_osim",
+           "osim_pinocchio_model", "osim_urdf_text", "path_lengths", "path_moment_arms",
+           "read_imported", "read_muscles_toml", "read_osim", "write_imported",
+           "write_muscles_toml"]

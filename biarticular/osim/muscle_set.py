@@ -66,10 +66,26 @@ _DEGROOTE_DEFAULTS = {"active_force_width_scale": 1.0,
 @dataclass(frozen=True)
 class OsimArm:
     """The joints of an imported model, as ``StaticOptimization`` reads ``muscles.arm``:
-    ``model`` the ``pinocchio.Model``, ``joint_names`` its coordinates in model order."""
+    ``model`` the ``pinocchio.Model``, ``joint_names`` its coordinates in model order,
+    ``osim`` the ``OsimModel`` it came from (None when not given); ``q_min``,
+    ``q_max`` (nq,) rad the coordinate ranges (the model's position limits).
+
+    Not the general ``biarticular.Arm`` (a planar two-link arm): an imported
+    model as an ``Arm`` is a later step."""
 
     model: pin.Model
     joint_names: tuple[str, ...]
+    osim: OsimModel | None = None
+
+    @property
+    def q_min(self) -> np.ndarray:
+        """Lower coordinate limits (nq,) rad."""
+        return np.array(self.model.lowerPositionLimit, dtype=float)
+
+    @property
+    def q_max(self) -> np.ndarray:
+        """Upper coordinate limits (nq,) rad."""
+        return np.array(self.model.upperPositionLimit, dtype=float)
 
 
 class OsimMuscleSet:
@@ -101,7 +117,7 @@ class OsimMuscleSet:
             raise ModelError(f"{osim.path}: the model has no muscles")
         self.osim = osim
         self.model = osim_pinocchio_model(osim) if model is None else model
-        self.arm = OsimArm(self.model, tuple(c.name for c in osim.coordinates))
+        self.arm = OsimArm(self.model, tuple(c.name for c in osim.coordinates), osim)
         muscles = osim.muscles
         self.names = tuple(m.name for m in muscles)
         self.types = tuple(m.type for m in muscles)
