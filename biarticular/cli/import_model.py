@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from ..osim.imported import write_imported
+from .._files import check_output
+from ..osim.imported import imported_paths, write_imported
 from ..osim.reader import read_osim
 
 
@@ -17,6 +18,8 @@ def cli_import(args) -> int:
     it on one line with exit status 1. Prints the files written; returns 0.
     """
     osim = read_osim(args.model)
+    for target in imported_paths(osim.path, args.out):
+        check_output(target, overwrite=args.force, hint="pass --force")
     urdf, toml = write_imported(osim, args.out, overwrite=args.force)
     print(f"wrote {urdf} ({len(osim.bodies)} bodies, {len(osim.coordinates)} joints: "
           f"{', '.join(c.name for c in osim.coordinates)})")

@@ -38,11 +38,11 @@ from __future__ import annotations
 import json
 import math
 import re
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import tomllib
 
 from ..errors import ModelError
 from .muscle_reader import MUSCLE_TYPES, WRAP_TYPES
@@ -102,7 +102,8 @@ def _value(v) -> str:
         return str(v)
     if isinstance(v, (float, np.floating)):
         return repr(float(v))
-    return "[" + ", ".join(_value(x) for x in (v.tolist() if isinstance(v, np.ndarray) else v)) + "]"
+    items = v.tolist() if isinstance(v, np.ndarray) else v
+    return "[" + ", ".join(_value(x) for x in items) + "]"
 
 
 def _key(k: str) -> str:
