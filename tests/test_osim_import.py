@@ -103,7 +103,7 @@ def same_record(a, b, where="") -> None:
 
 
 def test_the_loaded_model_is_the_osim_model(imported):
-    osim, ref, model, back, _ = imported
+    osim, ref, model, _, _ = imported
     assert list(model.names) == list(ref.names)
     assert model.nq == ref.nq == 2
     np.testing.assert_array_equal(model.gravity.linear, osim.gravity)
@@ -152,7 +152,7 @@ def test_the_muscle_set_from_the_files_is_the_osims(imported):
 
 def test_import_osim_is_exported_and_refuses_wraps_without_paths():
     assert biarticular.import_osim is import_osim
-    with pytest.raises(ModelError, match="TRIlong.*wraps"):
+    with pytest.raises(ModelError, match=r"TRIlong.*wraps"):
         import_osim(ARM26)
 
 
@@ -280,7 +280,7 @@ def test_the_command_writes_refuses_and_forces(tmp_path):
     r = run_cli(str(ARM26), "--out", str(out), "--force")
     assert r.returncode == 0, r.stderr
     assert _contents(out) == before
-    arm, muscles = import_osim(out / "arm26_muscles.toml", paths=straight)
+    _, muscles = import_osim(out / "arm26_muscles.toml", paths=straight)
     assert muscles.names == tuple(m.name for m in read_osim(ARM26).muscles)
 
 
@@ -365,10 +365,10 @@ def test_a_damaged_toml_field_is_named(toml_copy, old, new, after, words):
 def test_a_urdf_that_is_not_the_tomls_is_refused(toml_copy):
     urdf = toml_copy.with_name("arm26.urdf")
     _replace_in(urdf, 'upper="2.26892803"', 'upper="2.0"')
-    with pytest.raises(ModelError, match="r_elbow_flex.*limits"):
+    with pytest.raises(ModelError, match=r"r_elbow_flex.*limits"):
         read_imported(toml_copy)
     urdf.unlink()
-    with pytest.raises(ModelError, match="arm26.urdf: no such URDF"):
+    with pytest.raises(ModelError, match=r"arm26\.urdf: no such URDF"):
         read_imported(toml_copy)
     with pytest.raises(ModelError, match="no such muscle TOML"):
         read_imported(toml_copy.with_name("missing.toml"))
