@@ -244,12 +244,16 @@ def test_other_joint_layouts_give_the_same_model(edit, tmp_path):
     path.write_text(edit(ARM26.read_text()))
     osim = read_osim(path)
     ref = osim_pinocchio_model(osim)
-    got = pin.buildModelFromXML(osim_urdf_text(osim))
-    got.gravity = ref.gravity
-    assert list(got.names) == list(ref.names)
-    worst = compare_models(ref, got, [b.name for b in osim.bodies], _grid(osim, 5))
-    print(f"{edit.__name__}: {worst}")
-    assert max(worst.values()) < DYNAMICS_TOL, worst
+    from_xml = pin.buildModelFromXML(osim_urdf_text(osim))
+    from_xml.gravity = ref.gravity
+    got, back = read_imported(write_imported(osim, tmp_path / "out")[1])
+    for model in (from_xml, got):
+        assert list(model.names) == list(ref.names)
+        worst = compare_models(ref, model, [b.name for b in osim.bodies], _grid(osim, 5))
+        print(f"{edit.__name__}: {worst}")
+        assert max(worst.values()) < DYNAMICS_TOL, worst
+    same_record(osim.bodies, back.bodies, "bodies")
+    same_record(osim.coordinates, back.coordinates, "coordinates")
 
 
 # --------------------------------------------------------------------------- the CLI
