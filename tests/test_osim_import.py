@@ -29,6 +29,7 @@ from biarticular.osim import (
     osim_pinocchio_model,
     osim_urdf_text,
     read_imported,
+    read_muscles_toml,
     read_osim,
     write_imported,
 )
@@ -379,3 +380,9 @@ def test_a_urdf_that_is_not_the_tomls_is_refused(toml_copy):
     toml_copy.write_text("format = [")
     with pytest.raises(ModelError, match="not valid TOML"):
         read_imported(toml_copy)
+
+
+def test_the_toml_alone_checks_path_point_bodies(toml_copy):
+    _replace_in(toml_copy, 'body = "r_humerus"', 'body = "nowhere"', 'name = "TRIlong-P2"')
+    with pytest.raises(ModelError, match=r"'TRIlong-P2'.*'body'.*nowhere"):
+        read_muscles_toml(toml_copy)
