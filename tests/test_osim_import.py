@@ -32,6 +32,7 @@ from biarticular.osim import (
     read_muscles_toml,
     read_osim,
     write_imported,
+    write_muscles_toml,
 )
 from biarticular.urdf_reader import read_urdf_model
 
@@ -386,3 +387,19 @@ def test_the_toml_alone_checks_path_point_bodies(toml_copy):
     _replace_in(toml_copy, 'body = "r_humerus"', 'body = "nowhere"', 'name = "TRIlong-P2"')
     with pytest.raises(ModelError, match=r"'TRIlong-P2'.*'body'.*nowhere"):
         read_muscles_toml(toml_copy)
+
+
+def test_any_text_and_property_name_round_trips(tmp_path):
+    """Quotes, backslashes, newlines, DEL, non-ASCII and keys that are not bare."""
+    osim = read_osim(ARM26)
+    odd = 'a "quoted" \\ back\nslash \x7f é 𝛼'
+    m = dataclasses.replace(
+        osim.muscles[0], options={"odd key.with dot": odd, "plain": "x"},
+        properties={**osim.muscles[0].properties, "key with space": 1e-300, "big": 1.5e300},
+        flags={"appliesForce": False})
+    osim = dataclasses.replace(osim, credits=odd, muscles=(m, *osim.muscles[1:]))
+    path = tmp_path / "odd_muscles.toml"
+    path.write_text(write_muscles_toml(osim, urdf="odd.urdf"), encoding="utf-8")
+    back = read_muscles_toml(path)
+    assert back.credits == odd and back.urdf == tmp_path / "odd.urdf"
+    same_record(osim.muscles, back.muscles, "muscles")
