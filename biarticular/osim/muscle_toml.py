@@ -95,7 +95,8 @@ class MusclesToml:
 def _value(v) -> str:
     """A TOML value: str, bool, int, float (repr) or a list of them."""
     if isinstance(v, str):
-        return json.dumps(v, ensure_ascii=False)  # JSON's escapes are TOML's basic string's
+        # JSON's escapes are those of a TOML basic string, which also refuses a raw DEL
+        return json.dumps(v, ensure_ascii=False).replace("\x7f", "\\u007f")
     if isinstance(v, (bool, np.bool_)):
         return "true" if v else "false"
     if isinstance(v, int):
@@ -107,7 +108,7 @@ def _value(v) -> str:
 
 
 def _key(k: str) -> str:
-    return k if _BARE_KEY.fullmatch(k) else json.dumps(k, ensure_ascii=False)
+    return k if _BARE_KEY.fullmatch(k) else _value(k)
 
 
 def _pairs(items) -> list[str]:
@@ -231,12 +232,13 @@ def read_muscles_toml(path) -> MusclesToml:
         doc = tomllib.loads(path.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ModelError(f"{path}: not valid TOML: {exc}") from exc
-    top = _Table(str(path), doc, _TOP)
+    # the format first: another program's TOML is named as such, not by its fields
     if doc.get("format") != FORMAT:
         raise ModelError(f"{path}: field 'format' must be {FORMAT!r}, got {doc.get('format')!r}")
     if doc.get("version") != VERSION:
         raise ModelError(f"{path}: field 'version' must be {VERSION} (the version read), "
                          f"got {doc.get('version')!r}")
+    top = _Table(str(path), doc, _TOP)
     urdf = top.text("urdf")
     coordinates = tuple(_coordinate(path, k, t) for k, t in enumerate(top.tables("coordinates")))
     wraps = tuple(_wrap_object(path, k, t) for k, t in enumerate(top.tables("wrap_objects", [])))
