@@ -403,3 +403,15 @@ def test_any_text_and_property_name_round_trips(tmp_path):
     back = read_muscles_toml(path)
     assert back.credits == odd and back.urdf == tmp_path / "odd.urdf"
     same_record(osim.muscles, back.muscles, "muscles")
+
+
+def test_a_body_or_joint_the_urdf_lacks_is_refused(toml_copy):
+    text = toml_copy.read_text()
+    _replace_in(toml_copy, '"r_humerus", ', '"r_humerus", "extra", ')
+    with pytest.raises(ModelError, match=r"link 'extra': missing"):
+        read_imported(toml_copy)
+    toml_copy.write_text(text)
+    _replace_in(toml_copy.with_name("arm26.urdf"), 'joint name="r_elbow_flex"',
+                'joint name="elbow"')
+    with pytest.raises(ModelError, match=r"revolute joints .*'elbow'.* are not the coordinates"):
+        read_imported(toml_copy)
