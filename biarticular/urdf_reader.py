@@ -51,11 +51,15 @@ _URDF_NUMBERS = {
 INERTIA_TRIANGLE_TOL = 1e-9
 
 
-def read_urdf_model(path: Path, gravity: bool) -> pin.Model:
+def read_urdf_model(path: Path, gravity: bool, *, massless_links: bool = False) -> pin.Model:
     """The Pinocchio model of the URDF at ``path``; gravity zeroed when ``gravity`` is False.
 
     Checks that the file exists and is well-formed XML (so that the message names
     the line) before Pinocchio parses it. Raises ``ModelError`` naming ``path``.
+    ``massless_links`` admits a moving link without mass (the intermediate link
+    between two rotations of one OpenSim joint, which a later joint's bodies
+    carry) and requires a positive definite mass matrix at the middle of the
+    joint limits instead (``check_mass_matrix``).
     """
     if path.is_dir():
         raise ModelError(f"{path}: is a directory, not a URDF file")
@@ -72,7 +76,9 @@ def read_urdf_model(path: Path, gravity: bool) -> pin.Model:
         model = pin.buildModelFromUrdf(str(path))
     except (RuntimeError, ValueError) as exc:
         raise ModelError(f"{path}: Pinocchio cannot read this URDF: {exc}") from exc
-    check_built_masses(model, path, file_mass)
+    check_built_masses(model, path, file_mass, moving_mass=not massless_links)
+    if massless_links:
+        check_mass_matrix(model, path)
     if not gravity:
         model.gravity.linear = np.zeros(3)
     return model
@@ -196,8 +202,10 @@ def _check_joint(where: str, joint: ET.Element, values: dict) -> None:
             )
 
 
-def check_built_masses(model: pin.Model, path: Path, file_mass: float) -> None:
-    """Pinocchio's model carries the file's mass, and both moving links have mass.
+def check_built_masses(model: pin.Model, path: Path, file_mass: float, *,
+                       moving_mass: bool = True) -> None:  # fmt: skip
+    """Pinocchio's model carries the file's mass, and (``moving_mass``) every moving
+    link has mass.
 
     A mismatch means that Pinocchio (urdfdom) dropped or changed an element
     the checks above let through; a link moved by a joint without mass (and
@@ -209,7 +217,7 @@ def check_built_masses(model: pin.Model, path: Path, file_mass: float) -> None:
             f"{path}: Pinocchio built a model of {built:.9g} kg from a file of "
             f"{file_mass:.9g} kg: an element of the file was dropped or misread"
         )
-    for jid in range(1, model.njoints):
+    for jid in range(1, model.njoints if moving_mass else 1):
         if model.inertias[jid].mass <= 0.0:
             raise ModelError(
                 f"{path}: the link moved by joint {model.names[jid]!r} has no mass "
@@ -218,4 +226,14 @@ def check_built_masses(model: pin.Model, path: Path, file_mass: float) -> None:
             )
 
 
-__all__ = ["INERTIA_TRIANGLE_TOL", "check_built_masses", "check_urdf_numbers", "read_urdf_model"]
+def check_mass_matrix(model: pin.Model, path: Path) -> None:
+    """The mass matrix at the middle of the joint limits is positive definite (kg m^2)."""
+    q = 0.5 * (model.lowerPositionLimit + model.upperPositionLimit)
+    smallest = float(np.linalg.eigvalsh(pin.crba(model, model.createData(), q), UPLO="U")[0])
+    if not smallest > 0.0:
+        raise ModelError(f"{path}: the mass matrix at the middle of the joint limits is not "
+                         f"positive definite (smallest eigenvalue {smallest:.3g} kg m^2)")
+
+
+__all__ = ["INERTIA_TRIANGLE_TOL", "check_built_masses", "check_mass_matrix",
+           "check_urdf_numbers", "read_urdf_model"]

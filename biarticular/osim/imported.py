@@ -35,7 +35,7 @@ import pinocchio as pin
 
 from .._files import staged
 from ..errors import ModelError
-from ..urdf_reader import check_urdf_numbers, read_urdf_model
+from ..urdf_reader import read_urdf_model
 from .muscle_set import OsimArm, OsimMuscleSet
 from .muscle_toml import read_muscles_toml, write_muscles_toml
 from .pinocchio_model import osim_pinocchio_model
@@ -108,32 +108,11 @@ def read_imported(toml_path) -> tuple[pin.Model, OsimModel]:
 
 
 def _read_urdf(urdf: Path) -> pin.Model:
-    """The URDF's Pinocchio model, every number and rigid body checked.
-
-    ``read_urdf_model`` when it accepts the file. It also refuses a moving link
-    without mass, which the URDF of a joint with several coordinates has by
-    design (the massless link between two rotations, ``urdf_writer``); such a
-    file is read with the same number checks (``check_urdf_numbers``) and the
-    same total-mass comparison, and its mass matrix at the middle of the joint
-    limits must be positive definite instead.
-    """
-    try:
-        return read_urdf_model(urdf, gravity=True)
-    except ModelError as exc:
-        if "has no mass" not in str(exc):
-            raise
-    file_mass = check_urdf_numbers(urdf, ET.parse(urdf).getroot())
-    model = pin.buildModelFromUrdf(str(urdf))
-    built = float(sum(model.inertias[i].mass for i in range(model.njoints)))
-    if abs(built - file_mass) > 1e-9 * max(1.0, file_mass):
-        raise ModelError(f"{urdf}: Pinocchio built a model of {built:.9g} kg from a file of "
-                         f"{file_mass:.9g} kg: an element of the file was dropped or misread")
-    q = 0.5 * (model.lowerPositionLimit + model.upperPositionLimit)
-    smallest = float(np.linalg.eigvalsh(pin.crba(model, model.createData(), q), UPLO="U")[0])
-    if not smallest > 0.0:
-        raise ModelError(f"{urdf}: the mass matrix at the middle of the joint limits is not "
-                         f"positive definite (smallest eigenvalue {smallest:.3g} kg m^2)")
-    return model
+    """The URDF's Pinocchio model, every number and rigid body checked
+    (``read_urdf_model``), admitting the massless link between two rotations of
+    one OpenSim joint that ``urdf_writer`` writes (``massless_links``: the mass
+    matrix at the middle of the joint limits must then be positive definite)."""
+    return read_urdf_model(urdf, gravity=True, massless_links=True)
 
 
 def _urdf_bodies(urdf: Path, names: tuple[str, ...]) -> tuple[OsimBody, ...]:
