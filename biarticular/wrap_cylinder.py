@@ -341,3 +341,22 @@ def cylinder_wrap_gradient(p1, p2, radius, length, quadrant="all", adjust_tangen
     code, t1, t2, surface = _wrap_line(a, b, r, ln, axis, sign, bool(adjust_tangents))
     value = _result(a, b, code, t1, t2, surface, lead).length
     return value, grad[:, :3].reshape(lead + (3,)), grad[:, 3:].reshape(lead + (3,))
+
+
+def cylinder_wrap_cs(p1, p2, radius, length, quadrant="all", adjust_tangents=False):
+    """``cylinder_wrap`` on float or complex-step points (N, 3), without the float checks.
+
+    For a caller that carries its own complex step through a whole path
+    (``osim.wrapped_path``): the same algorithm, branches on the real part.
+    ``radius`` > 0 and ``length`` >= 0 (m) are taken as given.
+
+    Returns:
+        (status (N,) int, tangent1 (N, 3), tangent2 (N, 3), surface_length (N,)),
+        the tangent points equal to p1, p2 and the surface length 0 where
+        the segment stays straight.
+    """
+    axis, sign = parse_quadrant(quadrant)
+    code, t1, t2, surface = _wrap_line(p1, p2, float(radius), float(length), axis, sign,
+                                       bool(adjust_tangents))
+    res = _result(p1, p2, code, t1, t2, surface, (len(p1),))
+    return res.status, res.tangent1, res.tangent2, res.surface_length

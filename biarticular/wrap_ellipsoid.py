@@ -332,3 +332,28 @@ def ellipsoid_wrap_gradient(p1, p2, dimensions, quadrant="all", method="hybrid")
             grad[k, j] = length.imag / COMPLEX_STEP
     lead = base.length.shape
     return base.length, grad[:, :3].reshape(lead + (3,)), grad[:, 3:].reshape(lead + (3,))
+
+
+def ellipsoid_wrap_cs(p1, p2, dimensions, quadrant="all", method="hybrid"):
+    """``ellipsoid_wrap`` on float or complex-step points (N, 3), without the float checks.
+
+    For a caller that carries its own complex step through a whole path
+    (``osim.wrapped_path``): the port runs row by row, branches on the real
+    part. ``dimensions`` (3,) m > 0 and ``method`` are taken as given.
+
+    Returns:
+        (status (N,) int, tangent1 (N, 3), tangent2 (N, 3), surface_length (N,)),
+        the tangent points equal to p1, p2 and the surface length 0 where
+        the segment stays straight.
+    """
+    axis, sign = parse_quadrant(quadrant)
+    d = [float(x) for x in dimensions]
+    status = np.zeros(len(p1), dtype=int)
+    t1, t2 = np.array(p1, copy=True), np.array(p2, copy=True)
+    surface = np.zeros(len(p1), dtype=t1.dtype)
+    for k in range(len(p1)):
+        code, r1, r2, s = _wrap_line(p1[k].tolist(), p2[k].tolist(), d, axis, sign, method)
+        status[k] = code
+        if code == MANDATORY_WRAP:
+            t1[k], t2[k], surface[k] = r1, r2, s
+    return status, t1, t2, surface
