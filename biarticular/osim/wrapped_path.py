@@ -42,7 +42,8 @@ point is computed by ``StraightPath`` itself (the same numbers).
 
 ``WrappedPath(model, osim, muscle)``: ``lengths(q)`` (..., nq) -> (...,) m,
 ``moment_arms(q)`` -> (..., nq) m, ``lengths_and_moment_arms(q)`` both,
-``wrap_state(q)`` the discrete choices. ``muscle_path`` returns a
+``evaluate(q)`` both with the discrete choices (``WrappedPathResult``),
+``wrap_state(q)`` the choices alone. ``muscle_path`` returns a
 ``StraightPath`` for a muscle without active PathWraps, else a ``WrappedPath``.
 """
 
@@ -51,6 +52,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -79,6 +81,15 @@ class _Wrap:
     first: int
     last: int
     wrap: Callable  # (a (K, 3), b (K, 3)) in the wrap frame -> (status, t1, t2, surface)
+
+
+class WrappedPathResult(NamedTuple):
+    """``WrappedPath.evaluate``'s result; shapes as its docstring says."""
+
+    length: np.ndarray
+    moment_arms: np.ndarray | None
+    segments: np.ndarray
+    passes: np.ndarray
 
 
 def _norm(v):
@@ -146,34 +157,41 @@ class WrappedPath:
 
     def lengths_and_moment_arms(self, q, moment_arms: bool = True):
         """(L (...,) m, r (..., nq) m or None) of q (..., nq) rad, one evaluation."""
-        nq = self.model.nq
-        q = as_array("q", q, (nq,))
-        rows = q.reshape(-1, nq)
-        length = np.empty(len(rows))
-        arms = np.empty((len(rows), nq)) if moment_arms else None
-        for n, row in enumerate(rows):
-            length[n], r, _, _ = self._one(row, moment_arms)
-            if moment_arms:
-                arms[n] = r
-        shape = q.shape[:-1]
-        return length.reshape(shape), (arms.reshape(*shape, nq) if moment_arms else None)
+        res = self.evaluate(q, moment_arms)
+        return res.length, res.moment_arms
 
     def wrap_state(self, q):
-        """The discrete choices at q (..., nq) rad: (segments (..., n_wraps), passes (...,)).
+        """(segments (..., n_wraps) int, passes (...,) int) at q (..., nq) rad (``evaluate``)."""
+        res = self.evaluate(q, moment_arms=False)
+        return res.segments, res.passes
 
-        ``segments[..., i]`` is the 0-based index of the last fixed path point
-        before active PathWrap i's tangent points in the final path (-1: not
-        in it); ``passes`` the number of passes run. Where either changes
-        between neighbouring postures, L may step and r jumps.
+    def evaluate(self, q, moment_arms: bool = True) -> WrappedPathResult:
+        """L, r and the discrete choices at q (..., nq) rad, one evaluation.
+
+        Returns ``WrappedPathResult``: ``length`` (...,) m, ``moment_arms``
+        (..., nq) m (None unless asked), ``segments`` (..., n_wraps) int: for
+        each active PathWrap the 0-based index of the last fixed path point
+        before its tangent points in the final path (-1: not in it), and
+        ``passes`` (...,) int, the passes run. Where these change between
+        neighbouring postures, L may step and r jumps (a wrap switch).
         """
         nq = self.model.nq
         q = as_array("q", q, (nq,))
         rows = q.reshape(-1, nq)
-        segs = np.empty((len(rows), len(self._wraps)), dtype=int)
+        n_wraps = len(self._wraps)
+        length = np.empty(len(rows))
+        arms = np.empty((len(rows), nq)) if moment_arms else None
+        segs = np.empty((len(rows), n_wraps), dtype=int)
         passes = np.empty(len(rows), dtype=int)
         for n, row in enumerate(rows):
-            _, _, segs[n], passes[n] = self._one(row, False)
-        return segs.reshape(*q.shape[:-1], len(self._wraps)), passes.reshape(q.shape[:-1])
+            length[n], r, segs[n], passes[n] = self._one(row, moment_arms)
+            if moment_arms:
+                arms[n] = r
+        shape = q.shape[:-1]
+        return WrappedPathResult(
+            length.reshape(shape), arms.reshape(*shape, nq) if moment_arms else None,
+            segs.reshape(*shape, n_wraps), passes.reshape(shape),
+        )
 
     # ------------------------------------------------------------ one posture
     def _placements(self, q, moment_arms):
