@@ -9,24 +9,23 @@ point to a body point, and a wrap object on the body with a non-trivial
 points that OpenSim places in the wrap body's frame, mapped to the wrap
 frame by ``WrapPose`` (so the pose convention is tested too). arm26's own
 wrap objects (read from tests/data/arm26.osim by OpenSim) are one case, and
-whole arm26 paths (TRIlong over three wrap objects) are rebuilt from our
-segments by a restatement of GeometryPath's wrap loop (``_opensim_whole_path``).
+whole arm26 paths (TRIlong over three wrap objects) by
+``biarticular.osim.WrappedPath``, which assembles these segments as
+GeometryPath's wrap loop does.
 Gradients are checked against central finite differences, and the chain
 rule through the joint against OpenSim's ``computeMomentArm``.
 """
 
 from __future__ import annotations
 
-import itertools
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from biarticular.osim import WrappedPath, osim_pinocchio_model, read_osim
 from biarticular.wrap_cylinder import (
-    INSIDE_RADIUS,
     MANDATORY_WRAP,
-    NO_WRAP,
     WRAPPED,
     cylinder_wrap,
     cylinder_wrap_gradient,
@@ -439,107 +438,16 @@ def test_ellipsoid_gradient_matches_central_differences(quadrant, method):
 # --- a whole path with several wrap objects (arm26's TRIlong) -----------------
 
 
-def _wrap_of(path_wrap, state, several):
-    """(segment wrap in the wrap frame, ground -> wrap frame, wrap frame -> ground)."""
-    wo = path_wrap.getWrapObject()
-    x = osim.PhysicalFrame.safeDownCast(wo.getFrame()).getTransformInGround(state)
-    rot = np.array([[x.R().get(i, j) for j in range(3)] for i in range(3)])
-    origin = _vec(x.p())
-    pose = WrapPose.from_opensim(_vec(wo.get_translation()), _vec(wo.get_xyz_body_rotation()))
-    quadrant = wo.get_quadrant()
-    if wo.getConcreteClassName() == "WrapCylinder":
-        c = osim.WrapCylinder.safeDownCast(wo)
-        radius, length = c.get_radius(), c.get_length()
-
-        def wrap(a, b):
-            return cylinder_wrap(a, b, radius, length, quadrant, adjust_tangents=several)
-    else:
-        dims = _vec(osim.WrapEllipsoid.safeDownCast(wo).get_dimensions())
-        method = path_wrap.get_method()
-
-        def wrap(a, b):
-            return ellipsoid_wrap(a, b, dims, quadrant, method)
-
-    return (wrap, lambda g: pose.to_wrap((g - origin) @ rot),
-            lambda w: pose.to_body(w) @ rot.T + origin)
-
-
-def _opensim_whole_path(state, path):
-    """GeometryPath::applyWrapObjects and calcLengthAfterPathComputation, from our segments.
-
-    Up to 8 passes over the wrap objects in order, each removing its two
-    points and wrapping the first segment in range that must wrap (else the
-    one lengthened least), until the length changes by less than 0.5 mm.
-    One OpenSim detail matters: a wrap point's location in ground
-    (Point::getLocationInGround) is cached the first time it is asked for in
-    a state and not refreshed when a later pass moves the point, so lengths
-    (and length changes) use each wrap point's first position while the
-    wrapping itself uses the current one.
-    """
-    points, wraps = path.getPathPointSet(), path.getWrapSet()
-    n_points, n_wraps = points.getSize(), wraps.getSize()
-    objs = [_wrap_of(wraps.get(i), state, n_wraps > 1) for i in range(n_wraps)]
-    # entries: (wrap index or None, point index or 1 / 2 for a wrap's points, ground, surface)
-    current = [(None, k, _vec(points.get(k).getLocationInGround(state)), 0.0)
-               for k in range(n_points)]
-    cached = {}
-
-    def ground(e):
-        return e[2] if e[0] is None else cached.setdefault(e[:2], e[2])
-
-    def total(current):
-        out = 0.0
-        for a, b in itertools.pairwise(current):
-            same = a[0] is not None and a[0] == b[0]
-            out += b[3] if same else np.linalg.norm(ground(b) - ground(a))
-        return out
-
-    order, last = list(range(n_wraps)), np.inf
-    for kk in range(8 if n_wraps > 1 else 1):
-        result = [NO_WRAP] * n_wraps
-        for i, w in enumerate(order):
-            wrap, to_wrap, to_ground = objs[w]
-            current = [e for e in current if e[0] != w]
-            first, last_point = (wraps.get(w).get_range(k) for k in (0, 1))
-            first = 0 if first < 1 else first - 1
-            last_point = n_points - 1 if last_point < 1 else last_point - 1
-            start = next(j for j, e in enumerate(current) if e[0] is None and e[1] == first)
-            end = next(j for j, e in enumerate(current) if e[0] is None and e[1] == last_point)
-            best, least = None, np.inf
-            for j in range(start, end):
-                a, b = current[j], current[j + 1]
-                if a[0] is not None and a[0] == b[0]:
-                    continue
-                res = wrap(to_wrap(a[2]), to_wrap(b[2]))
-                result[i] = int(res.status)
-                if result[i] == MANDATORY_WRAP:
-                    best = (j + 1, res)
-                    break
-                if result[i] == WRAPPED:
-                    ga, gb = ground(a), ground(b)
-                    change = (np.linalg.norm(ga - to_ground(res.tangent1))
-                              + float(res.surface_length)
-                              + np.linalg.norm(gb - to_ground(res.tangent2))
-                              - np.linalg.norm(gb - ga))
-                    if change < least:
-                        best, least = (j + 1, res), change
-            if best is not None:
-                j, res = best
-                current[j:j] = [(w, 1, to_ground(res.tangent1), 0.0),
-                                (w, 2, to_ground(res.tangent2), float(res.surface_length))]
-        length = total(current)
-        if abs(length - last) < 0.0005:
-            break
-        last = length
-        if kk == 0 and n_wraps > 1 and result[0] == NO_WRAP and result[1] == INSIDE_RADIUS:
-            order[:2] = [1, 0]
-            current = [e for e in current if e[0] != 0]
-    return total(current)
-
-
 @pytest.mark.parametrize("muscle", ["TRIlong", "BIClong", "TRIlat"])
 def test_arm26_whole_paths_match_opensim(muscle):
-    """TRIlong: TRI and TRIlongglen (cylinders, refinement on) and TRIlonghh together."""
+    """TRIlong: TRI and TRIlongglen (cylinders, refinement on) and TRIlonghh together.
+
+    The whole-path loop (GeometryPath::applyWrapObjects, with OpenSim's stale
+    wrap-point cache) is ``biarticular.osim.WrappedPath``; tests/test_osim_paths.py
+    checks every muscle on a 30 x 30 grid.
+    """
+    data = read_osim(ARM26)
+    ours = WrappedPath(osim_pinocchio_model(data), data, muscle)
     m = osim.Model(ARM26)
     state = m.initSystem()
     path = m.getMuscles().get(muscle).getGeometryPath()
@@ -551,7 +459,7 @@ def test_arm26_whole_paths_match_opensim(muscle):
             shoulder.setValue(state, qs)
             elbow.setValue(state, qe)
             m.realizePosition(state)
-            errors.append(abs(_opensim_whole_path(state, path) - path.getLength(state)))
+            errors.append(abs(float(ours.lengths([qs, qe])) - path.getLength(state)))
             most_points = max(most_points, path.getCurrentPath(state).getSize())
     if muscle == "TRIlong":
         assert most_points == 5 + 2 * 3, "some posture should wrap all three objects"
