@@ -264,3 +264,31 @@ def test_bad_path_wraps_are_refused_naming_the_element(arm26):
     wide = dataclasses.replace(mu, path_wraps=(dataclasses.replace(pw, range=(1, 7)),))
     with pytest.raises(ModelError, match=r"PathWrap 'pathwrap': range \[1, 7\]"):
         WrappedPath(model, data, wide)
+
+
+def test_an_inactive_wrap_object_matches_opensim(tmp_path, arm26):
+    """TRIlonghh set inactive: it keeps its place among TRIlong's PathWraps but never wraps."""
+    text = ARM26.read_text()
+    head, tail = text.split('<WrapEllipsoid name="TRIlonghh">', 1)
+    tail = tail.replace("<active>true</active>", "<active>false</active>", 1)
+    edited = tmp_path / "arm26_inactive.osim"
+    edited.write_text(head + '<WrapEllipsoid name="TRIlonghh">' + tail)
+    data = read_osim(edited)
+    assert not next(w for w in data.wrap_objects if w.name == "TRIlonghh").active
+    path = WrappedPath(osim_pinocchio_model(data), data, "TRIlong")
+    m = osim.Model(str(edited))
+    state = m.initSystem()
+    coords = [m.getCoordinateSet().get(i) for i in range(2)]
+    mu = m.getMuscles().get("TRIlong")
+    axes = [np.linspace(*c.range, 8) for c in data.coordinates]
+    q = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 2)
+    res = path.evaluate(q, moment_arms=False)
+    assert np.all(res.segments[:, 1] == -1) and np.any(res.segments[:, [0, 2]] >= 0)
+    ref = []
+    for row in q:
+        for c, v in zip(coords, row, strict=True):
+            c.setValue(state, float(v), False)
+        m.realizePosition(state)
+        ref.append(mu.getLength(state))
+    err = np.abs(res.length - ref)
+    assert err.max() < LENGTH_TOL, f"max |L - L_OpenSim| = {err.max():.2e} m"

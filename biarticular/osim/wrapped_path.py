@@ -76,6 +76,7 @@ class _Wrap:
     """One PathWrap: its object's frame, pose and segment function, and its 0-based range."""
 
     name: str
+    active: bool
     frame: int
     pose: WrapPose
     first: int
@@ -134,10 +135,10 @@ class WrappedPath:
             if first > n_points or last > n_points or (0 < last < first):
                 raise ModelError(f"{where}, PathWrap {pw.name!r}: range {list(pw.range)} is "
                                  f"outside the muscle's {n_points} path points")
-            if not obj.active:
-                continue  # OpenSim skips an inactive wrap object
+            # An inactive wrap object keeps its place (the pass count, the order swap and
+            # the cylinders' refinement count every PathWrap) but never wraps.
             self._wraps.append(_Wrap(
-                name=obj.name, frame=model.getFrameId(obj.body),
+                name=obj.name, active=obj.active, frame=model.getFrameId(obj.body),
                 pose=WrapPose.from_opensim(obj.translation, obj.xyz_body_rotation),
                 first=0 if first < 1 else first - 1,
                 last=n_points - 1 if last < 1 else last - 1,
@@ -170,7 +171,7 @@ class WrappedPath:
 
         Returns ``WrappedPathResult``: ``length`` (...,) m, ``moment_arms``
         (..., nq) m (None unless asked), ``segments`` (..., n_wraps) int: for
-        each active PathWrap the 0-based index of the last fixed path point
+        each PathWrap the 0-based index of the last fixed path point
         before its tangent points in the final path (-1: not in it), and
         ``passes`` (...,) int, the passes run. Where these change between
         neighbouring postures, L may step and r jumps (a wrap switch).
@@ -270,6 +271,8 @@ class WrappedPath:
                     return np.einsum("kij,kj->ki", rot, x @ pr.T + pt) + org
 
                 current = [e for e in current if e[0] != w]
+                if not spec.active:
+                    continue  # GeometryPath: result NO_WRAP, no points
                 fixed = [(j, e[1]) for j, e in enumerate(current) if e[0] is None]
                 start = next(j for j, k in fixed if k == spec.first)
                 end = next(j for j, k in fixed if k == spec.last)
