@@ -261,6 +261,9 @@ def test_bad_path_wraps_are_refused_naming_the_element(arm26):
     missing = dataclasses.replace(mu, path_wraps=(dataclasses.replace(pw, wrap_object="nope"),))
     with pytest.raises(ModelError, match=r"arm26.osim: muscle 'BRA', PathWrap 'pathwrap'.*'nope'"):
         WrappedPath(model, data, missing)
+    moved = dataclasses.replace(data, muscles=(missing,))
+    with pytest.raises(ModelError, match="'nope' is no wrap object"):
+        muscle_path(model, moved, "BRA")
     wide = dataclasses.replace(mu, path_wraps=(dataclasses.replace(pw, range=(1, 7)),))
     with pytest.raises(ModelError, match=r"PathWrap 'pathwrap': range \[1, 7\]"):
         WrappedPath(model, data, wide)

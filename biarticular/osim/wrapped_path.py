@@ -233,6 +233,10 @@ class WrappedPath:
             raise ModelError(f"{self.path}: muscle {self.muscle.name!r}: OpenSim's wrap "
                              f"algorithm gives no finite length at q = {q.tolist()}")
         r = -np.imag(length[1:]) / COMPLEX_STEP if moment_arms else None
+        if moment_arms and not np.all(np.isfinite(r)):
+            # a zero-length straight piece (a point on a tangent point): no derivative
+            raise ModelError(f"{self.path}: muscle {self.muscle.name!r}: the wrapped path has "
+                             f"no finite moment arm at q = {q.tolist()}")
         return float(length.real[0]), r, segments, passes
 
     def _apply_wraps(self, place, points):
