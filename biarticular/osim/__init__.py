@@ -6,7 +6,9 @@ records of ``records``, the XML helpers of ``_xml``, the muscles of
 ``osim_pinocchio_model`` builds its Pinocchio model (``pinocchio_model``);
 ``StraightPath`` / ``path_lengths`` / ``path_moment_arms`` give a muscle's
 length and moment arms along straight segments between its path points
-(``path3d``); ``OsimMuscleSet`` is the set of its muscles with their Hill
+(``path3d``); ``WrappedPath`` the same with the muscle's PathWraps applied
+as OpenSim 4.6 applies them, ``muscle_path`` whichever of the two a muscle
+needs (``wrapped_path``); ``OsimMuscleSet`` is the set of its muscles with their Hill
 parameters, curve families and paths, as ``StaticOptimization`` takes it
 (``muscle_set``); ``osim_urdf_text`` (``urdf_writer``) and ``write_muscles_toml`` /
 ``read_muscles_toml`` (``muscle_toml``) write it in our own formats, and
@@ -24,8 +26,9 @@ from .pinocchio_model import osim_pinocchio_model
 from .reader import read_osim
 from .records import OsimModel
 from .urdf_writer import osim_urdf_text
+from .wrapped_path import WrappedPath, WrappedPathResult, muscle_path
 
-__all__ = ["OsimArm", "OsimModel", "OsimMuscleSet", "StraightPath", "import_osim",
-           "osim_pinocchio_model", "osim_urdf_text", "path_lengths", "path_moment_arms",
-           "read_imported", "read_muscles_toml", "read_osim", "write_imported",
-           "write_muscles_toml"]
+__all__ = ["OsimArm", "OsimModel", "OsimMuscleSet", "StraightPath", "WrappedPath",
+           "WrappedPathResult", "import_osim", "muscle_path", "osim_pinocchio_model",
+           "osim_urdf_text", "path_lengths", "path_moment_arms", "read_imported",
+           "read_muscles_toml", "read_osim", "write_imported", "write_muscles_toml"]
