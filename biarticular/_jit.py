@@ -25,6 +25,15 @@ Settings, and why:
   calls ``zonotope``'s) and freezes module constants: editing any module must
   invalidate every cached kernel, and a new directory does.
 
+Calling a kernel from Python goes through numba's dispatcher, which types every
+argument (about 60-100 ns an array) to pick the compiled version. The
+single-state fast paths, whose whole budget is a few hundred ns, call
+``EntryPoint``: the machine code of one declared signature, compiled (or
+loaded from the cache) on its first call, then called with no typing at all.
+The caller must pass exactly the declared types (it tests them first: an
+ndarray of the dtype and number of dimensions declared), because nothing
+after that checks them.
+
 Each kernel lives in the module of its concept (muscle paths in ``muscles``,
 the QP in ``box_qp``, ...); this module only fixes how they are compiled. Set
 the environment variable ``NUMBA_DISABLE_JIT=1`` to run every kernel as plain
@@ -93,6 +102,34 @@ def cache_dir() -> Path | None:
                         shutil.rmtree(old, ignore_errors=True)
             return target
     return None
+
+
+class EntryPoint:
+    """One signature of a kernel, called without numba's per-call typing.
+
+    ``EntryPoint(kernel, signature).call(*args)`` runs ``kernel``'s machine
+    code for ``signature`` (a ``numba`` signature, e.g.
+    ``boolean(float64[:], float64[:, ::1])``): the first call compiles it (or
+    loads it from the cache) through ``kernel.compile`` and keeps the
+    compiled function as ``call``. The arguments are converted as that
+    signature says and never checked: an ndarray of another dtype or number of
+    dimensions is read as if it had the declared ones. Declare 1-D inputs
+    ``float64[:]`` (any layout: a strided view is read through its strides) and
+    test ``type(x) is np.ndarray``, ``x.dtype`` and ``x.ndim`` before the call.
+    """
+
+    __slots__ = ("_kernel", "_signature", "call")
+
+    def __init__(self, kernel, signature) -> None:
+        self._kernel, self._signature = kernel, signature
+        self.call = self._compile_and_call
+
+    def _compile_and_call(self, *args):
+        compiled = self._kernel.compile(self._signature)
+        # numba returns the compiled function; if a version does not, the dispatcher
+        # (same values, with its typing cost) is the fallback
+        self.call = compiled if callable(compiled) else self._kernel
+        return self.call(*args)
 
 
 def kernel(fn: F) -> F:

@@ -6,13 +6,15 @@ All functions are pure functions of ``ArmParams`` and arrays. Joint vectors have
 shape ``(..., 2)``: any leading batch dimensions broadcast, so one call can
 evaluate a million states. Units: rad, rad/s, rad/s^2, N m, kg m^2.
 
-Two paths, one formula (docs/dynamics.md#speed). One state given as a float64
-ndarray of shape (2,) is checked by its type and shape alone and goes straight
-into the compiled kernel of ``dynamics_kernels``, which also refuses NaN and
-infinite entries; anything else (lists, other dtypes, batches, bad input) is
-checked by ``_validation.as_array`` (the error names the argument) and a batch
-runs in the compiled loop over states of the same kernel, into preallocated
-outputs.
+Two paths, one formula (docs/dynamics.md#speed). One state given as 1-D
+float64 ndarrays is tested in Python by type, dtype and number of dimensions
+alone (a few tens of ns) and goes straight into the machine code of the
+compiled kernel of ``dynamics_kernels`` (its ``EntryPoint``, without numba's
+per-call typing), which also refuses a vector that has not two entries and
+NaN or infinite entries; anything else (lists, other dtypes, batches, bad
+input) is checked by ``_validation.as_array`` (the error names the argument)
+and a batch runs in the compiled loop over states of the same kernel, into
+preallocated outputs.
 
 Elbow axes antiparallel to the shoulder axis (``p.elbow_sign = -1``) are handled
 by evaluating the equations in the canonical coordinates (q1, s q2) and mapping
@@ -47,13 +49,17 @@ __all__ = [
 
 CORIOLIS_FORMS = ("paper", "christoffel")
 
-# The fast path's test of one state: an ndarray of exactly this dtype and shape.
+# The fast path's test of one state: an ndarray of exactly this type and dtype, 1-D
+# (the kernel tests the length); ``is`` on the dtype also refuses non-native byte order.
 _ND, _F64, _PAIR = np.ndarray, np.dtype(np.float64), (2,)
 _SQUARE, _REGRESSOR, _PAPER_S = (2, 2), (2, dk.N_THETA), (2, 10)
+_empty = np.empty
 # Kernel constants per ArmParams (frozen, so they never change), keyed by id with the
-# object kept alive beside them so that an id cannot be reused while cached.
+# object kept alive beside them so that an id cannot be reused while cached; _LAST is
+# the last one looked up, (params, constants), read by the single-state path first.
 _CONSTANTS: dict[int, tuple[ArmParams, np.ndarray]] = {}
 _CONSTANTS_MAX = 64
+_LAST: tuple = (None, None)
 
 
 def _joint(name: str, x) -> np.ndarray:
@@ -68,16 +74,17 @@ def _check_params(p) -> None:
 
 def _constants(p) -> np.ndarray:
     """``dynamics_kernels.constants(p)``, read-only, cached; a TypeError if p is no ArmParams."""
+    global _LAST
     entry = _CONSTANTS.get(id(p))
-    if entry is not None and entry[0] is p:
-        return entry[1]
-    _check_params(p)
-    c = dk.constants(p)
-    c.flags.writeable = False
-    if len(_CONSTANTS) >= _CONSTANTS_MAX:
-        _CONSTANTS.clear()
-    _CONSTANTS[id(p)] = (p, c)
-    return c
+    if entry is None or entry[0] is not p:
+        _check_params(p)
+        c = dk.constants(p)
+        c.flags.writeable = False
+        if len(_CONSTANTS) >= _CONSTANTS_MAX:
+            _CONSTANTS.clear()
+        entry = _CONSTANTS[id(p)] = (p, c)
+    _LAST = entry  # one tuple, replaced whole: a reader sees an old pair or a new one
+    return entry[1]
 
 
 def _christoffel(form) -> bool:
@@ -117,9 +124,10 @@ def mass_matrix(p: ArmParams, q) -> np.ndarray:
     with J_i = m_i c_i^2 + I_i (the paper prints m_i d_i^2;
     docs/equations.md#inertia-matrix).
     """
-    if type(q) is _ND and q.shape == _PAIR and q.dtype is _F64:
-        out = np.empty(_SQUARE)
-        if dk.mass_matrix_one(_constants(p), q, out):
+    if type(q) is _ND and q.dtype is _F64 and q.ndim == 1:
+        c = _LAST[1] if _LAST[0] is p else _constants(p)
+        out = _empty(_SQUARE)
+        if dk.mass_matrix_entry.call(c, q, out):
             return out
     c = _constants(p)
     return _batched(dk.mass_matrix_rows, (c,), {"q": _joint("q", q)}, _SQUARE)
@@ -127,11 +135,10 @@ def mass_matrix(p: ArmParams, q) -> np.ndarray:
 
 def mass_matrix_derivative(p: ArmParams, q, v) -> np.ndarray:
     """Time derivative H'(q, q') = sum_j dH/dq_j q'_j, shape (..., 2, 2), kg m^2/s."""
-    if type(q) is _ND and type(v) is _ND and q.shape == v.shape == _PAIR and (
-        q.dtype is v.dtype is _F64
-    ):
-        out = np.empty(_SQUARE)
-        if dk.mass_matrix_derivative_one(_constants(p), q, v, out):
+    if type(q) is type(v) is _ND and q.dtype is v.dtype is _F64 and q.ndim == v.ndim == 1:
+        c = _LAST[1] if _LAST[0] is p else _constants(p)
+        out = _empty(_SQUARE)
+        if dk.mass_matrix_derivative_entry.call(c, q, v, out):
             return out
     c = _constants(p)
     q, v = _joint("q", q), _joint("v", v)
@@ -151,11 +158,10 @@ def coriolis_matrix(p: ArmParams, q, v, form: str = "paper") -> np.ndarray:
       C12 = -h (q1' + q2'), C21 = h q1', C22 = 0; H' - 2C is skew-symmetric,
       the property the adaptive law's Lyapunov proof uses.
     """
-    if type(q) is _ND and type(v) is _ND and q.shape == v.shape == _PAIR and (
-        q.dtype is v.dtype is _F64
-    ):
-        c, out = _constants(p), np.empty(_SQUARE)
-        if dk.coriolis_one(c, _christoffel(form), q, v, out):
+    if type(q) is type(v) is _ND and q.dtype is v.dtype is _F64 and q.ndim == v.ndim == 1:
+        c = _LAST[1] if _LAST[0] is p else _constants(p)
+        out = _empty(_SQUARE)
+        if dk.coriolis_entry.call(c, _christoffel(form), q, v, out):
             return out
     c = _constants(p)
     christoffel = _christoffel(form)
@@ -171,9 +177,10 @@ def gravity_torque(p: ArmParams, q) -> np.ndarray:
 
     phi = ``p.gravity_angle`` (0 for the project's arm: q = 0 horizontal).
     """
-    if type(q) is _ND and q.shape == _PAIR and q.dtype is _F64:
-        out = np.empty(_PAIR)
-        if dk.gravity_one(_constants(p), q, out):
+    if type(q) is _ND and q.dtype is _F64 and q.ndim == 1:
+        c = _LAST[1] if _LAST[0] is p else _constants(p)
+        out = _empty(_PAIR)
+        if dk.gravity_entry.call(c, q, out):
             return out
     c = _constants(p)
     return _batched(dk.gravity_rows, (c,), {"q": _joint("q", q)}, _PAIR)
@@ -187,12 +194,12 @@ def inverse_dynamics(p: ArmParams, q, v, a) -> np.ndarray:
     compiled loop ``inverse_dynamics_rows`` of the same formula.
     """
     if (
-        type(q) is _ND and type(v) is _ND and type(a) is _ND
-        and q.shape == v.shape == a.shape == _PAIR
-        and q.dtype is v.dtype is a.dtype is _F64
+        type(q) is type(v) is type(a) is _ND and q.dtype is v.dtype is a.dtype is _F64
+        and q.ndim == v.ndim == a.ndim == 1
     ):  # fmt: skip
-        out = np.empty(_PAIR)
-        if dk.inverse_dynamics_one(_constants(p), q, v, a, out):
+        c = _LAST[1] if _LAST[0] is p else _constants(p)
+        out = _empty(_PAIR)
+        if dk.inverse_dynamics_entry.call(c, q, v, a, out):
             return out
     c = _constants(p)
     q, v, a = _joint("q", q), _joint("v", v), _joint("a", a)
@@ -207,11 +214,10 @@ def matrix_entries(p: ArmParams, q, v, form: str = "paper") -> np.ndarray:
     These are matrix *entries*: they change with the posture (q) and, for C,
     with the velocity. ``paper_regressor(v, a) @ P`` is the inverse dynamics.
     """
-    if type(q) is _ND and type(v) is _ND and q.shape == v.shape == _PAIR and (
-        q.dtype is v.dtype is _F64
-    ):
-        c, out = _constants(p), np.empty(10)
-        if dk.matrix_entries_one(c, _christoffel(form), q, v, out):
+    if type(q) is type(v) is _ND and q.dtype is v.dtype is _F64 and q.ndim == v.ndim == 1:
+        c = _LAST[1] if _LAST[0] is p else _constants(p)
+        out = _empty(10)
+        if dk.matrix_entries_entry.call(c, _christoffel(form), q, v, out):
             return out
     c = _constants(p)
     christoffel = _christoffel(form)
@@ -227,11 +233,9 @@ def paper_regressor(v, a) -> np.ndarray:
 
     so that S P = H a + C v + G for P = ``matrix_entries``.
     """
-    if type(v) is _ND and type(a) is _ND and v.shape == a.shape == _PAIR and (
-        v.dtype is a.dtype is _F64
-    ):
-        out = np.empty(_PAPER_S)
-        if dk.paper_regressor_one(v, a, out):
+    if type(v) is type(a) is _ND and v.dtype is a.dtype is _F64 and v.ndim == a.ndim == 1:
+        out = _empty(_PAPER_S)
+        if dk.paper_regressor_entry.call(v, a, out):
             return out
     v, a = _joint("v", v), _joint("a", a)
     return _batched(dk.paper_regressor_rows, (), {"v": v, "a": a}, _PAPER_S)
@@ -264,12 +268,13 @@ def slotine_li_regressor(p: ArmParams, q, v, v_r, a_r) -> np.ndarray:
     inertial values. With v_r = v and a_r = a this is ``base_regressor``.
     """
     if (
-        type(q) is _ND and type(v) is _ND and type(v_r) is _ND and type(a_r) is _ND
-        and q.shape == v.shape == v_r.shape == a_r.shape == _PAIR
+        type(q) is type(v) is type(v_r) is type(a_r) is _ND
         and q.dtype is v.dtype is v_r.dtype is a_r.dtype is _F64
+        and q.ndim == v.ndim == v_r.ndim == a_r.ndim == 1
     ):  # fmt: skip
-        out = np.empty(_REGRESSOR)
-        if dk.slotine_li_one(_constants(p), q, v, v_r, a_r, out):
+        c = _LAST[1] if _LAST[0] is p else _constants(p)
+        out = _empty(_REGRESSOR)
+        if dk.slotine_li_entry.call(c, q, v, v_r, a_r, out):
             return out
     c = _constants(p)
     q, v = _joint("q", q), _joint("v", v)
@@ -285,12 +290,12 @@ def base_regressor(p: ArmParams, q, v, a) -> np.ndarray:
     equal to ``slotine_li_regressor(p, q, v, v, a)``.
     """
     if (
-        type(q) is _ND and type(v) is _ND and type(a) is _ND
-        and q.shape == v.shape == a.shape == _PAIR
-        and q.dtype is v.dtype is a.dtype is _F64
+        type(q) is type(v) is type(a) is _ND and q.dtype is v.dtype is a.dtype is _F64
+        and q.ndim == v.ndim == a.ndim == 1
     ):  # fmt: skip
-        out = np.empty(_REGRESSOR)
-        if dk.slotine_li_one(_constants(p), q, v, v, a, out):
+        c = _LAST[1] if _LAST[0] is p else _constants(p)
+        out = _empty(_REGRESSOR)
+        if dk.slotine_li_entry.call(c, q, v, v, a, out):
             return out
     c = _constants(p)
     q, v, a = _joint("q", q), _joint("v", v), _joint("a", a)

@@ -5,8 +5,12 @@ output (``_mass``, ``_coriolis``, ...); two kernels call it:
 
 * ``*_one(c, ..., out) -> bool``: one state, joint vectors (2,), the output
   (2, 2) / (2,) / (2, 5) / ... filled in place. Returns False, leaving
-  ``out`` unspecified, if an input entry is NaN or infinite: the caller then
-  runs its checked path, which raises the error naming the argument.
+  ``out`` unspecified, if a joint vector has not two entries or an entry is
+  NaN or infinite: the caller then runs its checked path, which raises the
+  error naming the argument. Each has an ``EntryPoint`` (``*_entry``: the
+  constants, 1-D float64 vectors of any layout, a C-contiguous output) that
+  ``dynamics`` calls without numba's per-call typing, once it has tested
+  that every joint vector is a 1-D float64 ndarray.
 * ``*_rows(c, ..., out)``: a compiled loop of the same function over N
   states, joint vectors (N, 2) C-contiguous, outputs (N, ...) preallocated by
   the caller: no temporary arrays, one pass over the inputs and one over the
@@ -29,8 +33,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import boolean, float64, types
 
-from ._jit import kernel
+from ._jit import EntryPoint, kernel
 from .model import ArmParams
 
 #: Columns of ``constants``: theta_1..theta_5, then phi (rad) and s (+-1).
@@ -59,7 +64,8 @@ def constants(p: ArmParams) -> np.ndarray:
 # ---------------------------------------------------------------- one state, one formula
 @kernel
 def _finite2(x) -> bool:
-    return math.isfinite(x[0]) and math.isfinite(x[1])
+    """x is a joint vector: two entries, both finite."""
+    return x.shape[0] == 2 and math.isfinite(x[0]) and math.isfinite(x[1])
 
 
 @kernel
@@ -272,6 +278,27 @@ def paper_regressor_one(v, a, out) -> bool:
         return False
     _paper_regressor(v, a, out)
     return True
+
+
+# ---------------------------------------------------------------- their entry points
+# The types the single-state kernels are called with (``EntryPoint``): the constants,
+# joint vectors of any layout (read through their strides), C-contiguous outputs.
+_CONST = types.Array(float64, 1, "C", readonly=True)
+_VEC, _OUT1, _OUT2 = float64[:], float64[::1], float64[:, ::1]
+mass_matrix_entry = EntryPoint(mass_matrix_one, boolean(_CONST, _VEC, _OUT2))
+mass_matrix_derivative_entry = EntryPoint(
+    mass_matrix_derivative_one, boolean(_CONST, _VEC, _VEC, _OUT2)
+)
+coriolis_entry = EntryPoint(coriolis_one, boolean(_CONST, boolean, _VEC, _VEC, _OUT2))
+gravity_entry = EntryPoint(gravity_one, boolean(_CONST, _VEC, _OUT1))
+inverse_dynamics_entry = EntryPoint(
+    inverse_dynamics_one, boolean(_CONST, _VEC, _VEC, _VEC, _OUT1)
+)
+slotine_li_entry = EntryPoint(slotine_li_one, boolean(_CONST, _VEC, _VEC, _VEC, _VEC, _OUT2))
+matrix_entries_entry = EntryPoint(
+    matrix_entries_one, boolean(_CONST, boolean, _VEC, _VEC, _OUT1)
+)
+paper_regressor_entry = EntryPoint(paper_regressor_one, boolean(_VEC, _VEC, _OUT2))
 
 
 # ---------------------------------------------------------------- N states, compiled loops

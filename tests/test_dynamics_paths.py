@@ -88,7 +88,9 @@ def _check_against_pinocchio(ours, ref):
 
 
 @pytest.mark.parametrize("arm", [ARM, PENDULUM], ids=["paper_arm", "double_pendulum_simple"])
-@pytest.mark.parametrize("path", ["fast", "list", "strided", "batch", "batch broadcast"])
+@pytest.mark.parametrize(
+    "path", ["fast", "list", "strided", "read-only", "batch", "batch broadcast"]
+)
 def test_both_paths_equal_pinocchio(arm, path):
     q, v, a, vr, ar = _states(arm)
     ref = _pinocchio(arm, q, v, a, vr, ar)
@@ -105,6 +107,9 @@ def test_both_paths_equal_pinocchio(arm, path):
                 return x.tolist()
             if path == "strided":
                 return np.stack([x, x], axis=-1)[:, 0]  # a (2,) view with stride 16
+            if path == "read-only":
+                x = x.copy()
+                x.flags.writeable = False
             return x
 
         one = [_ours(p, *(convert(x[k]) for x in (q, v, a, vr, ar))) for k in range(N)]
@@ -171,6 +176,8 @@ BAD = {
     "nan": np.array([np.nan, 0.0]),
     "inf": np.array([0.0, -np.inf]),
     "length 3": np.array([0.0, 0.0, 0.0]),
+    "length 1": np.array([0.0]),
+    "empty": np.zeros(0),
     "bool": np.array([True, False]),
     "strings": np.array(["a", "b"]),
     "trailing 3": np.zeros((2, 2, 3)),
