@@ -14,8 +14,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import boolean, float64, int64, types
 
-from ._jit import kernel
+from ._jit import EntryPoint, kernel
 from .muscle_path import FlatPaths
 from .wrapping import DEGENERATE_LENGTH, TWO_PI
 
@@ -207,9 +208,12 @@ def one_posture_moment_arms(
 # ``tables`` below is ``MuscleSet.kernel_tables`` passed as one tuple, (elbow_sign,
 # elbow0_x, elbow0_y, seg_int, seg_real); the number of muscles M is read from the
 # outputs. The ``*_one`` kernels take one posture q (2,) and return False, leaving the
-# output unspecified, when an input entry is NaN or infinite (the caller's checked path
-# then names it); the ``*_rows`` kernels loop over N postures (N, 2), C-contiguous and
-# checked, writing into the caller's (N, ...) outputs through one (M,) + (M, 2) scratch.
+# output unspecified, when q (or v) has not two entries or an input entry is NaN or
+# infinite (the caller's checked path then names it); ``MuscleSet`` calls them through
+# their ``*_entry`` (``_jit.EntryPoint``: no per-call typing) once it has tested that
+# each vector is a 1-D float64 ndarray (and F of length M). The ``*_rows`` kernels loop
+# over N postures (N, 2), C-contiguous and checked, writing into the caller's (N, ...)
+# outputs through one (M,) + (M, 2) scratch.
 
 
 @kernel
@@ -218,6 +222,12 @@ def _all_finite(x) -> bool:
         if not math.isfinite(x[k]):
             return False
     return True
+
+
+@kernel
+def _pair(x) -> bool:
+    """x is a joint vector: two entries, both finite."""
+    return x.shape[0] == 2 and math.isfinite(x[0]) and math.isfinite(x[1])
 
 
 @kernel
@@ -230,7 +240,7 @@ def _geometry(q1, q2, tables, lengths, grads) -> None:
 @kernel
 def lengths_one(q, tables, out) -> bool:
     """Path lengths L (M,) m at one posture q (2,) rad, into ``out``."""
-    if not _all_finite(q):
+    if not _pair(q):
         return False
     _geometry(q[0], q[1], tables, out, np.empty((out.shape[0], 2)))
     return True
@@ -239,7 +249,7 @@ def lengths_one(q, tables, out) -> bool:
 @kernel
 def moment_arms_one(q, tables, out) -> bool:
     """Moment arms R = -dL/dq (M, 2) m at one posture q (2,) rad, into ``out``."""
-    if not _all_finite(q):
+    if not _pair(q):
         return False
     _geometry(q[0], q[1], tables, np.empty(out.shape[0]), out)
     for i in range(out.shape[0]):
@@ -250,7 +260,7 @@ def moment_arms_one(q, tables, out) -> bool:
 @kernel
 def lengths_and_moment_arms_one(q, tables, lengths, R) -> bool:
     """L (M,) m and R = -dL/dq (M, 2) m at one posture q (2,) rad, into the outputs."""
-    if not _all_finite(q):
+    if not _pair(q):
         return False
     _geometry(q[0], q[1], tables, lengths, R)
     for i in range(R.shape[0]):
@@ -261,7 +271,7 @@ def lengths_and_moment_arms_one(q, tables, lengths, R) -> bool:
 @kernel
 def velocities_one(q, v, tables, out) -> bool:
     """Lengthening speeds dL/dt = dL/dq q' (M,) m/s at one posture, into ``out``."""
-    if not (_all_finite(q) and _all_finite(v)):
+    if not (_pair(q) and _pair(v)):
         return False
     grads = np.empty((out.shape[0], 2))
     _geometry(q[0], q[1], tables, out, grads)
@@ -273,7 +283,7 @@ def velocities_one(q, v, tables, out) -> bool:
 @kernel
 def torque_one(q, F, tables, out) -> bool:
     """Joint torque tau = R^T F = -(dL/dq)^T F (2,) N m at one posture, into ``out``."""
-    if not (_all_finite(q) and _all_finite(F)):
+    if not (_pair(q) and _all_finite(F)):
         return False
     m = F.shape[0]
     grads = np.empty((m, 2))
@@ -283,6 +293,21 @@ def torque_one(q, F, tables, out) -> bool:
         out[0] -= grads[i, 0] * F[i]
         out[1] -= grads[i, 1] * F[i]
     return True
+
+
+# The types the single-posture kernels are called with (``EntryPoint``): postures and
+# tensions 1-D of any layout, the tables as ``segment_tables`` makes them, C outputs.
+_VEC, _OUT1, _OUT2 = float64[:], float64[::1], float64[:, ::1]
+_TABLES = types.Tuple(
+    (float64, float64, float64, types.Array(int64, 2, "C"), types.Array(float64, 2, "C"))
+)
+lengths_entry = EntryPoint(lengths_one, boolean(_VEC, _TABLES, _OUT1))
+moment_arms_entry = EntryPoint(moment_arms_one, boolean(_VEC, _TABLES, _OUT2))
+lengths_and_moment_arms_entry = EntryPoint(
+    lengths_and_moment_arms_one, boolean(_VEC, _TABLES, _OUT1, _OUT2)
+)
+velocities_entry = EntryPoint(velocities_one, boolean(_VEC, _VEC, _TABLES, _OUT1))
+torque_entry = EntryPoint(torque_one, boolean(_VEC, _VEC, _TABLES, _OUT1))
 
 
 @kernel

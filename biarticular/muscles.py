@@ -55,8 +55,10 @@ from .trajectory import BendStretch
 from .wrapping import perp, sample_wrap, segment
 from .zonotope import weakest_torque
 
-# The fast path's test of one posture: an ndarray of exactly this dtype and shape.
-_ND, _F64, _PAIR = np.ndarray, np.dtype(np.float64), (2,)
+# The fast path's test of one posture: an ndarray of exactly this type and dtype, 1-D
+# (the kernel tests the length); ``is`` on the dtype also refuses non-native byte order.
+_ND, _F64 = np.ndarray, np.dtype(np.float64)
+_empty = np.empty
 
 
 def _rows(x: np.ndarray, shape: tuple) -> np.ndarray:
@@ -223,6 +225,8 @@ class MuscleSet:
         # for summing a muscle's segments with np.add.reduceat.
         self._s_first = np.searchsorted(owner, np.arange(len(self._muscles)))
         self._kernel_tables = segment_tables(flat, self._elbow_sign, self._elbow0)
+        # the single-posture outputs' shapes, (M,) and (M, 2)
+        self._m, self._m2 = len(self._muscles), (len(self._muscles), 2)
 
     # ------------------------------------------------------------------ geometry
     def _evaluate_one(self, q1: float, q2: float) -> tuple[np.ndarray, np.ndarray]:
@@ -279,9 +283,9 @@ class MuscleSet:
 
     def lengths(self, q) -> np.ndarray:
         """Muscle-tendon path lengths L(q), (..., 6) in m, for postures q (..., 2) rad."""
-        if type(q) is _ND and q.shape == _PAIR and q.dtype is _F64:
-            out = np.empty(len(self._muscles))
-            if mk.lengths_one(q, self._kernel_tables, out):
+        if type(q) is _ND and q.dtype is _F64 and q.ndim == 1:
+            out = _empty(self._m)
+            if mk.lengths_entry.call(q, self._kernel_tables, out):
                 return out
         q = as_array("q", q, (2,))
         return _geometry_rows(self._kernel_tables, len(self._muscles), q, True, False)[0]
@@ -295,9 +299,9 @@ class MuscleSet:
         compiled kernel; a batch into its compiled loop over postures
         (docs/muscles.md, "Speed").
         """
-        if type(q) is _ND and q.shape == _PAIR and q.dtype is _F64:
-            out = np.empty((len(self._muscles), 2))
-            if mk.moment_arms_one(q, self._kernel_tables, out):
+        if type(q) is _ND and q.dtype is _F64 and q.ndim == 1:
+            out = _empty(self._m2)
+            if mk.moment_arms_entry.call(q, self._kernel_tables, out):
                 return out
         q = as_array("q", q, (2,))
         return _geometry_rows(self._kernel_tables, len(self._muscles), q, False, True)[1]
@@ -312,10 +316,9 @@ class MuscleSet:
         Args:
             q: (..., 2) joint angles, rad.
         """
-        if type(q) is _ND and q.shape == _PAIR and q.dtype is _F64:
-            m = len(self._muscles)
-            L, R = np.empty(m), np.empty((m, 2))
-            if mk.lengths_and_moment_arms_one(q, self._kernel_tables, L, R):
+        if type(q) is _ND and q.dtype is _F64 and q.ndim == 1:
+            L, R = _empty(self._m), _empty(self._m2)
+            if mk.lengths_and_moment_arms_entry.call(q, self._kernel_tables, L, R):
                 return L, R
         q = as_array("q", q, (2,))
         return _geometry_rows(self._kernel_tables, len(self._muscles), q, True, True)
@@ -344,10 +347,9 @@ class MuscleSet:
         Args:
             q: (..., 2) joint angles, rad. v: (..., 2) joint velocities, rad/s.
         """
-        if (type(q) is _ND and type(v) is _ND and q.shape == v.shape == _PAIR
-                and q.dtype is v.dtype is _F64):
-            out = np.empty(len(self._muscles))
-            if mk.velocities_one(q, v, self._kernel_tables, out):
+        if type(q) is type(v) is _ND and q.dtype is v.dtype is _F64 and q.ndim == v.ndim == 1:
+            out = _empty(self._m)
+            if mk.velocities_entry.call(q, v, self._kernel_tables, out):
                 return out
         q = as_array("q", q, (2,))
         v = as_array("v", v, (2,))
@@ -359,10 +361,11 @@ class MuscleSet:
     def torque(self, q, F) -> np.ndarray:
         """Joint torque tau = R(q)^T F, (..., 2) in N m, of tensions F (..., 6) in N."""
         m = len(self._muscles)
-        if (type(q) is _ND and type(F) is _ND and q.shape == _PAIR and F.shape == (m,)
-                and q.dtype is F.dtype is _F64):
-            out = np.empty(2)
-            if mk.torque_one(q, F, self._kernel_tables, out):
+        # F's length is tested here: the kernel sizes its scratch by it
+        if (type(q) is type(F) is _ND and q.dtype is F.dtype is _F64 and q.ndim == 1
+                and F.shape == (m,)):
+            out = _empty(2)
+            if mk.torque_entry.call(q, F, self._kernel_tables, out):
                 return out
         q = as_array("q", q, (2,))
         F = as_array("F", F, (m,))

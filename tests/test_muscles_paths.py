@@ -49,7 +49,21 @@ def _fd_references(ms, q, v, F):
     return R, dL, tau
 
 
-@pytest.mark.parametrize("path", ["fast", "list", "batch"])
+def _read_only(x):
+    x = x.copy()
+    x.flags.writeable = False
+    return x
+
+
+CONVERT = {
+    "fast": lambda x: x,
+    "list": lambda x: x.tolist(),
+    "strided": lambda x: np.stack([x, x], axis=-1)[:, 0],  # a view with stride 16
+    "read-only": _read_only,
+}
+
+
+@pytest.mark.parametrize("path", [*CONVERT, "batch"])
 def test_both_paths_equal_finite_differences(muscles, path):
     ms = muscles
     q, v, F = _postures(ms)
@@ -58,7 +72,7 @@ def test_both_paths_equal_finite_differences(muscles, path):
         R, V, tau = ms.moment_arms(q), ms.velocities(q, v), ms.torque(q, F)
         L2, R2 = ms.lengths_and_moment_arms(q)
     else:
-        conv = (lambda x: x.tolist()) if path == "list" else (lambda x: x)
+        conv = CONVERT[path]
         R = np.array([ms.moment_arms(conv(x)) for x in q])
         V = np.array([ms.velocities(conv(x), conv(y)) for x, y in zip(q, v, strict=True)])
         tau = np.array([ms.torque(conv(x), conv(f)) for x, f in zip(q, F, strict=True)])
@@ -118,6 +132,8 @@ BAD = {
     "nan": np.array([np.nan, 0.0]),
     "inf": np.array([0.0, np.inf]),
     "length 3": np.zeros(3),
+    "length 1": np.zeros(1),
+    "empty": np.zeros(0),
     "bool": np.array([True, False]),
     "strings": np.array(["a", "b"]),
 }
