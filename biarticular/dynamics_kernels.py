@@ -108,16 +108,23 @@ def _coriolis(c, christoffel, q, v, C) -> None:
 
 
 @kernel
-def _gravity_cosines(c, q) -> tuple:
-    """cos(q1 + phi) and cos(q1 + s q2 + phi)."""
+def _gravity_cosines(c, q, cw, sw) -> tuple:
+    """cos(q1 + phi) and cos(q1 + s q2 + phi), given cw = cos(s q2) and sw = sin(s q2).
+
+    The second by angle addition, cos(a + w) = cos a cw - sin a sw: every caller
+    already has cw and sw, and the sine and cosine of one angle cost one call
+    (LLVM joins them into ``sincos``), so the two cosines cost one call, not two.
+    """
     a1 = q[0] + c[PHI]
-    return math.cos(a1), math.cos(a1 + c[SIGN] * q[1])
+    c1, s1 = math.cos(a1), math.sin(a1)
+    return c1, c1 * cw - s1 * sw
 
 
 @kernel
 def _gravity(c, q, G) -> None:
     """G(q) (2,): G1 = th4 cos(q1 + phi) + th5 cos(q1 + s q2 + phi), G2 = s th5 cos(...)."""
-    g1, g12 = _gravity_cosines(c, q)
+    w = c[SIGN] * q[1]
+    g1, g12 = _gravity_cosines(c, q, math.cos(w), math.sin(w))
     g12 *= c[4]
     G[0] = c[3] * g1 + g12
     G[1] = c[SIGN] * g12
@@ -133,8 +140,9 @@ def _inverse_dynamics(c, q, v, a, tau) -> None:
     """
     s = c[SIGN]
     w = s * q[1]
-    kc, ks = c[1] * math.cos(w), c[1] * math.sin(w)
-    g1, g12 = _gravity_cosines(c, q)
+    cw, sw = math.cos(w), math.sin(w)
+    kc, ks = c[1] * cw, c[1] * sw
+    g1, g12 = _gravity_cosines(c, q, cw, sw)
     g12 *= c[4]
     v1, w2 = v[0], s * v[1]
     a1, b2 = a[0], s * a[1]
@@ -156,7 +164,7 @@ def _slotine_li(c, q, v, vr, ar, Y) -> None:
     s = c[SIGN]
     w = s * q[1]
     c2, s2 = math.cos(w), math.sin(w)
-    g1, g12 = _gravity_cosines(c, q)
+    g1, g12 = _gravity_cosines(c, q, c2, s2)
     v1, v2, vr1, vr2 = v[0], s * v[1], vr[0], s * vr[1]
     ar1, ar2 = ar[0], s * ar[1]
     Y[0, 0] = ar1
@@ -175,11 +183,13 @@ def _slotine_li(c, q, v, vr, ar, Y) -> None:
 def _matrix_entries(c, christoffel, q, v, P) -> None:
     """P (10,) = [H11 H12 H21 H22 | C11 C12 C21 C22 | G1 G2], eq. (3)-(4)."""
     s = c[SIGN]
-    k = c[1] * math.cos(q[1])
+    w = s * q[1]
+    cw, sw = math.cos(w), math.sin(w)  # cos is even: cw = cos q2
+    k = c[1] * cw
     P[0] = c[0] + 2.0 * k
     P[1] = P[2] = s * (c[2] + k)
     P[3] = c[2]
-    h = c[1] * math.sin(s * q[1])
+    h = c[1] * sw
     w2 = s * v[1]
     if christoffel:
         P[4] = -h * w2
@@ -189,7 +199,7 @@ def _matrix_entries(c, christoffel, q, v, P) -> None:
         P[5] = -s * h * w2
     P[6] = s * h * v[0]
     P[7] = 0.0
-    g1, g12 = _gravity_cosines(c, q)
+    g1, g12 = _gravity_cosines(c, q, cw, sw)
     g12 *= c[4]
     P[8] = c[3] * g1 + g12
     P[9] = s * g12
