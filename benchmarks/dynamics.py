@@ -11,10 +11,11 @@ Two tables (docs/dynamics.md#speed):
    against the arrays it is given and returns.
 
 Times are medians of repeated runs, ours and Pinocchio's timed alternately in
-this process (a load change on a shared machine hits both alike); ratios are
-medians of the per-run ratios. The loops run over the first ``--loop-n``
-states (their cost per state does not depend on N). Run from the repository
-root: ``python -m benchmarks.dynamics [--n N] [--loop-n M] [--repeat R]``.
+this process, run after run, in both tables (a load change on a shared machine
+hits both alike); ratios are medians of the per-run ratios. The loops run over
+the first ``--loop-n`` states (their cost per state does not depend on N). Run
+from the repository root:
+``python -m benchmarks.dynamics [--n N] [--loop-n M] [--repeat R]``.
 """
 
 from __future__ import annotations
@@ -29,11 +30,6 @@ import pinocchio as pin
 
 import biarticular
 from biarticular import dynamics as dyn
-
-
-def median_time(fn, number: int, repeat: int) -> float:
-    """Median over ``repeat`` runs of the time of one call (s)."""
-    return statistics.median(t / number for t in timeit.repeat(fn, number=number, repeat=repeat))
 
 
 def paired(ours, theirs, number: int, repeat: int) -> tuple[float, float, float]:
@@ -124,7 +120,8 @@ def per_call(arm, repeat: int, number: int = 5000) -> list[tuple[str, float, flo
 
 
 def batched(arm, n: int, loop_n: int, repeat: int) -> list[tuple]:
-    """Per state: (name, ours batched, loop of ours, loop of Pinocchio, peak, io bytes)."""
+    """Per state: (name, ours batched, loop of ours, loop of Pinocchio, the median of the
+    per-run ratios Pinocchio loop / ours batched, peak, io bytes)."""
     p, model, data = arm.params, arm.model, arm.data
     rng = np.random.default_rng(1)
     q = rng.uniform(arm.q_min, arm.q_max, (n, 2))
@@ -192,9 +189,16 @@ def batched(arm, n: int, loop_n: int, repeat: int) -> list[tuple]:
         io = sum(x.nbytes for x in inputs) + result.nbytes
         del result
         peak = peak_bytes(ours)
-        t_ours = median_time(ours, 1, repeat) / n
-        t_loop, t_pin, _ = paired(our_loop, pin_loop, 1, max(3, repeat // 2))
-        rows.append((name, t_ours, t_loop / m, t_pin / m, peak, io))
+        # the batch and the two loops timed in turn, run after run: the ratio of a run is
+        # taken within it, so a change of the machine's load hits both of its sides
+        t_ours, t_loop, t_pin = [], [], []
+        for _ in range(repeat):
+            t_ours.append(timeit.timeit(ours, number=1) / n)
+            t_pin.append(timeit.timeit(pin_loop, number=1) / m)
+            t_loop.append(timeit.timeit(our_loop, number=1) / m)
+        ratio = statistics.median(b / a for a, b in zip(t_ours, t_pin, strict=True))
+        rows.append((name, *(statistics.median(t) for t in (t_ours, t_loop, t_pin)), ratio,
+                     peak, io))
     return rows
 
 
@@ -222,10 +226,12 @@ def main(argv=None) -> None:
         f"{'ours | Pinocchio':<54} {'batch us':>9} {'our loop':>9} {'pin loop':>9} "
         f"{'pin/batch':>10} {'peak MB':>8} {'io MB':>7}"
     )
-    for name, t_ours, t_loop, t_pin, peak, io in batched(arm, args.n, args.loop_n, args.repeat):
+    for name, t_ours, t_loop, t_pin, ratio, peak, io in batched(
+        arm, args.n, args.loop_n, args.repeat
+    ):
         print(
             f"{name:<54} {t_ours * 1e6:9.4f} {t_loop * 1e6:9.3f} {t_pin * 1e6:9.3f} "
-            f"{t_pin / t_ours:10.1f} {peak / 1e6:8.1f} {io / 1e6:7.1f}"
+            f"{ratio:10.1f} {peak / 1e6:8.1f} {io / 1e6:7.1f}"
         )
 
 
