@@ -115,13 +115,26 @@ def one_posture_geometry(
             tangent angle (rad) of the start point about the shoulder.
         lengths: (6,) output, overwritten. grads: (6, 2) output, overwritten.
     """
+    _posture_geometry(
+        q1, q2, elbow_sign, elbow0_x, elbow0_y, seg_int, seg_real, lengths, grads, True
+    )
+
+
+@kernel
+def _posture_geometry(
+    q1, q2, elbow_sign, elbow0_x, elbow0_y, seg_int, seg_real, lengths, grads, with_grads
+) -> None:
+    """``one_posture_geometry``; with ``with_grads`` False only the lengths are computed
+    (``grads`` is not touched): the wrap's tangent points, the unit vectors and the
+    gradient sums are skipped, about a quarter of the work of a posture."""
     es = elbow_sign
     c1, s1 = math.cos(q1), math.sin(q1)
     th2 = q1 + es * q2
     c2, s2 = math.cos(th2), math.sin(th2)
     ex, ey = c1 * elbow0_x - s1 * elbow0_y, s1 * elbow0_x + c1 * elbow0_y
     lengths[:] = 0.0
-    grads[:] = 0.0
+    if with_grads:
+        grads[:] = 0.0
     for k in range(seg_int.shape[0]):
         joint, owner = seg_int[k, _SI_JOINT], seg_int[k, _SI_OWNER]
         r, sense = seg_real[k, _SR_RADIUS], seg_real[k, _SR_SENSE]
@@ -157,6 +170,9 @@ def one_posture_geometry(
                 wrapped = True
                 tp, tq = math.sqrt(rp * rp - r * r), math.sqrt(rq * rq - r * r)
                 L = tp + tq + r * arc
+                if not with_grads:
+                    lengths[owner] += L
+                    continue
                 # tangent points C + r (cos b, sin b), b_p = alpha_p + sense gamma_p and
                 # b_q = alpha_q - sense gamma_q, by angle addition with cos gamma = r / rho,
                 # sin gamma = t / rho: no trigonometric call
@@ -168,6 +184,9 @@ def one_posture_geometry(
         if not wrapped:
             dx, dy = bx - ax, by - ay
             L = math.sqrt(dx * dx + dy * dy)
+            if not with_grads:
+                lengths[owner] += L
+                continue
             if L > DEGENERATE_LENGTH:
                 upx, upy = uqx, uqy = dx / L, dy / L
             else:
@@ -238,11 +257,19 @@ def _geometry(q1, q2, tables, lengths, grads) -> None:
 
 
 @kernel
+def _lengths(q1, q2, tables, lengths, unused) -> None:
+    """The lengths of ``one_posture_geometry`` alone, tables as one tuple; ``unused`` is
+    any float64 (k, 2) array (typed like the gradients, never touched)."""
+    es, ex, ey, seg_int, seg_real = tables
+    _posture_geometry(q1, q2, es, ex, ey, seg_int, seg_real, lengths, unused, False)
+
+
+@kernel
 def lengths_one(q, tables, out) -> bool:
     """Path lengths L (M,) m at one posture q (2,) rad, into ``out``."""
     if not _pair(q):
         return False
-    _geometry(q[0], q[1], tables, out, np.empty((out.shape[0], 2)))
+    _lengths(q[0], q[1], tables, out, np.empty((0, 2)))
     return True
 
 
@@ -319,6 +346,10 @@ def geometry_rows(q, tables, lengths, R) -> None:
     """
     m = max(lengths.shape[1], R.shape[1])
     L, G = np.empty(m), np.empty((m, 2))
+    if not R.shape[0]:
+        for n in range(q.shape[0]):
+            _lengths(q[n, 0], q[n, 1], tables, lengths[n], G)
+        return
     for n in range(q.shape[0]):
         _geometry(q[n, 0], q[n, 1], tables, L, G)
         if lengths.shape[0]:
