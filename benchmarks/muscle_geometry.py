@@ -42,6 +42,7 @@ import argparse
 import math
 import statistics
 import sys
+import time
 import timeit
 import tracemalloc
 from pathlib import Path
@@ -372,18 +373,26 @@ def timing(ms: MuscleSet, batch: int = 1_000_000, loop_n: int = 100_000, repeat:
         ("velocities", lambda: ms.velocities(qb, vb), loop(ms.velocities, qb[:m], vb[:m])),
     ]
     print(f"\nbatch of {batch:,} postures, per posture (median of {repeat} runs; the loop over "
-          f"{m:,}); peak = the call's peak allocation, out = the arrays it returns")
-    print(f"{'ours':<28}{'batch us':>10}{'our loop us':>12}{'loop/batch':>11}{'peak MB':>9}"
-          f"{'out MB':>8}{'peak/out':>9}")
+          f"{m:,}); cpu = the batch call's CPU time (process_time: the time the process ran, "
+          "which another job on a shared machine does not lengthen); peak = the call's peak "
+          "allocation, out = the arrays it returns")
+    print(f"{'ours':<28}{'batch us':>10}{'cpu us':>9}{'our loop us':>12}{'loop/batch':>11}"
+          f"{'peak MB':>9}{'out MB':>8}{'peak/out':>9}")
     for name, ours, our_loop in batches:
         result = ours()
         out = sum(x.nbytes for x in (result if isinstance(result, tuple) else (result,)))
         del result
         peak = _peak_bytes(ours)
-        t_ours = statistics.median(timeit.repeat(ours, number=1, repeat=repeat)) / batch
+        wall, cpu = [], []
+        for _ in range(repeat):
+            w0, c0 = time.perf_counter(), time.process_time()
+            ours()
+            cpu.append(time.process_time() - c0)
+            wall.append(time.perf_counter() - w0)
+        t_ours, t_cpu = statistics.median(wall) / batch, statistics.median(cpu) / batch
         t_loop = statistics.median(timeit.repeat(our_loop, number=1, repeat=3)) / m
-        print(f"{name:<28}{1e6 * t_ours:>10.4f}{1e6 * t_loop:>12.3f}{t_loop / t_ours:>11.1f}"
-              f"{peak / 1e6:>9.1f}{out / 1e6:>8.1f}{peak / out:>9.2f}")
+        print(f"{name:<28}{1e6 * t_ours:>10.4f}{1e6 * t_cpu:>9.4f}{1e6 * t_loop:>12.3f}"
+              f"{t_loop / t_ours:>11.1f}{peak / 1e6:>9.1f}{out / 1e6:>8.1f}{peak / out:>9.2f}")
 
 
 def figures(sets: dict[str, MuscleSet]) -> None:

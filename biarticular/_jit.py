@@ -125,9 +125,11 @@ class EntryPoint:
         self.call = self._compile_and_call
 
     def _compile_and_call(self, *args):
-        compiled = self._kernel.compile(self._signature)
-        # numba returns the compiled function; if a version does not, the dispatcher
-        # (same values, with its typing cost) is the fallback
+        # NUMBA_DISABLE_JIT=1 leaves the kernel a plain function, without ``compile``
+        compile_ = getattr(self._kernel, "compile", None)
+        compiled = compile_(self._signature) if compile_ is not None else None
+        # numba returns the compiled function; if a version does not, the kernel itself
+        # (the dispatcher: same values, with its typing cost) is the fallback
         self.call = compiled if callable(compiled) else self._kernel
         return self.call(*args)
 

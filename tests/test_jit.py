@@ -46,3 +46,26 @@ def test_kernels_are_cached_in_the_hashed_directory():
     for kernel in (base_update, dual_newton_kernel, one_posture_geometry):
         # numba's FunctionCache keeps the locator's path (private, but the point here)
         assert Path(kernel._cache._cache_path).resolve().is_relative_to(directory.resolve())
+
+
+def test_entry_point_runs_the_declared_signature_and_falls_back_without_jit():
+    """EntryPoint: the first call compiles the declared signature (not the argument's
+    own types: a strided view runs the any-layout code), later calls reuse it; a kernel
+    that is a plain function (NUMBA_DISABLE_JIT) is called as it is."""
+    import numba
+    import numpy as np
+
+    def total(x) -> float:
+        s = 0.0
+        for k in range(x.shape[0]):
+            s += x[k]
+        return s
+
+    kernel = numba.njit(total)
+    entry = _jit.EntryPoint(kernel, numba.float64(numba.float64[:]))
+    x = np.arange(6.0)[::2]  # a strided view: 0 + 2 + 4
+    assert entry.call(x) == 6.0
+    assert [str(s) for s in kernel.signatures] == ["(Array(float64, 1, 'A', False, aligned=True),)"]
+    assert entry.call(np.ones(3)) == 3.0 and len(kernel.signatures) == 1
+    plain = _jit.EntryPoint(total, numba.float64(numba.float64[:]))
+    assert plain.call(x) == 6.0 and plain.call is total
