@@ -56,7 +56,8 @@ _SQUARE, _REGRESSOR, _PAPER_S = (2, 2), (2, dk.N_THETA), (2, 10)
 _empty = np.empty
 # Kernel constants per ArmParams (frozen, so they never change), keyed by id with the
 # object kept alive beside them so that an id cannot be reused while cached; _LAST is
-# the last one looked up, (params, constants), read by the single-state path first.
+# the last one looked up, (params, constants), read by the single-state path first,
+# once into a local (another thread may replace it between two reads).
 _CONSTANTS: dict[int, tuple[ArmParams, np.ndarray]] = {}
 _CONSTANTS_MAX = 64
 _LAST: tuple = (None, None)
@@ -125,7 +126,8 @@ def mass_matrix(p: ArmParams, q) -> np.ndarray:
     docs/equations.md#inertia-matrix).
     """
     if type(q) is _ND and q.dtype is _F64 and q.ndim == 1:
-        c = _LAST[1] if _LAST[0] is p else _constants(p)
+        last = _LAST
+        c = last[1] if last[0] is p else _constants(p)
         out = _empty(_SQUARE)
         if dk.mass_matrix_entry.call(c, q, out):
             return out
@@ -136,7 +138,8 @@ def mass_matrix(p: ArmParams, q) -> np.ndarray:
 def mass_matrix_derivative(p: ArmParams, q, v) -> np.ndarray:
     """Time derivative H'(q, q') = sum_j dH/dq_j q'_j, shape (..., 2, 2), kg m^2/s."""
     if type(q) is type(v) is _ND and q.dtype is v.dtype is _F64 and q.ndim == v.ndim == 1:
-        c = _LAST[1] if _LAST[0] is p else _constants(p)
+        last = _LAST
+        c = last[1] if last[0] is p else _constants(p)
         out = _empty(_SQUARE)
         if dk.mass_matrix_derivative_entry.call(c, q, v, out):
             return out
@@ -159,7 +162,8 @@ def coriolis_matrix(p: ArmParams, q, v, form: str = "paper") -> np.ndarray:
       the property the adaptive law's Lyapunov proof uses.
     """
     if type(q) is type(v) is _ND and q.dtype is v.dtype is _F64 and q.ndim == v.ndim == 1:
-        c = _LAST[1] if _LAST[0] is p else _constants(p)
+        last = _LAST
+        c = last[1] if last[0] is p else _constants(p)
         out = _empty(_SQUARE)
         if dk.coriolis_entry.call(c, _christoffel(form), q, v, out):
             return out
@@ -178,7 +182,8 @@ def gravity_torque(p: ArmParams, q) -> np.ndarray:
     phi = ``p.gravity_angle`` (0 for the project's arm: q = 0 horizontal).
     """
     if type(q) is _ND and q.dtype is _F64 and q.ndim == 1:
-        c = _LAST[1] if _LAST[0] is p else _constants(p)
+        last = _LAST
+        c = last[1] if last[0] is p else _constants(p)
         out = _empty(_PAIR)
         if dk.gravity_entry.call(c, q, out):
             return out
@@ -197,7 +202,8 @@ def inverse_dynamics(p: ArmParams, q, v, a) -> np.ndarray:
         type(q) is type(v) is type(a) is _ND and q.dtype is v.dtype is a.dtype is _F64
         and q.ndim == v.ndim == a.ndim == 1
     ):  # fmt: skip
-        c = _LAST[1] if _LAST[0] is p else _constants(p)
+        last = _LAST
+        c = last[1] if last[0] is p else _constants(p)
         out = _empty(_PAIR)
         if dk.inverse_dynamics_entry.call(c, q, v, a, out):
             return out
@@ -215,7 +221,8 @@ def matrix_entries(p: ArmParams, q, v, form: str = "paper") -> np.ndarray:
     with the velocity. ``paper_regressor(v, a) @ P`` is the inverse dynamics.
     """
     if type(q) is type(v) is _ND and q.dtype is v.dtype is _F64 and q.ndim == v.ndim == 1:
-        c = _LAST[1] if _LAST[0] is p else _constants(p)
+        last = _LAST
+        c = last[1] if last[0] is p else _constants(p)
         out = _empty(10)
         if dk.matrix_entries_entry.call(c, _christoffel(form), q, v, out):
             return out
@@ -272,7 +279,8 @@ def slotine_li_regressor(p: ArmParams, q, v, v_r, a_r) -> np.ndarray:
         and q.dtype is v.dtype is v_r.dtype is a_r.dtype is _F64
         and q.ndim == v.ndim == v_r.ndim == a_r.ndim == 1
     ):  # fmt: skip
-        c = _LAST[1] if _LAST[0] is p else _constants(p)
+        last = _LAST
+        c = last[1] if last[0] is p else _constants(p)
         out = _empty(_REGRESSOR)
         if dk.slotine_li_entry.call(c, q, v, v_r, a_r, out):
             return out
@@ -293,7 +301,8 @@ def base_regressor(p: ArmParams, q, v, a) -> np.ndarray:
         type(q) is type(v) is type(a) is _ND and q.dtype is v.dtype is a.dtype is _F64
         and q.ndim == v.ndim == a.ndim == 1
     ):  # fmt: skip
-        c = _LAST[1] if _LAST[0] is p else _constants(p)
+        last = _LAST
+        c = last[1] if last[0] is p else _constants(p)
         out = _empty(_REGRESSOR)
         if dk.slotine_li_entry.call(c, q, v, v, a, out):
             return out
