@@ -14,8 +14,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import boolean, float64, int64, types
 
-from ._jit import kernel
+from ._jit import EntryPoint, kernel
 from .muscle_path import FlatPaths
 from .wrapping import DEGENERATE_LENGTH, TWO_PI
 
@@ -114,13 +115,26 @@ def one_posture_geometry(
             tangent angle (rad) of the start point about the shoulder.
         lengths: (6,) output, overwritten. grads: (6, 2) output, overwritten.
     """
+    _posture_geometry(
+        q1, q2, elbow_sign, elbow0_x, elbow0_y, seg_int, seg_real, lengths, grads, True
+    )
+
+
+@kernel
+def _posture_geometry(
+    q1, q2, elbow_sign, elbow0_x, elbow0_y, seg_int, seg_real, lengths, grads, with_grads
+) -> None:
+    """``one_posture_geometry``; with ``with_grads`` False only the lengths are computed
+    (``grads`` is not touched): the wrap's tangent points, the unit vectors and the
+    gradient sums are skipped, about a quarter of the work of a posture."""
     es = elbow_sign
     c1, s1 = math.cos(q1), math.sin(q1)
     th2 = q1 + es * q2
     c2, s2 = math.cos(th2), math.sin(th2)
     ex, ey = c1 * elbow0_x - s1 * elbow0_y, s1 * elbow0_x + c1 * elbow0_y
     lengths[:] = 0.0
-    grads[:] = 0.0
+    if with_grads:
+        grads[:] = 0.0
     for k in range(seg_int.shape[0]):
         joint, owner = seg_int[k, _SI_JOINT], seg_int[k, _SI_OWNER]
         r, sense = seg_real[k, _SR_RADIUS], seg_real[k, _SR_SENSE]
@@ -156,6 +170,9 @@ def one_posture_geometry(
                 wrapped = True
                 tp, tq = math.sqrt(rp * rp - r * r), math.sqrt(rq * rq - r * r)
                 L = tp + tq + r * arc
+                if not with_grads:
+                    lengths[owner] += L
+                    continue
                 # tangent points C + r (cos b, sin b), b_p = alpha_p + sense gamma_p and
                 # b_q = alpha_q - sense gamma_q, by angle addition with cos gamma = r / rho,
                 # sin gamma = t / rho: no trigonometric call
@@ -167,6 +184,9 @@ def one_posture_geometry(
         if not wrapped:
             dx, dy = bx - ax, by - ay
             L = math.sqrt(dx * dx + dy * dy)
+            if not with_grads:
+                lengths[owner] += L
+                continue
             if L > DEGENERATE_LENGTH:
                 upx, upy = uqx, uqy = dx / L, dy / L
             else:
@@ -207,9 +227,12 @@ def one_posture_moment_arms(
 # ``tables`` below is ``MuscleSet.kernel_tables`` passed as one tuple, (elbow_sign,
 # elbow0_x, elbow0_y, seg_int, seg_real); the number of muscles M is read from the
 # outputs. The ``*_one`` kernels take one posture q (2,) and return False, leaving the
-# output unspecified, when an input entry is NaN or infinite (the caller's checked path
-# then names it); the ``*_rows`` kernels loop over N postures (N, 2), C-contiguous and
-# checked, writing into the caller's (N, ...) outputs through one (M,) + (M, 2) scratch.
+# output unspecified, when q (or v) has not two entries or an input entry is NaN or
+# infinite (the caller's checked path then names it); ``MuscleSet`` calls them through
+# their ``*_entry`` (``_jit.EntryPoint``: no per-call typing) once it has tested that
+# each vector is a 1-D float64 ndarray (and F of length M). The ``*_rows`` kernels loop
+# over N postures (N, 2), C-contiguous and checked, writing into the caller's (N, ...)
+# outputs through one (M,) + (M, 2) scratch.
 
 
 @kernel
@@ -221,6 +244,12 @@ def _all_finite(x) -> bool:
 
 
 @kernel
+def _pair(x) -> bool:
+    """x is a joint vector: two entries, both finite."""
+    return x.shape[0] == 2 and math.isfinite(x[0]) and math.isfinite(x[1])
+
+
+@kernel
 def _geometry(q1, q2, tables, lengths, grads) -> None:
     """``one_posture_geometry`` with its tables as one tuple."""
     es, ex, ey, seg_int, seg_real = tables
@@ -228,18 +257,26 @@ def _geometry(q1, q2, tables, lengths, grads) -> None:
 
 
 @kernel
+def _lengths(q1, q2, tables, lengths, unused) -> None:
+    """The lengths of ``one_posture_geometry`` alone, tables as one tuple; ``unused`` is
+    any float64 (k, 2) array (typed like the gradients, never touched)."""
+    es, ex, ey, seg_int, seg_real = tables
+    _posture_geometry(q1, q2, es, ex, ey, seg_int, seg_real, lengths, unused, False)
+
+
+@kernel
 def lengths_one(q, tables, out) -> bool:
     """Path lengths L (M,) m at one posture q (2,) rad, into ``out``."""
-    if not _all_finite(q):
+    if not _pair(q):
         return False
-    _geometry(q[0], q[1], tables, out, np.empty((out.shape[0], 2)))
+    _lengths(q[0], q[1], tables, out, np.empty((0, 2)))
     return True
 
 
 @kernel
 def moment_arms_one(q, tables, out) -> bool:
     """Moment arms R = -dL/dq (M, 2) m at one posture q (2,) rad, into ``out``."""
-    if not _all_finite(q):
+    if not _pair(q):
         return False
     _geometry(q[0], q[1], tables, np.empty(out.shape[0]), out)
     for i in range(out.shape[0]):
@@ -250,7 +287,7 @@ def moment_arms_one(q, tables, out) -> bool:
 @kernel
 def lengths_and_moment_arms_one(q, tables, lengths, R) -> bool:
     """L (M,) m and R = -dL/dq (M, 2) m at one posture q (2,) rad, into the outputs."""
-    if not _all_finite(q):
+    if not _pair(q):
         return False
     _geometry(q[0], q[1], tables, lengths, R)
     for i in range(R.shape[0]):
@@ -261,7 +298,7 @@ def lengths_and_moment_arms_one(q, tables, lengths, R) -> bool:
 @kernel
 def velocities_one(q, v, tables, out) -> bool:
     """Lengthening speeds dL/dt = dL/dq q' (M,) m/s at one posture, into ``out``."""
-    if not (_all_finite(q) and _all_finite(v)):
+    if not (_pair(q) and _pair(v)):
         return False
     grads = np.empty((out.shape[0], 2))
     _geometry(q[0], q[1], tables, out, grads)
@@ -273,7 +310,7 @@ def velocities_one(q, v, tables, out) -> bool:
 @kernel
 def torque_one(q, F, tables, out) -> bool:
     """Joint torque tau = R^T F = -(dL/dq)^T F (2,) N m at one posture, into ``out``."""
-    if not (_all_finite(q) and _all_finite(F)):
+    if not (_pair(q) and _all_finite(F)):
         return False
     m = F.shape[0]
     grads = np.empty((m, 2))
@@ -285,6 +322,21 @@ def torque_one(q, F, tables, out) -> bool:
     return True
 
 
+# The types the single-posture kernels are called with (``EntryPoint``): postures and
+# tensions 1-D of any layout, the tables as ``segment_tables`` makes them, C outputs.
+_VEC, _OUT1, _OUT2 = float64[:], float64[::1], float64[:, ::1]
+_TABLES = types.Tuple(
+    (float64, float64, float64, types.Array(int64, 2, "C"), types.Array(float64, 2, "C"))
+)
+lengths_entry = EntryPoint(lengths_one, boolean(_VEC, _TABLES, _OUT1))
+moment_arms_entry = EntryPoint(moment_arms_one, boolean(_VEC, _TABLES, _OUT2))
+lengths_and_moment_arms_entry = EntryPoint(
+    lengths_and_moment_arms_one, boolean(_VEC, _TABLES, _OUT1, _OUT2)
+)
+velocities_entry = EntryPoint(velocities_one, boolean(_VEC, _VEC, _TABLES, _OUT1))
+torque_entry = EntryPoint(torque_one, boolean(_VEC, _VEC, _TABLES, _OUT1))
+
+
 @kernel
 def geometry_rows(q, tables, lengths, R) -> None:
     """L (N, M) and R = -dL/dq (N, M, 2) of N postures q (N, 2).
@@ -294,6 +346,10 @@ def geometry_rows(q, tables, lengths, R) -> None:
     """
     m = max(lengths.shape[1], R.shape[1])
     L, G = np.empty(m), np.empty((m, 2))
+    if not R.shape[0]:
+        for n in range(q.shape[0]):
+            _lengths(q[n, 0], q[n, 1], tables, lengths[n], G)
+        return
     for n in range(q.shape[0]):
         _geometry(q[n, 0], q[n, 1], tables, L, G)
         if lengths.shape[0]:
