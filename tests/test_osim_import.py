@@ -152,10 +152,26 @@ def test_the_muscle_set_from_the_files_is_the_osims(imported):
     assert np.abs(ra[:, k]).max() > 1e-3  # BICshort does act on the joints
 
 
-def test_import_osim_is_exported_and_refuses_wraps_without_paths():
+def test_import_osim_is_exported_and_wraps_each_muscle_as_its_file_says(tmp_path):
+    """By default every muscle gets its own path (``muscle_path``): wrapped where the
+    file wraps it, straight otherwise; the same from the .osim and from the files."""
+    from biarticular.osim import StraightPath, WrappedPath
+
     assert biarticular.import_osim is import_osim
-    with pytest.raises(ModelError, match=r"TRIlong.*wraps"):
-        import_osim(ARM26)
+    arm, muscles = import_osim(ARM26)
+    kinds = dict(zip(muscles.names, (type(p) for p in muscles.paths), strict=True))
+    assert kinds["BICshort"] is StraightPath
+    assert {k for n, k in kinds.items() if n != "BICshort"} == {WrappedPath}
+    write_imported(read_osim(ARM26), tmp_path)
+    _, again = import_osim(tmp_path / "arm26_muscles.toml")
+    q = np.array([[0.3, 0.9], [1.2, 0.2], [-0.4, 1.9]])
+    la, ra = muscles.lengths_and_moment_arms(q)
+    lb, rb = again.lengths_and_moment_arms(q)
+    np.testing.assert_array_equal(la, lb)
+    np.testing.assert_array_equal(ra, rb)
+    for i, p in enumerate(muscles.paths):
+        # the length alone, without the complex-step rows of the moment arms
+        np.testing.assert_allclose(la[:, i], p.lengths(q), rtol=0, atol=1e-15)
 
 
 def test_the_written_urdf_mass_matrix_is_opensims(imported, tmp_path):

@@ -410,9 +410,18 @@ def test_opensims_static_optimization_has_no_passive_force(muscles, tmp_path):
 # --------------------------------------------------------------------------- refusals
 
 
-def test_a_wrapped_muscle_needs_a_path():
-    with pytest.raises(ModelError, match=r"arm26.osim: muscle 'TRIlong' wraps .*paths="):
-        OsimMuscleSet(read_osim(ARM26))
+def test_a_wrapped_muscle_gets_its_wrapped_path():
+    """The default paths follow the file: a muscle with a PathWrap is not silently
+    straightened (its length differs from the straight one where the wrap engages)."""
+    from biarticular.osim import StraightPath, WrappedPath
+
+    osim = read_osim(ARM26)
+    muscles = OsimMuscleSet(osim)
+    i = muscles.names.index("TRIlong")
+    assert isinstance(muscles.paths[i], WrappedPath)
+    straight = StraightPath(muscles.model, osim, osim.muscles[i])
+    q = np.array([0.0, 2.2])  # the elbow flexed: TRI wraps TRIlong (by 5 mm)
+    assert abs(muscles.lengths(q)[i] - straight.lengths(q)) > 1e-3
 
 
 def _edited(tmp_path, old: str, new: str) -> Path:

@@ -1,4 +1,4 @@
-"""The URDF reader's rigid-body checks on moving links without mass (Pinocchio builds the models)."""
+"""The URDF reader's checks on moving links without mass (Pinocchio builds the models)."""
 
 from __future__ import annotations
 

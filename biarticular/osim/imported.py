@@ -148,8 +148,8 @@ def import_osim(path, paths: Callable[[pin.Model, OsimModel, OsimMuscle], object
     muscle TOML written by ``write_imported`` / ``biarticular import`` (``read_imported``).
 
     ``paths(model, osim, muscle)`` builds each muscle's path object (with
-    ``lengths_and_moment_arms(q)``); None for ``StraightPath``, which
-    ``OsimMuscleSet`` refuses for a muscle with an active wrap. ``arm`` is an
+    ``lengths_and_moment_arms(q)``); None for ``muscle_path`` (straight, or with
+    the muscle's PathWraps as OpenSim applies them). ``arm`` is an
     ``OsimArm`` (``model``, ``joint_names``, ``q_min``, ``q_max`` rad, ``osim``),
     ``muscles`` an ``OsimMuscleSet`` on ``arm.model``. Raises ``ModelError``
     naming the file.

@@ -23,8 +23,9 @@ The same interface as ``biarticular.muscles.MuscleSet`` where
   0 for the others, and 1), which ``StaticOptimization`` applies;
 * the geometry: muscle i's path is an object with
   ``lengths_and_moment_arms(q) -> (L (...,) m, r (..., nq) m)`` (r = -dL/dq,
-  OpenSim's sign); by default ``path3d.StraightPath``, and any other path object
-  with that method (a wrapped path) can be passed in ``paths``.
+  OpenSim's sign); by default ``wrapped_path.muscle_path`` (a ``StraightPath``,
+  or a ``WrappedPath`` for a muscle with wraps), and any other path object
+  with that method can be passed in ``paths``.
 
 The pennation model is the one ``biarticular.hill`` implements and OpenSim's
 ``MuscleFixedWidthPennationModel`` with an inextensible tendon uses
@@ -48,9 +49,9 @@ import pinocchio as pin
 from .. import thelen
 from .._validation import as_array
 from ..errors import ModelError
-from .path3d import StraightPath
 from .pinocchio_model import osim_pinocchio_model
 from .records import OsimModel, OsimMuscle
+from .wrapped_path import muscle_path
 
 __all__ = ["CURVE_OF_TYPE", "OsimArm", "OsimMuscleSet"]
 
@@ -95,9 +96,8 @@ class OsimMuscleSet:
         osim: an ``OsimModel`` (``read_osim``).
         model: its ``pinocchio.Model`` (``osim_pinocchio_model(osim)`` if None).
         paths: one path object per muscle, in file order, each with
-            ``lengths_and_moment_arms(q)`` as ``StraightPath``'s; None for
-            ``StraightPath`` of every muscle, which is refused for a muscle with
-            an active PathWrap (a straight path would ignore the wrap).
+            ``lengths_and_moment_arms(q)`` as ``StraightPath``'s; None for each
+            muscle's own (``muscle_path``: straight, or with its PathWraps).
 
     Raises:
         ModelError: naming the file, muscle, field and value: a Hill parameter
@@ -147,14 +147,8 @@ class OsimMuscleSet:
 
     def _checked_paths(self, paths):
         osim = self.osim
-        if paths is None:
-            for m in osim.muscles:
-                wraps = [w.name for w in m.path_wraps if _wrap_active(osim, w.wrap_object)]
-                if wraps:
-                    raise ModelError(
-                        f"{osim.path}: muscle {m.name!r} wraps ({', '.join(wraps)}): a straight "
-                        "path would ignore the wrap; pass paths= with a wrapped path object")
-            return [StraightPath(self.model, osim, m) for m in osim.muscles]
+        if paths is None:  # each muscle's own path: straight, or with its wraps
+            return [muscle_path(self.model, osim, m) for m in osim.muscles]
         paths = list(paths)
         if len(paths) != len(self.names):
             raise ValueError(f"paths must hold one path per muscle ({len(self.names)}: "
@@ -266,10 +260,3 @@ def _control(osim: OsimModel, m: OsimMuscle, prop: str) -> float:
         raise ModelError(f"{osim.path}: <{m.type} name={m.name!r}>: <{prop}> is {value!r}; "
                          f"an activation bound must be in [{floor!r}, 1]")
     return float(value)
-
-
-def _wrap_active(osim: OsimModel, name: str) -> bool:
-    for w in osim.wrap_objects:
-        if w.name == name:
-            return w.active
-    return True  # an unknown wrap object: treat as wrapping (refuse rather than ignore)
