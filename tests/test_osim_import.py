@@ -158,7 +158,7 @@ def test_import_osim_is_exported_and_wraps_each_muscle_as_its_file_says(tmp_path
     from biarticular.osim import StraightPath, WrappedPath
 
     assert biarticular.import_osim is import_osim
-    arm, muscles = import_osim(ARM26)
+    _, muscles = import_osim(ARM26)
     kinds = dict(zip(muscles.names, (type(p) for p in muscles.paths), strict=True))
     assert kinds["BICshort"] is StraightPath
     assert {k for n, k in kinds.items() if n != "BICshort"} == {WrappedPath}
