@@ -16,6 +16,7 @@ from dataclasses import replace
 import numpy as np
 import pinocchio as pin
 
+from ._jit import kernel
 from ._validation import as_array, as_number
 from .errors import ModelError
 from .model import ArmParams
@@ -80,6 +81,26 @@ def params_with_payload(p: ArmParams, mass: float, d2: float) -> ArmParams:
     return replace(p, m2=m2, c2=c2, I2=I2)
 
 
+@kernel
+def rk4_stage_state(b, k: float, rate):
+    """b + k rate (n,): a stage's activations from the step's start b and the last
+    stage's rates (compiled: three of these and one ``rk4_combined`` a step cost
+    less than the numpy expressions' eight calls)."""
+    out = np.empty(b.shape[0])
+    for i in range(b.shape[0]):
+        out[i] = b[i] + k * rate[i]
+    return out
+
+
+@kernel
+def rk4_combined(b, h6: float, r0, r1, r2, r3):
+    """b + h6 (r0 + 2 r1 + 2 r2 + r3) (n,): the RK4 step of the activations."""
+    out = np.empty(b.shape[0])
+    for i in range(b.shape[0]):
+        out[i] = b[i] + h6 * (r0[i] + 2.0 * r1[i] + 2.0 * r2[i] + r3[i])
+    return out
+
+
 def rk4_step(
     model: pin.Model, data: pin.Data, q, v, h: float, torque, steps: int = 1, *,
     activations=None,
@@ -130,11 +151,11 @@ def rk4_step(
     for _ in range(steps):
         a11, a12 = accel(q1, q2, v1, v2, 0, b)
         x1, x2, w1, w2 = q1 + hh * v1, q2 + hh * v2, v1 + hh * a11, v2 + hh * a12
-        a21, a22 = accel(x1, x2, w1, w2, 1, b + hh * rate[0] if carried else None)
+        a21, a22 = accel(x1, x2, w1, w2, 1, rk4_stage_state(b, hh, rate[0]) if carried else None)
         y1, y2, u1, u2 = q1 + hh * w1, q2 + hh * w2, v1 + hh * a21, v2 + hh * a22
-        a31, a32 = accel(y1, y2, u1, u2, 2, b + hh * rate[1] if carried else None)
+        a31, a32 = accel(y1, y2, u1, u2, 2, rk4_stage_state(b, hh, rate[1]) if carried else None)
         z1, z2, r1, r2 = q1 + h * u1, q2 + h * u2, v1 + h * a31, v2 + h * a32
-        a41, a42 = accel(z1, z2, r1, r2, 3, b + h * rate[2] if carried else None)
+        a41, a42 = accel(z1, z2, r1, r2, 3, rk4_stage_state(b, h, rate[2]) if carried else None)
         q1, q2, v1, v2 = (
             q1 + h6 * (v1 + 2.0 * w1 + 2.0 * u1 + r1),
             q2 + h6 * (v2 + 2.0 * w2 + 2.0 * u2 + r2),
@@ -142,7 +163,7 @@ def rk4_step(
             v2 + h6 * (a12 + 2.0 * a22 + 2.0 * a32 + a42),
         )
         if carried:
-            b = b + h6 * (rate[0] + 2.0 * rate[1] + 2.0 * rate[2] + rate[3])
+            b = rk4_combined(b, h6, rate[0], rate[1], rate[2], rate[3])
     if carried:
         return np.array((q1, q2)), np.array((v1, v2)), b
     return np.array((q1, q2)), np.array((v1, v2))
