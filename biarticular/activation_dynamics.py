@@ -38,8 +38,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import boolean, float64, int64
 
-from ._jit import kernel
+from ._jit import EntryPoint, kernel
 from ._validation import as_array
 
 __all__ = [
@@ -253,3 +254,11 @@ def step_activation(a, u, h: float, steps: int = 1, tau_act=DEFAULT_TAU_ACT,
     out = np.empty_like(a)
     rk4_activations_kernel(a, u, t_a, t_d, float(smoothing), float(h), steps, out)
     return out
+
+
+#: ``excitation_kernel`` for the control loop's types (``_jit.EntryPoint``: no
+#: per-call typing, once a period in muscle mode): a0, target, t_act, t_deact (n,)
+#: float64 and alive (n,) bool of any layout, the outputs C-contiguous (n,).
+excitation_entry = EntryPoint(excitation_kernel, int64(
+    float64[:], float64[:], float64[:], float64[:], float64, float64, int64, boolean[:],
+    float64[::1], float64[::1], boolean[::1]))

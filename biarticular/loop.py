@@ -49,13 +49,13 @@ import numpy as np
 import pinocchio as pin
 
 from . import dynamics
-from .activation_dynamics import SMOOTHING, excitation_kernel
+from .activation_dynamics import SMOOTHING, excitation_entry
 from .adaptation import NO_SAMPLE, AdaptationLaw, BaseAdaptation, NoAdaptation, PaperAdaptation
 from .control import SlidingModeController, default_phi
 from .distribution import PseudoInverseDistributor, QPDistributor, RankDeficient
 from .errors import InfeasibleTorque
 from .model import Arm
-from .muscle_command import bounded_step_kernel
+from .muscle_command import bounded_step_entry
 from .muscle_plant import PlantMuscles
 from .muscles import MuscleSet
 from .scenario import Scenario
@@ -400,9 +400,10 @@ class ControlLoop:
             # beyond the command by LEAD x the gap now (docs/control.md, "Muscle mode")
             (c0, c1), (n0, n1) = tau_cmd.tolist(), tau_now.tolist()
             t0, t1 = c0 + LEAD * (c0 - n0), c1 + LEAD * (c1 - n1)
-            code = bounded_step_kernel(q_m[0], q_m[1], v_m[0], v_m[1], t0, t1, *geometry, table,
-                                       flags, state, self._a_model, self._t_act, self._t_deact,
-                                       SMOOTHING, self._h, self._substeps, out)  # fmt: skip
+            code = bounded_step_entry.call(
+                q_m[0], q_m[1], v_m[0], v_m[1], t0, t1, *geometry, table, flags, state,
+                self._a_model, self._t_act, self._t_deact, SMOOTHING, self._h, self._substeps,
+                out)  # fmt: skip
             if code == SOLVED:
                 n = self.n_muscles
                 a_des, reserve, self.infeasible = out[n:2 * n], out[2 * n:], False
@@ -420,8 +421,9 @@ class ControlLoop:
             tau_now = self._model.torque(q_m, v_m)
         n = self.n_muscles
         u, a_next, self.saturated = np.empty(n), np.empty(n), np.empty(n, dtype=np.bool_)
-        excitation_kernel(self._a_model, a_des, self._t_act, self._t_deact, SMOOTHING, self._h,
-                          self._substeps, self.drive.alive, u, a_next, self.saturated)  # fmt: skip
+        excitation_entry.call(self._a_model, a_des, self._t_act, self._t_deact, SMOOTHING,
+                              self._h, self._substeps, self.drive.alive, u, a_next,
+                              self.saturated)  # fmt: skip
         if self._reserves:
             pm.reserve = reserve  # held over the next period, like the excitations
             self._model.reserve = reserve

@@ -28,12 +28,14 @@ another criterion), the loop falls back on the plain static optimization in
 
 from __future__ import annotations
 
-from ._jit import kernel
+from numba import float64, int64, types
+
+from ._jit import EntryPoint, kernel
 from .activation_dynamics import rk4_activation
 from .static_optimization.problem import ACTIVATION
 from .static_optimization.quadratic import UNDEFINED_FIBER, problem_at_state, solve_problem
 
-__all__ = ["bounded_step_kernel"]
+__all__ = ["bounded_step_entry", "bounded_step_kernel"]
 
 
 @kernel
@@ -74,3 +76,14 @@ def bounded_step_kernel(q0: float, q1: float, v0: float, v1: float, t0: float, t
                 lo[i], hi[i] = p[i] + a_lo * g[i], p[i] + a_hi * g[i]
     code, _ = solve_problem(problem, flags, t0, t1, state, out)
     return code
+
+
+#: ``bounded_step_kernel`` for the control loop's types (``_jit.EntryPoint``: no
+#: per-call typing, once a period in muscle mode): the state and torque as floats,
+#: the geometry as ``muscle_kernel.segment_tables`` makes it, C tables and state,
+#: a_now, t_act, t_deact (n,) float64 of any layout, a C output.
+bounded_step_entry = EntryPoint(bounded_step_kernel, int64(
+    float64, float64, float64, float64, float64, float64, float64, float64, float64,
+    types.Array(int64, 2, "C"), types.Array(float64, 2, "C"), types.Array(float64, 2, "C"),
+    int64, float64[::1], float64[:], float64[:], float64[:], float64, float64, int64,
+    float64[::1]))

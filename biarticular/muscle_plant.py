@@ -32,14 +32,15 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+from numba import float64, int64, types
 
-from ._jit import kernel
+from ._jit import EntryPoint, kernel
 from .activation_dynamics import SMOOTHING, rate_kernel
 from .muscle_kernel import one_posture_geometry
 from .plant import rk4_step
 from .static_optimization.hill_terms import hill_terms_kernel, muscle_table
 
-__all__ = ["MuscleSample", "PlantMuscles", "plant_muscle_kernel"]
+__all__ = ["MuscleSample", "PlantMuscles", "plant_muscle_entry", "plant_muscle_kernel"]
 
 
 @kernel
@@ -96,6 +97,16 @@ def plant_muscle_kernel(q0: float, q1: float, v0: float, v1: float, r0: float, r
     return -1
 
 
+# The types ``PlantMuscles`` calls the kernel with (``_jit.EntryPoint``: no per-call
+# typing; it runs at every RK4 stage): a and u (n,) float64 (the ``activations``
+# property and ``advance`` see to it), the geometry as ``muscle_kernel.segment_tables``
+# makes it, C tables.
+plant_muscle_entry = EntryPoint(plant_muscle_kernel, int64(
+    float64, float64, float64, float64, float64, float64, float64[:], float64[:], float64,
+    float64, float64, types.Array(int64, 2, "C"), types.Array(float64, 2, "C"),
+    types.Array(float64, 2, "C"), float64, float64[::1]))
+
+
 class MuscleSample(NamedTuple):
     """The plant's muscles at one instant: forces (n,) N, the joint torque (2,) N m
     they (and the reserves) apply, fibre lengths (n,) m and velocities (n,) m/s."""
@@ -138,6 +149,26 @@ class PlantMuscles:
         """Muscle ``name`` makes no force from now on (F_max = 0; its activation goes on)."""
         self._table[0, self.names.index(name)] = 0.0
 
+    @property
+    def activations(self) -> np.ndarray:
+        """(n,) float64: the current activation states (a copy is stored on assignment
+        when the value is not already a float64 (n,) array)."""
+        return self._activations
+
+    @activations.setter
+    def activations(self, value) -> None:
+        self._activations = self._vector("activations", value)
+
+    def _vector(self, name: str, value) -> np.ndarray:
+        # what the kernel's entry point reads as (n,) float64, checked here once
+        if not (type(value) is np.ndarray and value.dtype == np.float64
+                and value.shape == (self.n,)):  # fmt: skip
+            value = np.asarray(value, dtype=float)
+            if value.shape != (self.n,):
+                raise ValueError(f"PlantMuscles.{name} must be ({self.n},) (one per muscle: "
+                                 f"{', '.join(self.names)}), got shape {value.shape}")
+        return value
+
     def start(self, activations: np.ndarray) -> None:
         """Set the activation states (n,) (the run's start)."""
         self.activations = np.array(activations, dtype=float)
@@ -146,8 +177,8 @@ class PlantMuscles:
         """``plant_muscle_kernel``'s output (4n + 2,) at q, q' (floats) and a, u (n,)."""
         out = np.empty(4 * self.n + 2)
         r0, r1 = self.reserve.tolist()
-        code = plant_muscle_kernel(q0, q1, v0, v1, r0, r1, a, u, *self._geometry, self._table,
-                                   SMOOTHING, out)  # fmt: skip
+        code = plant_muscle_entry.call(q0, q1, v0, v1, r0, r1, a, u, *self._geometry,
+                                       self._table, SMOOTHING, out)  # fmt: skip
         if code >= 0:
             raise ValueError(
                 f"the plant's muscle {self.names[code]} is not longer than its tendon at "
@@ -173,7 +204,7 @@ class PlantMuscles:
     def advance(self, plant, q, v, u: np.ndarray, h: float, steps: int):
         """Integrate (q, q', a) over ``steps`` RK4 steps of h (s) with the excitations u
         (n,) held; returns the new (q, v) and updates ``activations``."""
-        u = np.ascontiguousarray(u, dtype=float)
+        u = self._vector("excitations", u)
         evaluate, n = self._evaluate, self.n
 
         def stage(x, w, a):
