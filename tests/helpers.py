@@ -3,6 +3,8 @@ pytest puts tests/ on sys.path)."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 
@@ -50,4 +52,11 @@ def wrap_switches(arm, muscles, q) -> dict[tuple[int, str], str]:
                         f"{m.name}: wrap about joint {c.joint} lifts off at "
                         f"{np.degrees(theta[i]):.6g} deg (arc {arc[i]:.2e} rad)"
                     )
+    return out
+
+
+def without_wraps(text: str) -> str:
+    """An .osim model's XML with every <PathWrap> element deleted (straight paths)."""
+    out = re.sub(r"<PathWrap name=.*?</PathWrap>", "", text, flags=re.S)
+    assert "<PathWrap " not in out
     return out

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from helpers import without_wraps
 
 from biarticular.errors import ModelError
 from biarticular.osim import (
@@ -38,13 +39,6 @@ DYNAMICS_RTOL = 1e-9
 POSITION_TOL = 1e-12
 #: muscle lengths and moment arms vs OpenSim, m
 PATH_TOL = 1e-6
-
-
-def without_wraps(text: str) -> str:
-    """The model's XML with every <PathWrap> element deleted (straight paths)."""
-    out = re.sub(r"<PathWrap name=.*?</PathWrap>", "", text, flags=re.S)
-    assert "<PathWrap " not in out
-    return out
 
 
 @pytest.fixture(scope="module")

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from helpers import without_wraps
 
 from biarticular import StaticOptimization, thelen
 from biarticular.errors import ModelError
@@ -46,13 +47,6 @@ GAIN_RTOL_MOVING = 2e-10
 #: activations vs OpenSim's StaticOptimization (measured 6.8e-8; IPOPT stops at its
 #: convergence tolerance, and its constraint violation is about 5e-6 rad/s^2)
 ACTIVATION_TOL = 1e-6
-
-
-def without_wraps(text: str) -> str:
-    """The model's XML with every <PathWrap> element deleted (straight paths)."""
-    out = re.sub(r"<PathWrap name=.*?</PathWrap>", "", text, flags=re.S)
-    assert "<PathWrap " not in out
-    return out
 
 
 @pytest.fixture(scope="module")
