@@ -78,18 +78,7 @@ def osim_pinocchio_model(osim: OsimModel) -> pin.Model:
     placed: dict[str, tuple[int, pin.SE3]] = {GROUND: (0, pin.SE3.Identity())}
     bodies = {b.name: b for b in osim.bodies}
     coordinates = {c.name: c for c in osim.coordinates}
-    remaining = list(osim.joints)
-    while remaining:
-        ready = [j for j in remaining if j.parent.body in placed]
-        if not ready:
-            j = remaining[0]
-            raise ModelError(f"{osim.path}: <{j.type} name={j.name!r}>: its parent body "
-                             f"{j.parent.body!r} is not connected to ground")
-        joint = ready[0]
-        remaining.remove(joint)
-        if joint.child.body in placed:
-            raise ModelError(f"{osim.path}: <{joint.type} name={joint.name!r}>: body "
-                             f"{joint.child.body!r} already has a joint (a closed loop)")
+    for joint in tree_order(osim):
         parent_id, x_jp = placed[joint.parent.body]
         current = x_jp * frame_se3(joint.parent)
         joint_id = parent_id
@@ -117,10 +106,7 @@ def osim_pinocchio_model(osim: OsimModel) -> pin.Model:
         placed[joint.child.body] = (joint_id, x_jb)
         if joint.type == "WeldJoint":
             model.addFrame(pin.Frame(joint.name, joint_id, 0, x_jb, pin.FrameType.FIXED_JOINT))
-        body = bodies.get(joint.child.body)
-        if body is None:
-            raise ModelError(f"{osim.path}: <{joint.type} name={joint.name!r}>: child "
-                             f"{joint.child.body!r} is not a body of the BodySet")
+        body = bodies[joint.child.body]
         model.appendBodyToJoint(joint_id, body_inertia(body.mass, body.mass_center,
                                                        body.inertia), x_jb)
         model.addFrame(pin.Frame(body.name, joint_id, 0, x_jb, pin.FrameType.BODY))
@@ -129,7 +115,38 @@ def osim_pinocchio_model(osim: OsimModel) -> pin.Model:
     if names != wanted:
         raise ModelError(f"{osim.path}: the coordinates {wanted} are not in tree order "
                          f"(parents first: {names}); Pinocchio numbers joints that way")
+    return model
+
+
+def tree_order(osim: OsimModel) -> list:
+    """``osim.joints`` parents first: each joint after the one that places its parent body.
+
+    The one walk of the tree that ``osim_pinocchio_model`` and the URDF writer
+    make. Raises ``ModelError`` naming the file and the joint: a parent body not
+    connected to ground, a child that is not a body of the BodySet or already
+    has a joint (a closed loop), a body without a joint.
+    """
+    bodies = {b.name for b in osim.bodies}
+    placed = {GROUND}
+    remaining, order = list(osim.joints), []
+    while remaining:
+        ready = [j for j in remaining if j.parent.body in placed]
+        if not ready:
+            j = remaining[0]
+            raise ModelError(f"{osim.path}: <{j.type} name={j.name!r}>: its parent body "
+                             f"{j.parent.body!r} is not connected to ground")
+        joint = ready[0]
+        remaining.remove(joint)
+        child = joint.child.body
+        if child not in bodies:
+            raise ModelError(f"{osim.path}: <{joint.type} name={joint.name!r}>: child "
+                             f"{child!r} is not a body of the BodySet")
+        if child in placed:
+            raise ModelError(f"{osim.path}: <{joint.type} name={joint.name!r}>: body "
+                             f"{child!r} already has a joint (a closed loop)")
+        placed.add(child)
+        order.append(joint)
     unplaced = [b.name for b in osim.bodies if b.name not in placed]
     if unplaced:
         raise ModelError(f"{osim.path}: bodies {unplaced} have no joint")
-    return model
+    return order

@@ -39,7 +39,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ModelError
-from .pinocchio_model import frame_se3
+from .pinocchio_model import frame_se3, tree_order
 from .records import GROUND, OsimModel
 
 
@@ -113,20 +113,8 @@ def osim_urdf_text(osim: OsimModel) -> str:
     coordinates = {c.name: c for c in osim.coordinates}
     # body -> (URDF link its placement is relative to, X_LB)
     placed: dict[str, tuple[str, pin.SE3]] = {GROUND: (GROUND, pin.SE3.Identity())}
-    remaining = list(osim.joints)
-    while remaining:
-        ready = [j for j in remaining if j.parent.body in placed]
-        if not ready:
-            j = remaining[0]
-            raise ModelError(f"{osim.path}: <{j.type} name={j.name!r}>: its parent body "
-                             f"{j.parent.body!r} is not connected to ground")
-        joint = ready[0]
-        remaining.remove(joint)
-        body = bodies.get(joint.child.body)
-        if body is None or joint.child.body in placed:
-            raise ModelError(f"{osim.path}: <{joint.type} name={joint.name!r}>: child "
-                             f"{joint.child.body!r} is not a body of the BodySet or already "
-                             "has a joint")
+    for joint in tree_order(osim):
+        body = bodies[joint.child.body]
         link, x_lp = placed[joint.parent.body]
         current = x_lp * frame_se3(joint.parent)
         rotations = [a for a in joint.spatial_transform if a.kind == "rotation"]
@@ -156,9 +144,6 @@ def osim_urdf_text(osim: OsimModel) -> str:
             w.joint(name, "fixed", link, body.name, x_lb)
             placed[body.name] = (body.name, pin.SE3.Identity())
         w.link(body.name, body)
-    unplaced = [b.name for b in osim.bodies if b.name not in placed]
-    if unplaced:
-        raise ModelError(f"{osim.path}: bodies {unplaced} have no joint")
     head = ['<?xml version="1.0"?>',
             f"<!-- written by biarticular from {osim.path}; gravity is in the muscle TOML -->",
             f"<robot name={quoteattr(osim.name)}>"]
