@@ -55,6 +55,10 @@ import numba
 
 F = TypeVar("F", bound=Callable)
 
+# ``parallel_kernel``'s threading layer, unless the user chose one (its docstring says why).
+if "NUMBA_THREADING_LAYER" not in os.environ:
+    numba.config.THREADING_LAYER = "forksafe"
+
 _PACKAGE = Path(__file__).resolve().parent
 _PREFIX = "numba-"
 
@@ -137,13 +141,31 @@ class EntryPoint:
 def kernel(fn: F) -> F:
     """``numba.njit``: compile ``fn`` in nopython mode on its first call, cached in
     ``cache_dir()`` (module docstring)."""
+    return _njit(fn)
+
+
+def parallel_kernel(fn: F) -> F:
+    """``kernel`` with ``parallel=True``: its ``numba.prange`` loops run on numba's
+    threads (``numba.set_num_threads`` limits them, ``NUMBA_NUM_THREADS`` caps them).
+
+    The threading layer is chosen at the first parallel call, for the whole
+    process. Unless the user chose one (``NUMBA_THREADING_LAYER``), this module
+    asks numba for a fork-safe one: numba otherwise takes GNU OpenMP when
+    libgomp is present, and a child forked after an OpenMP region (the process
+    pool of a sweep, any ``multiprocessing`` "fork") is killed at its first
+    parallel call ("fork() called from a process already using GNU OpenMP").
+    """
+    return _njit(fn, parallel=True)
+
+
+def _njit(fn, **options):
     directory = cache_dir()
     if directory is None:
-        return numba.njit(fn)
+        return numba.njit(**options)(fn)
     # numba's locator reads the cache directory when the kernel is declared.
     previous = numba.config.CACHE_DIR
     numba.config.CACHE_DIR = str(directory)
     try:
-        return numba.njit(cache=True)(fn)
+        return numba.njit(cache=True, **options)(fn)
     finally:
         numba.config.CACHE_DIR = previous

@@ -14,9 +14,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import boolean, float64, int64, types
+from numba import boolean, float64, int64, prange, types
 
-from ._jit import EntryPoint, kernel
+from ._jit import EntryPoint, kernel, parallel_kernel
 from .muscle_path import FlatPaths
 from .wrapping import DEGENERATE_LENGTH, TWO_PI
 
@@ -232,7 +232,7 @@ def one_posture_moment_arms(
 # their ``*_entry`` (``_jit.EntryPoint``: no per-call typing) once it has tested that
 # each vector is a 1-D float64 ndarray (and F of length M). The ``*_rows`` kernels loop
 # over N postures (N, 2), C-contiguous and checked, writing into the caller's (N, ...)
-# outputs through one (M,) + (M, 2) scratch.
+# outputs through one (M,) + (M, 2) scratch per block of postures (below).
 
 
 @kernel
@@ -337,6 +337,42 @@ velocities_entry = EntryPoint(velocities_one, boolean(_VEC, _VEC, _TABLES, _OUT1
 torque_entry = EntryPoint(torque_one, boolean(_VEC, _VEC, _TABLES, _OUT1))
 
 
+# A batch runs in blocks of postures: ``_*_block`` is the loop over postures
+# [start, stop) through one (M,) + (M, 2) scratch; ``*_rows`` runs one block (all N
+# postures) on the calling thread and ``*_rows_parallel`` splits N into blocks on
+# numba's threads (``prange``; each posture is independent, about a microsecond of
+# work). The caller picks (``ROWS_PARALLEL_MIN``): a parallel region costs a few
+# microseconds to start, the whole of a small batch. Both hold the GIL (no
+# ``nogil``), so two Python threads never run them at once: numba's workqueue
+# threading layer, which is not thread safe, is safe here.
+
+#: Smallest batch that ``MuscleSet`` hands to the ``*_rows_parallel`` kernels.
+ROWS_PARALLEL_MIN = 2048
+
+
+@kernel
+def _block_bounds(n, blocks, b):
+    """[start, stop) of block b of ``blocks`` near-equal blocks of n postures."""
+    return (n * b) // blocks, (n * (b + 1)) // blocks
+
+
+@kernel
+def _geometry_block(q, tables, lengths, R, start, stop) -> None:
+    m = max(lengths.shape[1], R.shape[1])
+    L, G = np.empty(m), np.empty((m, 2))
+    if not R.shape[0]:
+        for n in range(start, stop):
+            _lengths(q[n, 0], q[n, 1], tables, lengths[n], G)
+        return
+    for n in range(start, stop):
+        _geometry(q[n, 0], q[n, 1], tables, L, G)
+        if lengths.shape[0]:
+            for i in range(m):
+                lengths[n, i] = L[i]
+        for i in range(m):
+            R[n, i, 0], R[n, i, 1] = -G[i, 0], -G[i, 1]
+
+
 @kernel
 def geometry_rows(q, tables, lengths, R) -> None:
     """L (N, M) and R = -dL/dq (N, M, 2) of N postures q (N, 2).
@@ -344,42 +380,65 @@ def geometry_rows(q, tables, lengths, R) -> None:
     Either output may have 0 rows: then it is not written (a caller that
     needs only one of them passes an empty array for the other).
     """
-    m = max(lengths.shape[1], R.shape[1])
-    L, G = np.empty(m), np.empty((m, 2))
-    if not R.shape[0]:
-        for n in range(q.shape[0]):
-            _lengths(q[n, 0], q[n, 1], tables, lengths[n], G)
-        return
-    for n in range(q.shape[0]):
-        _geometry(q[n, 0], q[n, 1], tables, L, G)
-        if lengths.shape[0]:
-            for i in range(m):
-                lengths[n, i] = L[i]
-        if R.shape[0]:
-            for i in range(m):
-                R[n, i, 0], R[n, i, 1] = -G[i, 0], -G[i, 1]
+    _geometry_block(q, tables, lengths, R, 0, q.shape[0])
+
+
+@parallel_kernel
+def geometry_rows_parallel(q, tables, lengths, R, blocks) -> None:
+    """``geometry_rows`` in ``blocks`` blocks on numba's threads (the same values, bit
+    for bit). ``blocks`` is an argument, not ``numba.get_num_threads()`` read here,
+    because a kernel that reads it cannot be cached."""
+    for b in prange(blocks):
+        start, stop = _block_bounds(q.shape[0], blocks, b)
+        _geometry_block(q, tables, lengths, R, start, stop)
 
 
 @kernel
-def velocities_rows(q, v, tables, out) -> None:
-    """dL/dt (N, M) m/s of N postures q (N, 2) and joint velocities v (N, 2)."""
+def _velocities_block(q, v, tables, out, start, stop) -> None:
     m = out.shape[1]
     L, G = np.empty(m), np.empty((m, 2))
-    for n in range(q.shape[0]):
+    for n in range(start, stop):
         _geometry(q[n, 0], q[n, 1], tables, L, G)
         for i in range(m):
             out[n, i] = G[i, 0] * v[n, 0] + G[i, 1] * v[n, 1]
 
 
 @kernel
-def torque_rows(q, F, tables, out) -> None:
-    """tau = R^T F (N, 2) N m of N postures q (N, 2) and tensions F (N, M)."""
+def velocities_rows(q, v, tables, out) -> None:
+    """dL/dt (N, M) m/s of N postures q (N, 2) and joint velocities v (N, 2)."""
+    _velocities_block(q, v, tables, out, 0, q.shape[0])
+
+
+@parallel_kernel
+def velocities_rows_parallel(q, v, tables, out, blocks) -> None:
+    """``velocities_rows`` in ``blocks`` blocks on numba's threads (the same values)."""
+    for b in prange(blocks):
+        start, stop = _block_bounds(q.shape[0], blocks, b)
+        _velocities_block(q, v, tables, out, start, stop)
+
+
+@kernel
+def _torque_block(q, F, tables, out, start, stop) -> None:
     m = F.shape[1]
     L, G = np.empty(m), np.empty((m, 2))
-    for n in range(q.shape[0]):
+    for n in range(start, stop):
         _geometry(q[n, 0], q[n, 1], tables, L, G)
         t0 = t1 = 0.0
         for i in range(m):
             t0 -= G[i, 0] * F[n, i]
             t1 -= G[i, 1] * F[n, i]
         out[n, 0], out[n, 1] = t0, t1
+
+
+@kernel
+def torque_rows(q, F, tables, out) -> None:
+    """tau = R^T F (N, 2) N m of N postures q (N, 2) and tensions F (N, M)."""
+    _torque_block(q, F, tables, out, 0, q.shape[0])
+
+
+@parallel_kernel
+def torque_rows_parallel(q, F, tables, out, blocks) -> None:
+    """``torque_rows`` in ``blocks`` blocks on numba's threads (the same values)."""
+    for b in prange(blocks):
+        start, stop = _block_bounds(q.shape[0], blocks, b)
+        _torque_block(q, F, tables, out, start, stop)

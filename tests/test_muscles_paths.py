@@ -103,6 +103,37 @@ def test_single_posture_equals_the_batch_to_1e_14(muscles):
             np.testing.assert_allclose(x, batch[key][k], rtol=0, atol=1e-14, err_msg=key)
 
 
+def test_a_batch_on_numba_threads_equals_one_posture_at_a_time_and_differences(muscles):
+    """A batch from ``ROWS_PARALLEL_MIN`` postures on runs in blocks on numba's threads;
+    every posture's values are those of its own single-posture call (to 1e-14) and
+    its moment arms those of central differences of the lengths."""
+    from biarticular import muscle_kernel
+
+    ms = muscles
+    n = muscle_kernel.ROWS_PARALLEL_MIN + 37  # blocks of unequal size
+    rng = np.random.default_rng(11)
+    q = ms.arm.q_min + (ms.arm.q_max - ms.arm.q_min) * rng.random((n, 2))
+    v = rng.uniform(-5.0, 5.0, (n, 2))
+    F = rng.uniform(0.0, 1.0, (n, len(ms.names))) * ms.f_max
+    L, R, V, tau = ms.lengths(q), ms.moment_arms(q), ms.velocities(q, v), ms.torque(q, F)
+    L2, R2 = ms.lengths_and_moment_arms(q)
+    np.testing.assert_array_equal(L2, L)
+    np.testing.assert_array_equal(R2, R)
+    for k in rng.choice(n, 60, replace=False).tolist() + [0, n - 1]:
+        np.testing.assert_allclose(L[k], ms.lengths(q[k]), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(R[k], ms.moment_arms(q[k]), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(V[k], ms.velocities(q[k], v[k]), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(tau[k], ms.torque(q[k], F[k]), rtol=0, atol=1e-11)
+    for j in range(2):
+        dq = np.zeros(2)
+        dq[j] = EPS
+        R_fd = -(ms.lengths(q + dq) - ms.lengths(q - dq)) / (2 * EPS)
+        # away from a wrap switch (where L has a kink, differences mean nothing)
+        smooth = np.abs(R_fd - R[..., j]) < 1e-6
+        assert smooth.mean() > 0.99
+        np.testing.assert_allclose(R[..., j][smooth], R_fd[smooth], rtol=0, atol=1e-8)
+
+
 def test_batch_shapes_and_broadcasting(muscles):
     ms = muscles
     m = len(ms.names)
@@ -155,3 +186,38 @@ def test_bad_input_gets_the_checked_paths_error(muscles, bad):
     assert _message(lambda: ms.torque(good, bad_F)) == _message(
         lambda: as_array("F", bad_F, (len(ms.names),)))
     assert _message(lambda: ms.torque(good, F[:-1]))[1].startswith("F must have shape")
+
+
+_FORK_AFTER_A_BATCH = """
+import multiprocessing, sys
+import numpy as np
+import biarticular
+from biarticular import muscle_kernel
+ms = biarticular.load_muscles(biarticular.load_arm())
+q = np.zeros((muscle_kernel.ROWS_PARALLEL_MIN, 2))
+R = ms.moment_arms(q)  # a batch on numba's threads, in the parent
+
+def child():
+    ok = np.array_equal(ms.moment_arms(q), R)
+    sys.exit(0 if ok else 3)
+
+p = multiprocessing.get_context("fork").Process(target=child)
+p.start()
+p.join(60)
+sys.exit(p.exitcode if p.exitcode is not None else 4)
+"""
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "fork"), reason="no fork on this platform")
+def test_a_child_forked_after_a_threaded_batch_runs_its_own(tmp_path):
+    """A process that ran a batch on numba's threads can fork (a sweep's process pool)
+    and the child can run batches: the threading layer is fork-safe (GNU OpenMP, which
+    numba would otherwise pick, kills such a child)."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_THREADING_LAYER"}
+    done = subprocess.run([sys.executable, "-c", _FORK_AFTER_A_BATCH], env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, (done.returncode, done.stderr[-2000:])

@@ -153,8 +153,12 @@ def test_bad_file_level_keys(tmp_path):
 
 # ------------------------------------------------------------------ the rows
 def test_row_metrics_are_the_runs_summary():
+    import numba
+
     scenario = Scenario.recommended(control_rate=1000.0, duration=0.2, K=15.0)
+    threads = numba.get_num_threads()
     row = run_one(3, scenario, SUMMARY_KEYS)
+    assert numba.get_num_threads() == threads  # a run holds numba to one thread, then gives back
     expected = simulate(Scenario.recommended(control_rate=1000.0, duration=0.2, K=[15.0, 15.0]),
                         progress=False).summary()  # fmt: skip
     assert row["run"] == 3 and row["status"] == "ok" and row["message"] == ""

@@ -20,8 +20,10 @@ first run), never per run, and nothing is compiled when the cache is warm.
 from __future__ import annotations
 
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from ..errors import InfeasibleTorque, SimulationDiverged, SimulationInterrupted
@@ -69,8 +71,9 @@ def run_one(index: int, scenario: Scenario, metrics: tuple[str, ...],
     start = time.perf_counter()
     status, message, summary = "ok", "", {}
     try:
-        result = simulate(scenario, progress=False)
-        summary = result.summary()
+        with _one_thread():  # simulate computes the activations of the run
+            result = simulate(scenario, progress=False)
+            summary = result.summary()
         if summary["infeasible_steps"] > 0:
             status = "infeasible"
             message = (f"{summary['infeasible_steps']} of {len(result.t)} steps: the muscles "
@@ -98,6 +101,20 @@ def run_one(index: int, scenario: Scenario, metrics: tuple[str, ...],
         "wall_s": wall,
         "metrics": {m: _plain(summary.get(m)) for m in metrics},
     }
+
+
+@contextmanager
+def _one_thread():
+    """numba's parallel kernels on one thread for the block (numba's thread count is
+    per thread; restored after). A sweep's parallelism is its worker processes: a
+    run's batched muscle geometry (its activations after the run) stays on the
+    run's core instead of taking the other workers' cores from them."""
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(threads)
 
 
 def _plain(value):
