@@ -22,7 +22,7 @@ from .wrapping import DEGENERATE_LENGTH, TWO_PI
 
 # Columns of the segment tables of ``one_posture_geometry`` (built by ``segment_tables``).
 _SI_BODY_A, _SI_BODY_B, _SI_JOINT, _SI_OWNER, _SI_FIXED = range(5)
-_SR_AX, _SR_AY, _SR_BX, _SR_BY, _SR_RADIUS, _SR_SENSE, _SR_RHO, _SR_ALPHA, _SR_GAMMA = range(9)
+_SR_AX, _SR_AY, _SR_BX, _SR_BY, _SR_RADIUS, _SR_SENSE, _SR_RHO, _SR_GAMMA = range(8)
 
 
 def segment_tables(flat: FlatPaths, elbow_sign: float, elbow0: np.ndarray) -> tuple:
@@ -30,8 +30,8 @@ def segment_tables(flat: FlatPaths, elbow_sign: float, elbow0: np.ndarray) -> tu
 
     Each segment gets its two end points inline (so one row is all the kernel
     reads), and a shoulder wrap whose start point is on the torso gets the
-    distance, angle and tangent angle of that point about the (fixed)
-    shoulder, constants computed once here with the kernel's operations.
+    distance and tangent angle of that point about the (fixed) shoulder,
+    constants computed once here with the kernel's operations.
 
     Args:
         flat: the muscles' points and segments (``muscle_path.flatten_paths``).
@@ -39,13 +39,13 @@ def segment_tables(flat: FlatPaths, elbow_sign: float, elbow0: np.ndarray) -> tu
         elbow0: (2,) in-plane elbow position at q = 0, m.
 
     Returns:
-        (elbow_sign, elbow0_x, elbow0_y, seg_int (S, 5) int64, seg_real (S, 9)),
+        (elbow_sign, elbow0_x, elbow0_y, seg_int (S, 5) int64, seg_real (S, 8)),
         columns ``_SI_*`` and ``_SR_*`` as ``one_posture_geometry`` documents.
     """
     bodies, local = flat.point_body, flat.point_local
     n_seg = len(flat.seg_a)
     seg_int = np.zeros((n_seg, 5), dtype=np.int64)
-    seg_real = np.zeros((n_seg, 9))
+    seg_real = np.zeros((n_seg, 8))
     for k, (a, b, j, r, sn, i) in enumerate(
         zip(flat.seg_a, flat.seg_b, flat.seg_joint, flat.seg_radius, flat.seg_sense,
             flat.seg_owner, strict=True)
@@ -58,9 +58,7 @@ def segment_tables(flat: FlatPaths, elbow_sign: float, elbow0: np.ndarray) -> tu
             px, py = float(ax) - 0.0, float(ay) - 0.0
             rp = math.hypot(px, py)
             seg_int[k, _SI_FIXED] = 1
-            seg_real[k, [_SR_RHO, _SR_ALPHA, _SR_GAMMA]] = (
-                rp, math.atan2(py, px), math.acos(min(1.0, float(r) / rp))
-            )
+            seg_real[k, [_SR_RHO, _SR_GAMMA]] = rp, math.acos(min(1.0, float(r) / rp))
     return float(elbow_sign), float(elbow0[0]), float(elbow0[1]), seg_int, seg_real
 
 
@@ -109,10 +107,10 @@ def one_posture_geometry(
             start and end point (0 torso, 1 upper arm, 2 forearm), wrap joint
             (-1 straight, 0 shoulder, 1 elbow), owning muscle 0..5, and 1 when
             the start point's constants about the shoulder are precomputed.
-        seg_real: (S, 9) per segment (columns ``_SR_*``): start and end point
+        seg_real: (S, 8) per segment (columns ``_SR_*``): start and end point
             at q = 0 in-plane (forearm points minus the elbow), m; wrap radius,
-            m, and sense (+1 / -1); the precomputed distance (m), angle and
-            tangent angle (rad) of the start point about the shoulder.
+            m, and sense (+1 / -1); the precomputed distance (m) and tangent
+            angle (rad) of the start point about the shoulder.
         lengths: (6,) output, overwritten. grads: (6, 2) output, overwritten.
     """
     _posture_geometry(
@@ -155,15 +153,17 @@ def _posture_geometry(
                 cx, cy, c1x, c1y = ex, ey, -ey, ex
             px, py = ax - cx, ay - cy
             if seg_int[k, _SI_FIXED]:
-                rp, al_p = seg_real[k, _SR_RHO], seg_real[k, _SR_ALPHA]
-                gp = seg_real[k, _SR_GAMMA]
+                rp, gp = seg_real[k, _SR_RHO], seg_real[k, _SR_GAMMA]
             else:
                 rp = math.sqrt(px * px + py * py)
-                al_p, gp = math.atan2(py, px), math.acos(min(1.0, r / rp))
+                gp = math.acos(min(1.0, r / rp))
             qx, qy = bx - cx, by - cy
             rq = math.sqrt(qx * qx + qy * qy)
-            al_q = math.atan2(qy, qx)
-            sweep = (sense * (al_q - al_p)) % TWO_PI
+            # the sweep Delta = sense (alpha_q - alpha_p) mod 2 pi from one atan2 of the
+            # angle from p to q (cross and dot product) instead of one per point
+            sweep = sense * math.atan2(px * qy - py * qx, px * qx + py * qy)
+            if sweep < 0.0:
+                sweep += TWO_PI
             gq = math.acos(min(1.0, r / rq))
             arc = sweep - gp - gq
             if arc > 0.0:
