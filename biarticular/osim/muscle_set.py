@@ -21,6 +21,15 @@ The same interface as ``biarticular.muscles.MuscleSet`` where
   StaticOptimization uses (the actuator's properties; defaults 0.01 for a
   Thelen2003Muscle, whose min_control may not be below its minimum_activation,
   0 for the others, and 1), which ``StaticOptimization`` applies;
+* ``tendon_strain_at_f_max`` (n,): the tendon strain at which each muscle's
+  tendon force reaches F_max, which the rigid tendon neglects
+  (``tendon_strain``); ``check()`` reports it with the roles (``set_check``);
+* ``roles`` / ``crosses`` (n, nq): each muscle's role on each coordinate (+1
+  flexor, -1 extensor, 0 sign changes or not crossed) and whether it crosses
+  it, from the moment arms over the joint range (``muscle_roles``, its default
+  grid), computed on first use and kept (``range_roles``): a wrapped path costs
+  tens of ms per posture (arm26: about 15 s for the 64 postures), which the
+  static optimization, the set's main use, never needs;
 * the geometry: muscle i's path is an object with
   ``lengths_and_moment_arms(q) -> (L (...,) m, r (..., nq) m)`` (r = -dL/dq,
   OpenSim's sign); by default ``wrapped_path.muscle_path`` (a ``StraightPath``,
@@ -39,6 +48,7 @@ takes its checked path (``hill_terms`` through the curve modules) for it.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
@@ -47,10 +57,13 @@ import numpy as np
 import pinocchio as pin
 
 from .. import thelen
-from .._validation import as_array
+from .._validation import as_array, as_number
 from ..errors import ModelError
+from .muscle_roles import CROSS_TOL, MuscleRoles, muscle_roles
 from .pinocchio_model import osim_pinocchio_model
 from .records import OsimModel, OsimMuscle
+from .set_check import STRAIN_THRESHOLD, OsimMuscleCheck
+from .tendon_strain import tendon_strain_at_f_max
 from .wrapped_path import muscle_path
 
 __all__ = ["CURVE_OF_TYPE", "OsimArm", "OsimMuscleSet"]
@@ -136,6 +149,10 @@ class OsimMuscleSet:
             _thelen_parameters(osim, m) if c == "thelen2003" else None
             for m, c in zip(muscles, self.curves, strict=True))  # fmt: skip
         self.passive_form = "opensim"
+        self.tendon_strain_at_f_max = np.array(
+            [tendon_strain_at_f_max(osim, m, p)
+             for m, p in zip(muscles, self.thelen_parameters, strict=True)])
+        self.tendon_strain_at_f_max.setflags(write=False)
         # OpenSim's StaticOptimization bounds each activation by the actuator's
         # min_control / max_control; a Thelen2003Muscle's min_control defaults to
         # its minimum_activation default, 0.01 (and may not be below minimum_activation)
@@ -175,6 +192,57 @@ class OsimMuscleSet:
         L = np.stack([np.asarray(o[0], dtype=float) for o in out], axis=-1)
         R = np.stack([np.asarray(o[1], dtype=float) for o in out], axis=-2)
         return L, R
+
+    # ------------------------------------------------------------ roles and check
+
+    @functools.cached_property
+    def range_roles(self) -> MuscleRoles:
+        """The ``MuscleRoles`` of the set over the arm's joint range on the default grid
+        (``muscle_roles.role_grid``: 64 postures), computed on first use and kept."""
+        return muscle_roles(self)
+
+    @property
+    def roles(self) -> np.ndarray:
+        """(n, nq) int: +1 flexor (r = -dL/dq > 0 over the whole range: a positive
+        torque on the coordinate), -1 extensor (r < 0 throughout), 0 where the sign
+        changes or the muscle does not cross the coordinate (``range_roles``)."""
+        return self.range_roles.roles
+
+    @property
+    def crosses(self) -> np.ndarray:
+        """(n, nq) bool: |r| > ``muscle_roles.CROSS_TOL`` m somewhere in the range."""
+        return self.range_roles.crosses
+
+    def check(self, points=None, *, threshold: float = STRAIN_THRESHOLD,
+              cross_tol: float = CROSS_TOL, role_tol: float = 0.0) -> OsimMuscleCheck:
+        """The set's check: roles over the joint range and the rigid tendon's neglected strain.
+
+        Args:
+            points: grid points per coordinate of the roles (``muscle_roles.role_grid``;
+                None: the default grid, the cached ``range_roles``).
+            threshold: the flag's bound on l_s e_max / l_opt (>= 0; default 0.1).
+            cross_tol, role_tol: m, as ``muscle_roles.muscle_roles``.
+
+        Returns:
+            an ``OsimMuscleCheck`` (``print`` it for the table).
+
+        Raises:
+            ValueError: a bad ``points``, tolerance or threshold, naming it.
+        """
+        threshold = as_number("threshold", threshold, low=0.0, low_inclusive=True,
+                              what="a fraction of l_opt")
+        if points is None and cross_tol == CROSS_TOL and role_tol == 0.0:
+            roles = self.range_roles
+        else:
+            roles = muscle_roles(self, points=points, cross_tol=cross_tol, role_tol=role_tol)
+        e = self.tendon_strain_at_f_max
+        error = self.tendon_slack_length * e
+        return OsimMuscleCheck(
+            names=self.names, curves=self.curves, roles=roles, tendon_strain=e,
+            tendon_slack_length=self.tendon_slack_length,
+            optimal_fiber_length=self.optimal_fiber_length, length_error=error,
+            relative_error=error / self.optimal_fiber_length, threshold=threshold,
+            source=str(self.osim.path))
 
     def lengths(self, q) -> np.ndarray:
         """L(q) (..., n) m at q (..., nq) rad."""
