@@ -10,7 +10,11 @@ length and moment arms along straight segments between its path points
 as OpenSim 4.6 applies them, ``muscle_path`` whichever of the two a muscle
 needs (``wrapped_path``); ``OsimMuscleSet`` is the set of its muscles with their Hill
 parameters, curve families and paths, as ``StaticOptimization`` takes it
-(``muscle_set``); ``osim_urdf_text`` (``urdf_writer``) and ``write_muscles_toml`` /
+(``muscle_set``), with its roles from the moment arms over the joint range
+(``muscle_roles``: ``muscle_roles``, ``MuscleRoles``), the tendon strain at F_max
+its rigid tendon neglects (``tendon_strain``) and ``OsimMuscleSet.check()``'s
+report of both (``set_check``: ``OsimMuscleCheck``); ``osim_urdf_text``
+(``urdf_writer``) and ``write_muscles_toml`` /
 ``read_muscles_toml`` (``muscle_toml``) write it in our own formats, and
 ``write_imported`` / ``read_imported`` / ``import_osim`` (``imported``) write
 both files and load them back. OpenSim itself is not needed (tests use it as the reference).
@@ -19,16 +23,19 @@ agree with OpenSim 4.6.
 """
 
 from .imported import import_osim, read_imported, write_imported
+from .muscle_roles import MuscleRoles, muscle_roles
 from .muscle_set import OsimArm, OsimMuscleSet
 from .muscle_toml import read_muscles_toml, write_muscles_toml
 from .path3d import StraightPath, path_lengths, path_moment_arms
 from .pinocchio_model import osim_pinocchio_model
 from .reader import read_osim
 from .records import OsimModel
+from .set_check import OsimMuscleCheck
 from .urdf_writer import osim_urdf_text
 from .wrapped_path import WrappedPath, WrappedPathResult, muscle_path
 
-__all__ = ["OsimArm", "OsimModel", "OsimMuscleSet", "StraightPath", "WrappedPath",
-           "WrappedPathResult", "import_osim", "muscle_path", "osim_pinocchio_model",
+__all__ = ["MuscleRoles", "OsimArm", "OsimModel", "OsimMuscleCheck", "OsimMuscleSet",
+           "StraightPath", "WrappedPath", "WrappedPathResult", "import_osim", "muscle_path",
+           "muscle_roles", "osim_pinocchio_model",
            "osim_urdf_text", "path_lengths", "path_moment_arms", "read_imported",
            "read_muscles_toml", "read_osim", "write_imported", "write_muscles_toml"]
