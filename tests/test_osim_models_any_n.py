@@ -34,6 +34,7 @@ import pinocchio as pin
 import pytest
 
 from biarticular import StaticOptimization, import_osim
+from biarticular.errors import ModelError
 from biarticular.osim import OsimMuscleSet, read_osim, write_imported
 from biarticular.osim.muscle_roles import muscle_roles
 from biarticular.osim.tendon_strain import degroote_tendon_force_length
@@ -335,3 +336,16 @@ def test_static_optimization_makes_the_torque(sets):
 def test_static_optimization_names_the_coordinates_it_cannot_solve(sets):
     with pytest.raises(ValueError, match=r"two joints.*shoulder_rot"):
         StaticOptimization(sets["nine"], "activation2")
+
+
+def test_a_bad_tendon_strain_is_refused_by_name(files, tmp_path):
+    text = files["nine"].read_text()
+    head, tail = text.split('<DeGrooteFregly2016Muscle name="tri_lat">', 1)
+    tail = tail.replace("<tendon_strain_at_one_norm_force>0.040000000000000001"
+                        "</tendon_strain_at_one_norm_force>",
+                        "<tendon_strain_at_one_norm_force>-0.01</tendon_strain_at_one_norm_force>",
+                        1)
+    bad = tmp_path / "bad.osim"
+    bad.write_text(head + '<DeGrooteFregly2016Muscle name="tri_lat">' + tail)
+    with pytest.raises(ModelError, match=r"tri_lat.*tendon_strain_at_one_norm_force.*-0\.01"):
+        OsimMuscleSet(read_osim(bad))
