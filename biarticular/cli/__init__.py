@@ -29,6 +29,9 @@ def _build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("verify", help="check the closed-form dynamics against Pinocchio")
     p.add_argument("--urdf", default=None, help="URDF of a planar two-link arm (default: ours)")
+    p.add_argument("--osim", default=None,
+                   help="an OpenSim model (.osim) or the muscle TOML `biarticular import` wrote: "
+                        "its numerical regressors against Pinocchio")
     p.add_argument("--n", type=int, default=1000, help="number of random states (default 1000)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--no-gravity", action="store_true", help="horizontal-plane mode (g = 0)")
