@@ -16,7 +16,9 @@ straight paths in both engines) against OpenSim 4.6 itself.
   through q', as ``formCompleteStorages`` and ``StaticOptimization::begin`` build
   them), tau = Pinocchio's rnea on them;
 * the same with every second muscle turned into a DeGrooteFregly2016Muscle
-  (each muscle takes its own curve family).
+  (each muscle takes its own curve family);
+* arm26 with its wraps: within the moment-arm difference of the two engines,
+  and to OpenSim's activations when given OpenSim's own paths.
 """
 
 from __future__ import annotations
@@ -47,6 +49,11 @@ GAIN_RTOL_MOVING = 2e-10
 #: activations vs OpenSim's StaticOptimization (measured 6.8e-8; IPOPT stops at its
 #: convergence tolerance, and its constraint violation is about 5e-6 rad/s^2)
 ACTIVATION_TOL = 1e-6
+#: with its PathWraps, arm26's activations vs OpenSim's StaticOptimization (measured
+#: 0.0117): the lengths agree to 2e-16 m along the motion but OpenSim's moment arms
+#: (computeMomentArm, the generalized force of a unit tension, which its
+#: StaticOptimization uses) are not -dL/dq where a path wraps (up to 4.1e-4 m here)
+WRAPPED_ACTIVATION_TOL = 0.015
 
 
 @pytest.fixture(scope="module")
@@ -252,6 +259,49 @@ def test_activations_match_opensims_static_optimization(straight_file, muscles, 
     worst, at_bound = _against_opensim(straight_file, muscles, tmp_path)
     assert at_bound > 0  # OpenSim's lower bound 0.01 is active along the motion
     assert worst < ACTIVATION_TOL, worst
+
+
+class _OpenSimPath:
+    """One muscle's length and moment arms from OpenSim itself at q (nq,) rad:
+    ``getLength`` and ``computeMomentArm`` (a path object for ``OsimMuscleSet``)."""
+
+    def __init__(self, model, state, index: int):
+        self.model, self.state = model, state
+        self.muscle = model.getMuscles().get(index)
+        self.coordinates = model.getCoordinateSet()
+
+    def lengths_and_moment_arms(self, q):
+        q = np.asarray(q, dtype=float)
+        for j in range(len(q)):
+            self.coordinates.get(j).setValue(self.state, float(q[j]), False)
+        self.model.realizePosition(self.state)
+        r = [self.muscle.computeMomentArm(self.state, self.coordinates.get(j))
+             for j in range(len(q))]
+        return self.muscle.getLength(self.state), np.array(r)
+
+
+def test_wrapped_arm26_differs_from_opensim_by_its_moment_arms_alone(tmp_path):
+    """arm26 with its wraps: our activations are within WRAPPED_ACTIVATION_TOL of
+    OpenSim's StaticOptimization, and the whole difference is the moment arms: the
+    same optimization on OpenSim's own lengths and moment arms gives its activations
+    to ACTIVATION_TOL (measured 5.5e-8)."""
+    osim_model = read_osim(ARM26)
+    ours = OsimMuscleSet(osim_model)
+    worst, _ = _against_opensim(ARM26, ours, tmp_path / "ours")
+    assert worst < WRAPPED_ACTIVATION_TOL, worst
+    model = osim.Model(str(ARM26))
+    state = model.initSystem()
+    theirs = OsimMuscleSet(osim_model, paths=[_OpenSimPath(model, state, i)
+                                              for i in range(len(osim_model.muscles))])
+    worst_theirs, _ = _against_opensim(ARM26, theirs, tmp_path / "theirs")
+    assert worst_theirs < ACTIVATION_TOL, worst_theirs
+    # lengths equal, moment arms not: the paths themselves, along the motion
+    dL = dr = 0.0
+    for q in MOTION[::10]:
+        L1, r1 = ours.lengths_and_moment_arms(q)
+        L2, r2 = theirs.lengths_and_moment_arms(q)
+        dL, dr = max(dL, np.abs(L1 - L2).max()), max(dr, np.abs(r1 - r2).max())
+    assert dL < PATH_TOL and 1e-5 < dr < 1e-3, (dL, dr)
 
 
 def test_the_planar_set_keeps_its_fused_step(arm):
