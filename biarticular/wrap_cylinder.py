@@ -42,21 +42,28 @@ h^2 term is below double precision) wherever the branches are constant.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 
+from ._jit import kernel
 from ._validation import as_array
 from .wrap_math import (
     COMPLEX_STEP,
+    add3,
     atan2_cs,
+    axpy3,
     closest_point_on_line,
-    dot,
+    cross3,
+    dot3,
     dsign,
     intersect_lines,
     intersect_segment_plane,
-    norm,
+    norm3,
     normalize_or_zero,
+    scale3,
+    sub3,
 )
 from .wrap_pose import parse_quadrant
 
@@ -65,193 +72,245 @@ NO_WRAP, INSIDE_RADIUS, WRAPPED, MANDATORY_WRAP = 0, 1, 2, 3
 
 #: _make_spiral_path's constants.
 _MAX_ITERATIONS = 100
-_TANGENCY_THRESHOLD = np.radians(0.1)
+_TANGENCY_THRESHOLD = math.radians(0.1)
 _SEGMENT = 0.002
 
-_Z = np.array([0.0, 0.0, 1.0])
-_P0 = np.array([0.0, 0.0, -1.0])
+_Z = (0.0, 0.0, 1.0)
+_P0 = (0.0, 0.0, -1.0)
+_DOWN10 = (0.0, 0.0, 10.0)
 
 
+@kernel
 def _dist2_to_axis(point):
-    """WrapMath::CalcDistanceSquaredPointToLine to the z axis, (...,)."""
-    d = _P0 - point
-    return dot(d - dot(d, _Z)[..., None] * _Z, d - dot(d, _Z)[..., None] * _Z)
+    """WrapMath::CalcDistanceSquaredPointToLine to the z axis."""
+    d = sub3(_P0, point)
+    e = sub3(d, scale3(dot3(d, _Z), _Z))
+    return dot3(e, e)
 
 
+@kernel
 def _rot_z(angle, v):
-    """SimTK::Rotation(angle, z) * v for (...,) angles and (..., 3) vectors."""
+    """SimTK::Rotation(angle, z) * v."""
     c, s = np.cos(angle), np.sin(angle)
-    return np.stack([c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1], v[..., 2]], -1)
+    return (c * v[0] - s * v[1], s * v[0] + c * v[1], v[2] + 0.0 * c)
 
 
+@kernel
+def _unit_ieee(c):
+    """c / |c| (SimTK's UnitVec3) with C's NaN for c = 0, where numba would raise."""
+    mag = norm3(c)
+    if mag.real == 0.0 and mag.imag == 0.0:
+        nan = c[0] * 0.0 + math.nan
+        return (nan, nan, nan)
+    return (c[0] / mag, c[1] / mag, c[2] / mag)
+
+
+@kernel
 def _tangent_candidates(p, radius):
-    """The two 2-D tangent points (..., 3) from p to the circle in p's plane z = z_p."""
+    """(foot of p on the axis, its distance, the two 2-D tangent points from p to the
+    circle in p's plane z = z_p)."""
     foot = closest_point_on_line(p, _P0, _Z)
-    vv, dist_axis = normalize_or_zero(p - foot)
+    vv, dist_axis = normalize_or_zero(sub3(p, foot))
     h = radius * (radius / dist_axis)
-    pp = foot + h[..., None] * vv
+    pp = axpy3(foot, h, vv)
     w = np.sqrt(radius * radius - h * h)
-    uu = np.cross(_Z, vv)
-    return foot, dist_axis, pp + w[..., None] * uu, pp - w[..., None] * uu
+    uu = cross3(_Z, vv)
+    return foot, dist_axis, add3(pp, scale3(w, uu)), sub3(pp, scale3(w, uu))
 
 
+@kernel
+def _angle(u, v):
+    return np.arccos(dot3(u, v).real / (norm3(u).real * norm3(v).real))
+
+
+@kernel
 def _choose_tangents(p1, p2, f1, f2, r1a, r1b, r2a, r2b, axis, sign):
-    """OpenSim's choice of (r1, r2) among the candidates, and far_side / long flags."""
+    """OpenSim's choice of (r1, r2) among the candidates, and the far-side / long flags."""
     if sign == 0:
-        a1, _ = normalize_or_zero(r1a - f1)
-        b1, _ = normalize_or_zero(r1b - f1)
-        a2, _ = normalize_or_zero(r2a - f2)
-        b2, _ = normalize_or_zero(r2b - f2)
-        d1, d2, d3, d4 = (np.real(dot(x, y)) for x, y in ((a1, a2), (a1, b2), (b1, a2), (b1, b2)))
-        case1 = (d1 > d2) & (d1 > d3) & (d1 > d4)
-        case2 = ~case1 & (d2 > d3) & (d2 > d4)
-        case3 = ~case1 & ~case2 & (d3 > d4)
-        use_2a = case1 | case3
-        use_1a = case1 | case2
-        r1 = np.where(use_1a[..., None], r1a, r1b)
-        r2 = np.where(use_2a[..., None], r2a, r2b)
-        false = np.zeros(np.shape(r1)[:-1], dtype=bool)
-        return r1, r2, false, false
-
-    def ang(u, v):
-        with np.errstate(invalid="ignore"):
-            return np.arccos(np.real(dot(u, v)) / (np.real(norm(u)) * np.real(norm(v))))
-
-    ab = ang(r1a - f1, r2b - f2) > ang(r1b - f1, r2a - f2)
-    s1a = dsign(r1a[..., axis]) == sign
-    s1b = dsign(r1b[..., axis]) == sign
-    s2a = dsign(r2a[..., axis]) == sign
-    s2b = dsign(r2b[..., axis]) == sign
+        a1, _ = normalize_or_zero(sub3(r1a, f1))
+        b1, _ = normalize_or_zero(sub3(r1b, f1))
+        a2, _ = normalize_or_zero(sub3(r2a, f2))
+        b2, _ = normalize_or_zero(sub3(r2b, f2))
+        d1, d2 = dot3(a1, a2).real, dot3(a1, b2).real
+        d3, d4 = dot3(b1, a2).real, dot3(b1, b2).real
+        case1 = d1 > d2 and d1 > d3 and d1 > d4
+        case2 = not case1 and d2 > d3 and d2 > d4
+        case3 = not case1 and not case2 and d3 > d4
+        r1 = r1a if case1 or case2 else r1b
+        r2 = r2a if case1 or case3 else r2b
+        return r1, r2, False, False
+    ab = _angle(sub3(r1a, f1), sub3(r2b, f2)) > _angle(sub3(r1b, f1), sub3(r2a, f2))
+    s1a, s1b = dsign(r1a[axis]) == sign, dsign(r1b[axis]) == sign
+    s2a, s2b = dsign(r2a[axis]) == sign, dsign(r2b[axis]) == sign
     # (r1a, r2b) or (r1b, r2a), in the order of WrapCylinder::wrapLine's cases.
-    none_active = ~s1a & ~s1b & ~s2a & ~s2b
-    rest = np.where(s1b, False, np.where(s2a, False, np.where(s2b, True, ab)))
-    choose_a = np.where(s1a & s1b, ~s2a, np.where(s1a, True, rest))
-    far = np.where(none_active, True, np.where(choose_a, ab, ~ab))
-    r1 = np.where(choose_a[..., None], r1a, r1b)
-    r2 = np.where(choose_a[..., None], r2b, r2a)
-    sum_musc = (r1 - p1) + (r2 - p2)
-    sum_r = (r1 - f1) + (r2 - f2)
-    long_wrap = np.real(dot(sum_r, sum_musc)) < 0.0
-    return r1, r2, far, long_wrap
-
-
-def _status(p1, p2, radius, length, axis, sign):
-    """WrapCylinder::wrapLine's early exits: the WrapAction code (...,) before tangency."""
-    r2 = radius * radius
-    inside = (np.real(_dist2_to_axis(p1)) < r2) | (np.real(_dist2_to_axis(p2)) < r2)
-    start = np.array([0.0, 0.0, -0.5 * length])
-    end = np.array([0.0, 0.0, 0.5 * length])
-    near12, t12, near00, _ = intersect_lines(p1, p2, start, end)
-    gap = near12 - near00
-    t12 = np.real(t12)
-    crosses = (np.real(dot(gap, gap)) < r2) & (t12 > 0.0) & (t12 < 1.0)
-    if sign == 0:
-        code = np.where(crosses, MANDATORY_WRAP, NO_WRAP)
+    if s1a and s1b:
+        choose_a = not s2a
+    elif s1a:
+        choose_a = True
+    elif s1b or s2a:
+        choose_a = False
+    elif s2b:
+        choose_a = True
     else:
-        s1, s2 = dsign(p1[..., axis]), dsign(p2[..., axis])
-        straddle = (s1 != s2) & (dsign(near12[..., axis]) != sign)
-        # Neither point on the active side: OpenSim skips its checks and wraps.
-        code = np.where(
-            (s1 == sign) | (s2 == sign),
-            np.where(crosses, MANDATORY_WRAP, np.where(straddle, WRAPPED, NO_WRAP)),
-            WRAPPED,
-        )
-    return np.where(inside, INSIDE_RADIUS, code)
+        choose_a = ab
+    none_active = not (s1a or s1b or s2a or s2b)
+    far = True if none_active else (ab if choose_a else not ab)
+    r1 = r1a if choose_a else r1b
+    r2 = r2b if choose_a else r2a
+    sum_musc = add3(sub3(r1, p1), sub3(r2, p2))
+    sum_r = add3(sub3(r1, f1), sub3(r2, f2))
+    return r1, r2, far, dot3(sum_r, sum_musc).real < 0.0
 
 
+@kernel
+def _status(p1, p2, radius, length, axis, sign):
+    """WrapCylinder::wrapLine's early exits: the WrapAction code before tangency."""
+    r2 = radius * radius
+    if _dist2_to_axis(p1).real < r2 or _dist2_to_axis(p2).real < r2:
+        return INSIDE_RADIUS
+    near12, t12, near00, _ = intersect_lines(p1, p2, (0.0, 0.0, -0.5 * length),
+                                             (0.0, 0.0, 0.5 * length))
+    gap = sub3(near12, near00)
+    crosses = dot3(gap, gap).real < r2 and t12.real > 0.0 and t12.real < 1.0
+    if sign == 0:
+        return MANDATORY_WRAP if crosses else NO_WRAP
+    s1, s2 = dsign(p1[axis]), dsign(p2[axis])
+    if s1 != sign and s2 != sign:
+        return WRAPPED  # neither point on the active side: OpenSim skips its checks and wraps
+    if crosses:
+        return MANDATORY_WRAP
+    straddle = s1 != s2 and dsign(near12[axis]) != sign
+    return WRAPPED if straddle else NO_WRAP
+
+
+@kernel
+def _slide_one(r, fa, fb, normal, d):
+    hit, rp = intersect_segment_plane(sub3(r, _DOWN10), add3(r, _DOWN10), normal, d)
+    # OpenSim passes the other foot point as the line's direction (both lie on the axis).
+    foot = closest_point_on_line(rp, fa, fb)
+    between = dot3(sub3(foot, fb), sub3(foot, fb)).real < dot3(sub3(fa, fb), sub3(fa, fb)).real
+    return rp if hit and between else r
+
+
+@kernel
 def _slide_to_plane(p1, p2, f1, f2, d1, d2, r1, r2, radius, far):
     """Step 4: slide r1, r2 along their generators to the plane (P1, P2, apex)."""
-    t = d1 / (d1 + d2)
-    mpt = p1 + t[..., None] * (p2 - p1)
+    mpt = axpy3(p1, d1 / (d1 + d2), sub3(p2, p1))
     axispt = closest_point_on_line(mpt, _P0, _Z)
-    l1, _ = normalize_or_zero(p1 - axispt)
-    l2, _ = normalize_or_zero(p2 - axispt)
-    c = np.cross(l1, l2)
-    normal, _ = normalize_or_zero(c / norm(c)[..., None])  # UnitVec3, then NormalizeOrZero
-    vert1, _ = normalize_or_zero(np.cross(_Z, normal))
-    vert2, _ = normalize_or_zero(np.cross(normal, _Z))
-    apex1 = axispt + radius * vert1
-    apex2 = axispt + radius * vert2
-    nearer1 = np.real(dot(mpt - apex1, mpt - apex1)) < np.real(dot(mpt - apex2, mpt - apex2))
+    l1, _ = normalize_or_zero(sub3(p1, axispt))
+    l2, _ = normalize_or_zero(sub3(p2, axispt))
+    normal, _ = normalize_or_zero(_unit_ieee(cross3(l1, l2)))  # UnitVec3, then NormalizeOrZero
+    vert1, _ = normalize_or_zero(cross3(_Z, normal))
+    vert2, _ = normalize_or_zero(cross3(normal, _Z))
+    apex1 = axpy3(axispt, radius, vert1)
+    apex2 = axpy3(axispt, radius, vert2)
+    e1, e2 = sub3(mpt, apex1), sub3(mpt, apex2)
+    nearer1 = dot3(e1, e1).real < dot3(e2, e2).real
     # The apex nearer the segment's point mpt, or the farther one for a far-side wrap.
-    apex = np.where((nearer1 != far)[..., None], apex1, apex2)
-    uu, _ = normalize_or_zero(p1 - apex)
-    vv, _ = normalize_or_zero(p2 - apex)
-    c = np.cross(uu, vv)
-    normal = c / norm(c)[..., None]
-    d = -p1[..., 0] * normal[..., 0] - p1[..., 1] * normal[..., 1] - p1[..., 2] * normal[..., 2]
-    out = []
-    for r, fa, fb in ((r1, f1, f2), (r2, f2, f1)):
-        hit, rp = intersect_segment_plane(r - 10.0 * _Z, r + 10.0 * _Z, normal, d)
-        # OpenSim passes the other foot point as the line's direction (both lie on the axis).
-        foot = closest_point_on_line(rp, fa, fb)
-        between = np.real(dot(foot - fb, foot - fb)) < np.real(dot(fa - fb, fa - fb))
-        out.append(np.where((hit & between)[..., None], rp, r))
-    return out
+    apex = apex1 if nearer1 != far else apex2
+    uu, _ = normalize_or_zero(sub3(p1, apex))
+    vv, _ = normalize_or_zero(sub3(p2, apex))
+    normal = _unit_ieee(cross3(uu, vv))
+    d = -p1[0] * normal[0] - p1[1] * normal[1] - p1[2] * normal[2]
+    return _slide_one(r1, f1, f2, normal, d), _slide_one(r2, f2, f1, normal, d)
 
 
+@kernel
 def _spiral(r1, r2, radius, long_wrap):
-    """The helix from r1 to r2: (theta (...,), axial distance (...,), length (...,))."""
+    """The helix from r1 to r2: (theta, axial distance, length)."""
     a1 = closest_point_on_line(r1, _P0, _Z)
     a2 = closest_point_on_line(r2, _P0, _Z)
-    axial = dot(a2 - a1, _Z)
-    uu, vv = r1 - a1, r2 - a2
-    theta = atan2_cs(dot(np.cross(uu, vv), _Z), dot(uu, vv))
-    theta = np.where(long_wrap, 2.0 * np.pi - theta, theta)
+    axial = dot3(sub3(a2, a1), _Z)
+    uu, vv = sub3(r1, a1), sub3(r2, a2)
+    theta = atan2_cs(dot3(cross3(uu, vv), _Z), dot3(uu, vv))
+    if long_wrap:
+        theta = 2.0 * np.pi - theta
     x = radius * theta
     return theta, axial, np.sqrt(x * x + axial * axial)
 
 
+@kernel
 def _spiral_point(r1, theta, axial, sense, t):
-    return _rot_z(sense * t * theta, r1) + (t * axial)[..., None] * _Z
+    return add3(_rot_z(sense * t * theta, r1), scale3(t * axial, _Z))
 
 
+@kernel
 def _adjust(pt, r, w):
-    """WrapCylinder::_adjust_tangent_point: (adjusted (...,), new r (..., 3))."""
-    pr, _ = normalize_or_zero(r - pt)
-    rw, _ = normalize_or_zero(w - r)
-    with np.errstate(invalid="ignore"):
-        # acos of a rounded dot above 1 is NaN in C too, and NaN > x is false.
-        gap = np.abs(np.arccos(np.real(pr[..., 2])) - np.arccos(np.real(rw[..., 2])))
-    did = gap > _TANGENCY_THRESHOLD
+    """WrapCylinder::_adjust_tangent_point: (adjusted, new r)."""
+    pr, _ = normalize_or_zero(sub3(r, pt))
+    rw, _ = normalize_or_zero(sub3(w, r))
+    # acos of a rounded dot above 1 is NaN in C too, and NaN > x is false.
+    gap = abs(np.arccos(pr[2].real) - np.arccos(rw[2].real))
+    if not gap > _TANGENCY_THRESHOLD:
+        return False, r
     p1a = closest_point_on_line(pt, r, _Z)
     w1a = closest_point_on_line(w, r, _Z)
     _, _, inter, _ = intersect_lines(pt, w, p1a, w1a)
-    return did, np.where(did[..., None], r + 1.5 * (inter - r), r)
+    return True, axpy3(r, 1.5, sub3(inter, r))
 
 
-def _wrap_line(p1, p2, radius, length, axis, sign, adjust):
-    """The whole of wrapLine on (N, 3) points: (code, r1, r2, surface length), each (N, ...)."""
+@kernel
+def cylinder_segment(p1, p2, radius, length, axis, sign, adjust):
+    """WrapCylinder::wrapLine for one segment p1 -> p2 (3-tuples, m, float or complex step).
+
+    ``radius`` > 0, ``length`` >= 0 (m); ``axis`` 0-2 and ``sign`` -1 / 0 / +1
+    the quadrant (``wrap_pose.parse_quadrant``); ``adjust`` the tangency
+    refinement. Returns (status, tangent1, tangent2, surface length (m)),
+    the tangent points p1, p2 and the surface length 0 where the segment
+    stays straight.
+    """
+    zero = p1[0] * 0.0 + p2[0] * 0.0
     code = _status(p1, p2, radius, length, axis, sign)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        f1, d1, r1a, r1b = _tangent_candidates(p1, radius)
-        f2, d2, r2a, r2b = _tangent_candidates(p2, radius)
-        r1, r2, far, long_wrap = _choose_tangents(p1, p2, f1, f2, r1a, r1b, r2a, r2b, axis, sign)
-        r1, r2 = _slide_to_plane(p1, p2, f1, f2, d1, d2, r1, r2, radius, far)
-        half = 0.5 * length
-        beyond = ((np.abs(np.real(r1[..., 2])) > half) & (np.abs(np.real(r2[..., 2])) > half))
-        code = np.where((code >= WRAPPED) & beyond, NO_WRAP, code)
-        wraps = code >= WRAPPED
-        sense = np.where(long_wrap, -1.0, 1.0)
-        rounds = np.zeros(code.shape, dtype=int)
-        going = wraps & adjust
-        while True:
-            theta, axial, surface = _spiral(r1, r2, radius, long_wrap)
-            n_seg = np.maximum(1, np.floor(np.real(surface) / _SEGMENT))
-            can = going & (n_seg >= 2) & (rounds < _MAX_ITERATIONS)
-            if not can.any():
-                break
-            t = 1.0 / n_seg
-            did1, r1_new = _adjust(p1, r1, _spiral_point(r1, theta, axial, sense, t))
-            did1 &= can
-            r1_new = np.where(did1[..., None], r1_new, r1)
-            # OpenSim samples the second point after r1 moved, with the old theta.
-            did2, r2_new = _adjust(p2, r2, _spiral_point(r1_new, theta, axial, sense, 1.0 - t))
-            did2 &= can
-            r1, r2 = r1_new, np.where(did2[..., None], r2_new, r2)
-            going = can & (did1 | did2)
-            rounds += going
-    return code, r1, r2, np.where(wraps, surface, 0.0)
+    if code < WRAPPED:
+        return code, p1, p2, zero
+    f1, d1, r1a, r1b = _tangent_candidates(p1, radius)
+    f2, d2, r2a, r2b = _tangent_candidates(p2, radius)
+    r1, r2, far, long_wrap = _choose_tangents(p1, p2, f1, f2, r1a, r1b, r2a, r2b, axis, sign)
+    r1, r2 = _slide_to_plane(p1, p2, f1, f2, d1, d2, r1, r2, radius, far)
+    half = 0.5 * length
+    if abs(r1[2].real) > half and abs(r2[2].real) > half:
+        return NO_WRAP, p1, p2, zero
+    sense = -1.0 if long_wrap else 1.0
+    rounds = 0
+    going = adjust
+    while True:
+        theta, axial, surface = _spiral(r1, r2, radius, long_wrap)
+        n_seg = max(1.0, np.floor(surface.real / _SEGMENT))
+        if not (going and n_seg >= 2.0 and rounds < _MAX_ITERATIONS):
+            break
+        t = 1.0 / n_seg
+        did1, r1_new = _adjust(p1, r1, _spiral_point(r1, theta, axial, sense, t))
+        # OpenSim samples the second point after r1 moved, with the old theta.
+        did2, r2_new = _adjust(p2, r2, _spiral_point(r1_new, theta, axial, sense, 1.0 - t))
+        r1 = r1_new
+        if did2:
+            r2 = r2_new
+        going = did1 or did2
+        if going:
+            rounds += 1
+    return code, r1, r2, surface
+
+
+@kernel
+def cylinder_rows(p1, p2, radius, length, axis, sign, adjust):
+    """``cylinder_segment`` on rows of points p1, p2 (N, 3) (float64 or complex128):
+    (status (N,) int64, tangent1 (N, 3), tangent2 (N, 3), surface (N,), length (N,))."""
+    n = p1.shape[0]
+    status = np.empty(n, np.int64)
+    t1, t2 = np.empty_like(p1), np.empty_like(p1)
+    surface, total = np.empty(n, p1.dtype), np.empty(n, p1.dtype)
+    for k in range(n):
+        a = (p1[k, 0], p1[k, 1], p1[k, 2])
+        b = (p2[k, 0], p2[k, 1], p2[k, 2])
+        code, r1, r2, s = cylinder_segment(a, b, radius, length, axis, sign, adjust)
+        status[k], surface[k] = code, s
+        for i in range(3):
+            t1[k, i], t2[k, i] = r1[i], r2[i]
+        if code >= WRAPPED:
+            total[k] = norm3(sub3(r1, a)) + s + norm3(sub3(b, r2))
+        else:
+            total[k] = norm3(sub3(b, a))
+    return status, t1, t2, surface, total
 
 
 class CylinderWrap(NamedTuple):
@@ -277,7 +336,8 @@ def _checked(p1, p2, radius, length, quadrant):
         if v.shape != () or (v <= 0 if low == "> 0" else v < 0):
             raise ValueError(f"{name} must be a number {low} (m), got {value!r}")
     axis, sign = parse_quadrant(quadrant)
-    flat = (np.broadcast_to(a, shape).reshape(-1, 3), np.broadcast_to(b, shape).reshape(-1, 3))
+    flat = (np.ascontiguousarray(np.broadcast_to(a, shape).reshape(-1, 3)),
+            np.ascontiguousarray(np.broadcast_to(b, shape).reshape(-1, 3)))
     return flat, shape[:-1], float(radius), float(length), axis, sign
 
 
@@ -302,19 +362,11 @@ def cylinder_wrap(p1, p2, radius, length, quadrant="all", adjust_tangents=False)
         ValueError: naming a bad point array, radius, length or quadrant.
     """
     (a, b), lead, r, ln, axis, sign = _checked(p1, p2, radius, length, quadrant)
-    code, t1, t2, surface = _wrap_line(a, b, r, ln, axis, sign, bool(adjust_tangents))
-    return _result(a, b, code, t1, t2, surface, lead)
-
-
-def _result(a, b, code, t1, t2, surface, lead):
-    wraps = code >= WRAPPED
-    t1 = np.where(wraps[..., None], t1, a)
-    t2 = np.where(wraps[..., None], t2, b)
-    total = np.where(wraps, norm(t1 - a) + surface + norm(b - t2), norm(b - a))
+    code, t1, t2, surface, total = cylinder_rows(a, b, r, ln, axis, sign, bool(adjust_tangents))
     return CylinderWrap(
-        wrapped=wraps.reshape(lead), length=total.reshape(lead), tangent1=t1.reshape(lead + (3,)),
-        tangent2=t2.reshape(lead + (3,)), surface_length=surface.reshape(lead),
-        status=code.reshape(lead),
+        wrapped=(code >= WRAPPED).reshape(lead), length=total.reshape(lead),
+        tangent1=t1.reshape(lead + (3,)), tangent2=t2.reshape(lead + (3,)),
+        surface_length=surface.reshape(lead), status=code.reshape(lead),
     )
 
 
@@ -335,20 +387,19 @@ def cylinder_wrap_gradient(p1, p2, radius, length, quadrant="all", adjust_tangen
     step[np.arange(6), :, np.arange(6)] = 1j * COMPLEX_STEP
     ac = (a[None] + step[..., :3]).reshape(-1, 3)
     bc = (b[None] + step[..., 3:]).reshape(-1, 3)
-    code, t1, t2, surface = _wrap_line(ac, bc, r, ln, axis, sign, bool(adjust_tangents))
-    res = _result(ac, bc, code, t1, t2, surface, (6, n))
-    grad = (np.imag(res.length) / COMPLEX_STEP).T  # (n, 6)
-    code, t1, t2, surface = _wrap_line(a, b, r, ln, axis, sign, bool(adjust_tangents))
-    value = _result(a, b, code, t1, t2, surface, lead).length
-    return value, grad[:, :3].reshape(lead + (3,)), grad[:, 3:].reshape(lead + (3,))
+    total = cylinder_rows(ac, bc, r, ln, axis, sign, bool(adjust_tangents))[4]
+    grad = (np.imag(total).reshape(6, n) / COMPLEX_STEP).T  # (n, 6)
+    value = cylinder_rows(a, b, r, ln, axis, sign, bool(adjust_tangents))[4]
+    return value.reshape(lead), grad[:, :3].reshape(lead + (3,)), grad[:, 3:].reshape(lead + (3,))
 
 
 def cylinder_wrap_cs(p1, p2, radius, length, quadrant="all", adjust_tangents=False):
     """``cylinder_wrap`` on float or complex-step points (N, 3), without the float checks.
 
-    For a caller that carries its own complex step through a whole path
-    (``osim.wrapped_path``): the same algorithm, branches on the real part.
-    ``radius`` > 0 and ``length`` >= 0 (m) are taken as given.
+    For a caller that carries its own complex step (the compiled whole paths
+    of ``osim.wrapped_path`` call ``cylinder_segment`` itself): the same
+    kernel, branches on the real part. ``radius`` > 0 and ``length`` >= 0
+    (m) are taken as given.
 
     Returns:
         (status (N,) int, tangent1 (N, 3), tangent2 (N, 3), surface_length (N,)),
@@ -356,7 +407,9 @@ def cylinder_wrap_cs(p1, p2, radius, length, quadrant="all", adjust_tangents=Fal
         the segment stays straight.
     """
     axis, sign = parse_quadrant(quadrant)
-    code, t1, t2, surface = _wrap_line(p1, p2, float(radius), float(length), axis, sign,
-                                       bool(adjust_tangents))
-    res = _result(p1, p2, code, t1, t2, surface, (len(p1),))
-    return res.status, res.tangent1, res.tangent2, res.surface_length
+    dtype = complex if np.iscomplexobj(p1) or np.iscomplexobj(p2) else float
+    a = np.ascontiguousarray(p1, dtype=dtype)
+    b = np.ascontiguousarray(p2, dtype=dtype)
+    code, t1, t2, surface, _ = cylinder_rows(a, b, float(radius), float(length), axis, sign,
+                                             bool(adjust_tangents))
+    return code, t1, t2, surface

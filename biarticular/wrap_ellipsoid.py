@@ -4,8 +4,9 @@ Points are in the ellipsoid's frame (centre at the origin, semi-axes
 a = (a_x, a_y, a_z) along x, y, z: the frame of ``wrap_pose.WrapPose``), in
 m. OpenSim's path over an ellipsoid is itself an approximation of the
 geodesic: a curve in one plane, sampled as a polyline. This module ports
-``WrapEllipsoid::wrapLine`` statement by statement (a plain-Python port of
-the C++, one segment at a time), in OpenSim's scaled coordinates
+``WrapEllipsoid::wrapLine`` statement by statement (a numba kernel,
+``ellipsoid_segment``, on 3-tuples: scalar arithmetic, one segment at a
+time), in OpenSim's scaled coordinates
 (every length times f = 3 / (a_x + a_y + a_z)):
 
 1. no wrap unless the straight line P1 -> P2 enters the ellipsoid with both
@@ -46,23 +47,22 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ._jit import kernel
 from ._validation import as_array
-from .ellipsoid_points import (
+from .ellipsoid_points import closest_point, tangent_point
+from .wrap_cylinder import INSIDE_RADIUS, MANDATORY_WRAP, NO_WRAP
+from .wrap_math import (
+    COMPLEX_STEP,
     acos_cs,
-    closest_point,
-    cos_cs,
     cross3,
     div_ieee,
     dot3,
     fabs_cs,
-    sin_cs,
+    norm3,
+    normalize_or_zero,
     sqrt_cs,
     sub3,
-    tangent_point,
-    unit3,
 )
-from .wrap_cylinder import INSIDE_RADIUS, MANDATORY_WRAP, NO_WRAP
-from .wrap_math import COMPLEX_STEP
 from .wrap_pose import parse_quadrant
 
 #: WrapEllipsoid.cpp's constants, and SimmMacros' ROUNDOFF_ERROR.
@@ -71,157 +71,227 @@ _MU_BLEND_MAX = 0.9
 _FAN_SAMPLES = 300
 _SV_BOUNDARY_BLEND = 0.3
 _ROUNDOFF = 2e-13
+#: ``PathWrap.method`` values; the kernels take the index.
 METHODS = ("hybrid", "midpoint", "axial")
+_HYBRID, _MIDPOINT, _AXIAL = 0, 1, 2
 
 
+@kernel
+def _unit(v):
+    return normalize_or_zero(v)[0]
+
+
+@kernel
+def _along(p, t, d):
+    """p + t d, 3-tuples and a scalar (OpenSim's ``r1 + t * r1r2``)."""
+    return (p[0] + t * d[0], p[1] + t * d[1], p[2] + t * d[2])
+
+
+@kernel
+def _with(v, i, x):
+    """The 3-tuple v with entry i replaced by x."""
+    return (x if i == 0 else v[0], x if i == 1 else v[1], x if i == 2 else v[2])
+
+
+@kernel
 def _surface_path(r1, r2, a, vs, vs4, far, factor):
-    """CalcDistanceOnEllipsoid: (polyline points, its length), in scaled coordinates."""
-    chord = sqrt_cs(dot3(sub3(r1, r2), sub3(r1, r2)))
+    """CalcDistanceOnEllipsoid, in scaled coordinates: (polyline length, more than two
+    points, its second point, its second-to-last point)."""
+    d = sub3(r1, r2)
+    chord = sqrt_cs(dot3(d, d))
     if chord.real / factor < 0.001:
-        return [r1, r2], chord
+        return chord, False, r2, r1
     n = min(int(chord.real / factor / 0.001), 499)
     imax = 0
     for i in (1, 2):
         if abs(vs[i].real) > abs(vs[imax].real):
             imax = i
-    a0 = [0.0, 0.0, 0.0]
-    a0[imax] = div_ieee(-vs4, vs[imax])
-    ar1 = unit3(sub3(r1, a0))
-    ar2 = unit3(sub3(r2, a0))
+    zero = vs4 * 0.0
+    a0 = _with((zero, zero, zero), imax, div_ieee(-vs4, vs[imax]))
+    ar1 = _unit(sub3(r1, a0))
+    ar2 = _unit(sub3(r2, a0))
     phi0 = acos_cs(dot3(ar1, ar2))
     dphi = -(2 * math.pi - phi0) / n if far else phi0 / n
-    vsz = unit3(cross3(ar1, ar2))
+    vsz = _unit(cross3(ar1, ar2))
     vsy = cross3(vsz, ar1)
-    f2 = [a0[j] / a[j] for j in range(3)]
+    f2 = (a0[0] / a[0], a0[1] / a[1], a0[2] / a[2])
     cc = dot3(f2, f2) - 1.0
-    points = [r1]
+    length = chord * 0.0
+    prev, second = r1, r2
     for i in range(n - 1):
-        c, s = cos_cs((i + 1) * dphi), sin_cs((i + 1) * dphi)
-        r = [ar1[j] * c + vsy[j] * s for j in range(3)]
-        f1 = [r[j] / a[j] for j in range(3)]
+        c, s = np.cos((i + 1) * dphi), np.sin((i + 1) * dphi)
+        r = (ar1[0] * c + vsy[0] * s, ar1[1] * c + vsy[1] * s, ar1[2] * c + vsy[2] * s)
+        f1 = (r[0] / a[0], r[1] / a[1], r[2] / a[2])
         aa, bb = dot3(f1, f1), 2.0 * dot3(f1, f2)
         disc = bb * bb - 4.0 * aa * cc
         mu3 = (-bb + sqrt_cs(disc)) / (2.0 * aa)
-        points.append([a0[j] + mu3 * r[j] for j in range(3)])
-    points.append(r2)
-    length = sum(
-        sqrt_cs(dot3(sub3(points[i + 1], points[i]), sub3(points[i + 1], points[i])))
-        for i in range(len(points) - 1)
-    )
-    return points, length
+        point = _along(a0, mu3, r)
+        length = length + norm3(sub3(point, prev))
+        if i == 0:
+            second = point
+        prev = point
+    length = length + norm3(sub3(r2, prev))
+    return length, n > 1, second, prev
 
 
+@kernel
+def _closest_or(a, point, dims, special, fallback):
+    """closest_point, or ``fallback`` where OpenSim's Newton fails (it keeps its value)."""
+    found, c = closest_point(a, point, dims, special)
+    return c if found else fallback
+
+
+@kernel
 def _wrap_plane_point(r1, r1r2, p1p2, a, dims, method):
-    """COMPUTE WRAPPING PLANE of wrapLine: (c1 (3,), t of the chosen axis, fan weight)."""
-    mu = [fabs_cs(x) for x in unit3(p1p2)]
-    t = [div_ieee(-r1[i], r1r2[i]) for i in range(3)]
-    t_sv = [[r1[j] + t[i] * r1r2[j] for j in range(3)] for i in range(3)]
-    t_c1 = [closest_point(a, t_sv[i], dims, i) or [math.nan] * 3 for i in range(3)]
+    """COMPUTE WRAPPING PLANE of wrapLine: (c1, t of the chosen axis, fan weight, that
+    axis, mu)."""
+    zero = r1[0] * 0.0 + r1r2[0] * 0.0
+    nan3 = (zero + math.nan, zero + math.nan, zero + math.nan)
+    u = _unit(p1p2)
+    mu = (fabs_cs(u[0]), fabs_cs(u[1]), fabs_cs(u[2]))
+    t = (div_ieee(-r1[0], r1r2[0]), div_ieee(-r1[1], r1r2[1]), div_ieee(-r1[2], r1r2[2]))
+    t_c1 = (_closest_or(a, _along(r1, t[0], r1r2), dims, 0, nan3),
+            _closest_or(a, _along(r1, t[1], r1r2), dims, 1, nan3),
+            _closest_or(a, _along(r1, t[2], r1r2), dims, 2, nan3))
     best = 0
     for i in (1, 2):
         if mu[i].real > mu[best].real:
             best = i
-    fan_weight = -math.inf
-    c1 = [0.0, 0.0, 0.0]
-    if method == "midpoint":
-        sv = [r1[i] + 0.5 * r1r2[i] for i in range(3)]
-        return closest_point(a, sv, dims) or c1, t[best], fan_weight, best, mu
+    fan_weight = zero - math.inf
+    c1 = (zero, zero, zero)
+    if method == _MIDPOINT:
+        c1 = _closest_or(a, _along(r1, 0.5, r1r2), dims, -1, c1)
+        return c1, t[best], fan_weight, best, mu
     m_best = mu[best]
-    if method == "hybrid" and m_best.real > _MU_BLEND_MIN:
-        tb, s = t[best].real, 1.0
+    if method == _HYBRID and m_best.real > _MU_BLEND_MIN:
+        tb, s = t[best].real, zero + 1.0
         if tb < 0.0 or tb > 1.0:
-            s = 0.0
+            s = zero
         elif tb < _SV_BOUNDARY_BLEND:
             s = t[best] / _SV_BOUNDARY_BLEND
         elif tb > 1.0 - _SV_BOUNDARY_BLEND:
             s = (1.0 - t[best]) / _SV_BOUNDARY_BLEND
         if s.real < 1.0:
             m_best = _MU_BLEND_MIN + s * (m_best - _MU_BLEND_MIN)
-    if method == "axial" or m_best.real > _MU_BLEND_MIN:
-        c1 = list(t_c1[best])
-    if method == "hybrid" and m_best.real < _MU_BLEND_MAX:
-        mid = [r1[i] + 0.5 * r1r2[i] for i in range(3)]
-        v_sum = [0.0, 0.0, 0.0]
+    if method == _AXIAL or m_best.real > _MU_BLEND_MIN:
+        c1 = t_c1[best]
+    if method == _HYBRID and m_best.real < _MU_BLEND_MAX:
+        mid = _along(r1, 0.5, r1r2)
+        v_sum = (zero, zero, zero)
         fan_c1 = t_c1[0]
         for i in range(1, _FAN_SAMPLES - 1):
-            tt = i / _FAN_SAMPLES
-            sv = [r1[j] + tt * r1r2[j] for j in range(3)]
-            fan_c1 = closest_point(a, sv, dims) or fan_c1  # OpenSim keeps the last on failure
-            v = unit3(sub3(fan_c1, sv))
-            v_sum = [v_sum[j] + v[j] for j in range(3)]
-        v_sum = unit3(v_sum)
-        target = [mid[i] + v_sum[i] for i in range(3)]
+            sv = _along(r1, i / _FAN_SAMPLES, r1r2)
+            fan_c1 = _closest_or(a, sv, dims, -1, fan_c1)  # OpenSim keeps the last on failure
+            v = _unit(sub3(fan_c1, sv))
+            v_sum = (v_sum[0] + v[0], v_sum[1] + v[1], v_sum[2] + v[2])
+        v_sum = _unit(v_sum)
+        target = (mid[0] + v_sum[0], mid[1] + v_sum[1], mid[2] + v_sum[2])
         if m_best.real <= _MU_BLEND_MIN:
-            c1 = closest_point(a, target, dims) or c1
-            fan_weight = 1.0
+            c1 = _closest_or(a, target, dims, -1, c1)
+            fan_weight = zero + 1.0
         else:
             tt = (m_best - _MU_BLEND_MIN) / (_MU_BLEND_MAX - _MU_BLEND_MIN)
-            fan = closest_point(a, target, dims) or t_c1[1]
-            blend = [tt * c1[i] + (1.0 - tt) * fan[i] for i in range(3)]
-            c1 = closest_point(a, blend, dims) or c1
+            fan = _closest_or(a, target, dims, -1, t_c1[1])
+            blend = (tt * c1[0] + (1.0 - tt) * fan[0], tt * c1[1] + (1.0 - tt) * fan[1],
+                     tt * c1[2] + (1.0 - tt) * fan[2])
+            c1 = _closest_or(a, blend, dims, -1, c1)
             fan_weight = 1.0 - tt
-    mu[best] = m_best
-    return c1, t[best], fan_weight, best, mu
+    return c1, t[best], fan_weight, best, _with(mu, best, m_best)
 
 
-def _wrap_line(P1, P2, dims, axis, sign, method):
-    """WrapEllipsoid::wrapLine for one segment: (code, r1, r2, surface length), in m."""
-    factor = 3.0 / sum(dims)
-    p1 = [x * factor for x in P1]
-    p2 = [x * factor for x in P2]
-    a = [x * factor for x in dims]
-    p1e = -1.0 + sum((p1[i] / a[i]) ** 2 for i in range(3))
-    p2e = -1.0 + sum((p2[i] / a[i]) ** 2 for i in range(3))
+@kernel
+def ellipsoid_segment(P1, P2, dims, axis, sign, method):
+    """WrapEllipsoid::wrapLine for one segment P1 -> P2 (3-tuples, m, float or complex step).
+
+    ``dims`` the semi-axes (3-tuple, m, > 0); ``axis`` 0-2 and ``sign``
+    -1 / 0 / +1 the quadrant; ``method`` an index of ``METHODS``. Returns
+    (status, tangent1, tangent2, surface length (m)), the tangent points P1,
+    P2 and the surface length 0 where the segment stays straight.
+    """
+    zero = P1[0] * 0.0 + P2[0] * 0.0
+    factor = 3.0 / (dims[0] + dims[1] + dims[2])
+    p1 = (P1[0] * factor + zero, P1[1] * factor + zero, P1[2] * factor + zero)
+    p2 = (P2[0] * factor + zero, P2[1] * factor + zero, P2[2] * factor + zero)
+    a = (dims[0] * factor, dims[1] * factor, dims[2] * factor)
+    p1e = -1.0 + ((p1[0] / a[0]) * (p1[0] / a[0]) + (p1[1] / a[1]) * (p1[1] / a[1])
+                  + (p1[2] / a[2]) * (p1[2] / a[2]))
+    p2e = -1.0 + ((p2[0] / a[0]) * (p2[0] / a[0]) + (p2[1] / a[1]) * (p2[1] / a[1])
+                  + (p2[2] / a[2]) * (p2[2] / a[2]))
     if p1e.real < -0.0001 or p2e.real < -0.0001:
-        return INSIDE_RADIUS, None, None, 0.0
+        return INSIDE_RADIUS, P1, P2, zero
     p1p2 = sub3(p1, p2)
-    if abs((dot3(unit3(p1), unit3(p2)) - 1.0).real) < 0.0001:
-        return NO_WRAP, None, None, 0.0
-    f1 = [p1p2[i] / a[i] for i in range(3)]
-    f2 = [p2[i] / a[i] for i in range(3)]
+    if abs((dot3(_unit(p1), _unit(p2)) - 1.0).real) < 0.0001:
+        return NO_WRAP, P1, P2, zero
+    f1 = (p1p2[0] / a[0], p1p2[1] / a[1], p1p2[2] / a[2])
+    f2 = (p2[0] / a[0], p2[1] / a[1], p2[2] / a[2])
     aa, bb, cc = dot3(f1, f1), 2.0 * dot3(f1, f2), dot3(f2, f2) - 1.0
     disc = bb * bb - 4.0 * aa * cc
     if disc.real < 0.0:
-        return NO_WRAP, None, None, 0.0
+        return NO_WRAP, P1, P2, zero
     l1 = (-bb + sqrt_cs(disc)) / (2.0 * aa)
     l2 = (-bb - sqrt_cs(disc)) / (2.0 * aa)
     if not (0.0 < l1.real < 1.0) or not (0.0 < l2.real < 1.0):
-        return NO_WRAP, None, None, 0.0
-    r1 = [p2[i] + l1 * p1p2[i] for i in range(3)]
-    r2 = [p2[i] + l2 * p1p2[i] for i in range(3)]
+        return NO_WRAP, P1, P2, zero
+    r1 = _along(p2, l1, p1p2)
+    r2 = _along(p2, l2, p1p2)
     r1r2 = sub3(r2, r1)
     c1, t_best, fan_weight, best, mu = _wrap_plane_point(r1, r1r2, p1p2, a, dims, method)
-    if method != "axial" or 0.0 < t_best.real < 1.0:
-        r1, r2 = list(c1), list(c1)
+    if method != _AXIAL or 0.0 < t_best.real < 1.0:
+        r1, r2 = c1, c1
     if sign != 0 and (1 if c1[axis].real >= 0.0 else -1) != sign:
-        orig = list(c1)
-        c1[axis] = -c1[axis]
-        r1, r2 = list(c1), list(c1)
+        orig = c1
+        c1 = _with(c1, axis, -c1[axis])
+        r1, r2 = c1, c1
         # OpenSim's EQUAL_WITHIN_ERROR(fanWeight, -Infinity) is never true (-inf + inf is NaN).
         if abs(fan_weight.real + math.inf) <= _ROUNDOFF:
             fan_weight = 1.0 - (mu[best] - _MU_BLEND_MIN) / (_MU_BLEND_MAX - _MU_BLEND_MIN)
         if fan_weight.real > 1.0:
-            fan_weight = 1.0
+            fan_weight = zero + 1.0
         if fan_weight.real > 0.0:
             bisection = (orig[axis] + c1[axis]) / 2.0
-            c1[axis] = c1[axis] + fan_weight * (bisection - c1[axis])
-            c1 = closest_point(a, c1, dims) or c1
-    vs = unit3(cross3(p1p2, sub3(p1, c1)))
+            c1 = _with(c1, axis, c1[axis] + fan_weight * (bisection - c1[axis]))
+            c1 = _closest_or(a, c1, dims, -1, c1)
+    vs = _unit(cross3(p1p2, sub3(p1, c1)))
     vs4 = -dot3(vs, c1)
     r1 = tangent_point(p1e, r1, p1, a, vs, vs4)
     r2 = tangent_point(p2e, r2, p2, a, vs, vs4)
     far = False
     while True:
-        points, surface = _surface_path(r1, r2, a, vs, vs4, far, factor)
-        if sign == 0 or len(points) <= 2 or far:
+        surface, more, second, last = _surface_path(r1, r2, a, vs, vs4, far, factor)
+        if sign == 0 or not more or far:
             break
-        r1p1, r1w1 = unit3(sub3(p1, r1)), unit3(sub3(points[1], r1))
-        r2p2, r2w2 = unit3(sub3(p2, r2)), unit3(sub3(points[-2], r2))
+        r1p1, r1w1 = _unit(sub3(p1, r1)), _unit(sub3(second, r1))
+        r2p2, r2w2 = _unit(sub3(p2, r2)), _unit(sub3(last, r2))
         if dot3(r1p1, r1w1).real > 0.0 or dot3(r2p2, r2w2).real > 0.0:
             far = True  # a wrong-way wrap: OpenSim goes round the far side instead
         else:
             break
-    return MANDATORY_WRAP, [x / factor for x in r1], [x / factor for x in r2], surface / factor
+    t1 = (r1[0] / factor, r1[1] / factor, r1[2] / factor)
+    t2 = (r2[0] / factor, r2[1] / factor, r2[2] / factor)
+    return MANDATORY_WRAP, t1, t2, surface / factor
+
+
+@kernel
+def ellipsoid_rows(p1, p2, dims, axis, sign, method):
+    """``ellipsoid_segment`` on rows of points p1, p2 (N, 3) (float64 or complex128), dims
+    (3,): (status (N,) int64, tangent1 (N, 3), tangent2 (N, 3), surface (N,), length (N,))."""
+    n = p1.shape[0]
+    d = (dims[0], dims[1], dims[2])
+    status = np.empty(n, np.int64)
+    t1, t2 = np.empty_like(p1), np.empty_like(p1)
+    surface, total = np.empty(n, p1.dtype), np.empty(n, p1.dtype)
+    for k in range(n):
+        a = (p1[k, 0], p1[k, 1], p1[k, 2])
+        b = (p2[k, 0], p2[k, 1], p2[k, 2])
+        code, r1, r2, s = ellipsoid_segment(a, b, d, axis, sign, method)
+        status[k], surface[k] = code, s
+        for i in range(3):
+            t1[k, i], t2[k, i] = r1[i], r2[i]
+        if code == MANDATORY_WRAP:
+            total[k] = norm3(sub3(r1, a)) + s + norm3(sub3(b, r2))
+        else:
+            total[k] = norm3(sub3(b, a))
+    return status, t1, t2, surface, total
 
 
 class EllipsoidWrap(NamedTuple):
@@ -233,6 +303,24 @@ class EllipsoidWrap(NamedTuple):
     tangent2: np.ndarray
     surface_length: np.ndarray
     status: np.ndarray
+
+
+def _checked(p1, p2, dimensions, quadrant, method):
+    a = as_array("p1", p1, (3,))
+    b = as_array("p2", p2, (3,))
+    try:
+        shape = np.broadcast_shapes(a.shape, b.shape)
+    except ValueError as exc:
+        raise ValueError(f"p1 {a.shape} and p2 {b.shape} do not broadcast") from exc
+    dims = as_array("dimensions", dimensions, (3,))
+    if dims.shape != (3,) or np.any(dims <= 0.0):
+        raise ValueError(f"dimensions must be 3 semi-axes > 0 (m), got {dimensions!r}")
+    axis, sign = parse_quadrant(quadrant)
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    fa = np.ascontiguousarray(np.broadcast_to(a, shape).reshape(-1, 3))
+    fb = np.ascontiguousarray(np.broadcast_to(b, shape).reshape(-1, 3))
+    return fa, fb, shape[:-1], np.array(dims, dtype=float), axis, sign, METHODS.index(method)
 
 
 def ellipsoid_wrap(p1, p2, dimensions, quadrant="all", method="hybrid") -> EllipsoidWrap:
@@ -256,56 +344,26 @@ def ellipsoid_wrap(p1, p2, dimensions, quadrant="all", method="hybrid") -> Ellip
         ValueError: naming a bad point array, dimension, quadrant or method,
             or a segment where OpenSim's algorithm itself gives no finite path.
     """
-    a = as_array("p1", p1, (3,))
-    b = as_array("p2", p2, (3,))
-    try:
-        shape = np.broadcast_shapes(a.shape, b.shape)
-    except ValueError as exc:
-        raise ValueError(f"p1 {a.shape} and p2 {b.shape} do not broadcast") from exc
-    dims = as_array("dimensions", dimensions, (3,))
-    if dims.shape != (3,) or np.any(dims <= 0.0):
-        raise ValueError(f"dimensions must be 3 semi-axes > 0 (m), got {dimensions!r}")
-    axis, sign = parse_quadrant(quadrant)
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    lead = shape[:-1]
-    fa = np.broadcast_to(a, shape).reshape(-1, 3)
-    fb = np.broadcast_to(b, shape).reshape(-1, 3)
-    n = fa.shape[0]
-    status = np.zeros(n, dtype=int)
-    t1, t2, surface = fa.copy(), fb.copy(), np.zeros(n)
-    d = [float(x) for x in dims]
-    for k in range(n):
-        code, r1, r2, s = _wrap_line([float(x) for x in fa[k]], [float(x) for x in fb[k]], d,
-                                     axis, sign, method)
-        status[k] = code
-        if code == MANDATORY_WRAP:
-            t1[k], t2[k], surface[k] = r1, r2, s
-    wraps = status == MANDATORY_WRAP
-    total = np.where(
-        wraps,
-        np.linalg.norm(t1 - fa, axis=-1) + surface + np.linalg.norm(fb - t2, axis=-1),
-        np.linalg.norm(fb - fa, axis=-1),
-    )
+    fa, fb, lead, d, axis, sign, code = _checked(p1, p2, dimensions, quadrant, method)
+    status, t1, t2, surface, total = ellipsoid_rows(fa, fb, d, axis, sign, code)
     if not np.all(np.isfinite(total)):
         k = int(np.flatnonzero(~np.isfinite(total))[0])
         raise ValueError(
             f"OpenSim's ellipsoid algorithm gives no finite path for segment {k}: "
-            f"p1 {fa[k].tolist()}, p2 {fb[k].tolist()}, dimensions {d}"
+            f"p1 {fa[k].tolist()}, p2 {fb[k].tolist()}, dimensions {d.tolist()}"
         )
+    wraps = status == MANDATORY_WRAP
     return EllipsoidWrap(
         wraps.reshape(lead), total.reshape(lead), t1.reshape(lead + (3,)),
         t2.reshape(lead + (3,)), surface.reshape(lead), status.reshape(lead),
     )
 
 
-
-
 def ellipsoid_wrap_gradient(p1, p2, dimensions, quadrant="all", method="hybrid"):
     """The length (...,) m of ``ellipsoid_wrap`` and its gradients dL/dp1, dL/dp2 (..., 3).
 
-    Complex step through the same port (each coordinate of p1 and p2 in turn
-    perturbed by i h, h = 1e-100; branches, iteration counts and the
+    Complex step through the same kernel (each coordinate of p1 and p2 in
+    turn perturbed by i h, h = 1e-100; branches, iteration counts and the
     polyline's piece count follow the real part): the exact derivative of
     OpenSim's length on the piece where those discrete choices are fixed.
     The steps of L between pieces (the piece count N changing with the
@@ -313,33 +371,24 @@ def ellipsoid_wrap_gradient(p1, p2, dimensions, quadrant="all", method="hybrid")
     frame (``WrapPose.gradient_to_body`` maps them to the body frame).
     """
     base = ellipsoid_wrap(p1, p2, dimensions, quadrant, method)
-    a = np.broadcast_to(as_array("p1", p1, (3,)), base.tangent1.shape).reshape(-1, 3)
-    b = np.broadcast_to(as_array("p2", p2, (3,)), base.tangent1.shape).reshape(-1, 3)
-    axis, sign = parse_quadrant(quadrant)
-    d = [float(x) for x in as_array("dimensions", dimensions, (3,))]
-    grad = np.zeros((a.shape[0], 6))
-    for k in range(a.shape[0]):
-        for j in range(6):
-            pa = [complex(x) for x in a[k]]
-            pb = [complex(x) for x in b[k]]
-            (pa if j < 3 else pb)[j % 3] += 1j * COMPLEX_STEP
-            code, r1, r2, s = _wrap_line(pa, pb, d, axis, sign, method)
-            if code == MANDATORY_WRAP:
-                length = sqrt_cs(dot3(sub3(r1, pa), sub3(r1, pa))) + s + sqrt_cs(
-                    dot3(sub3(pb, r2), sub3(pb, r2)))
-            else:
-                length = sqrt_cs(dot3(sub3(pb, pa), sub3(pb, pa)))
-            grad[k, j] = length.imag / COMPLEX_STEP
-    lead = base.length.shape
+    fa, fb, lead, d, axis, sign, code = _checked(p1, p2, dimensions, quadrant, method)
+    n = fa.shape[0]
+    step = np.zeros((6, n, 6), dtype=complex)
+    step[np.arange(6), :, np.arange(6)] = 1j * COMPLEX_STEP
+    ac = (fa[None] + step[..., :3]).reshape(-1, 3)
+    bc = (fb[None] + step[..., 3:]).reshape(-1, 3)
+    total = ellipsoid_rows(ac, bc, d, axis, sign, code)[4]
+    grad = (np.imag(total).reshape(6, n) / COMPLEX_STEP).T  # (n, 6)
     return base.length, grad[:, :3].reshape(lead + (3,)), grad[:, 3:].reshape(lead + (3,))
 
 
 def ellipsoid_wrap_cs(p1, p2, dimensions, quadrant="all", method="hybrid"):
     """``ellipsoid_wrap`` on float or complex-step points (N, 3), without the float checks.
 
-    For a caller that carries its own complex step through a whole path
-    (``osim.wrapped_path``): the port runs row by row, branches on the real
-    part. ``dimensions`` (3,) m > 0 and ``method`` are taken as given.
+    For a caller that carries its own complex step (the compiled whole paths
+    of ``osim.wrapped_path`` call ``ellipsoid_segment`` itself): the same
+    kernel, branches on the real part. ``dimensions`` (3,) m > 0 and
+    ``method`` are taken as given.
 
     Returns:
         (status (N,) int, tangent1 (N, 3), tangent2 (N, 3), surface_length (N,)),
@@ -347,13 +396,9 @@ def ellipsoid_wrap_cs(p1, p2, dimensions, quadrant="all", method="hybrid"):
         the segment stays straight.
     """
     axis, sign = parse_quadrant(quadrant)
-    d = [float(x) for x in dimensions]
-    status = np.zeros(len(p1), dtype=int)
-    t1, t2 = np.array(p1, copy=True), np.array(p2, copy=True)
-    surface = np.zeros(len(p1), dtype=t1.dtype)
-    for k in range(len(p1)):
-        code, r1, r2, s = _wrap_line(p1[k].tolist(), p2[k].tolist(), d, axis, sign, method)
-        status[k] = code
-        if code == MANDATORY_WRAP:
-            t1[k], t2[k], surface[k] = r1, r2, s
+    dtype = complex if np.iscomplexobj(p1) or np.iscomplexobj(p2) else float
+    a = np.ascontiguousarray(p1, dtype=dtype)
+    b = np.ascontiguousarray(p2, dtype=dtype)
+    status, t1, t2, surface, _ = ellipsoid_rows(a, b, np.asarray(dimensions, dtype=float),
+                                                axis, sign, METHODS.index(method))
     return status, t1, t2, surface
