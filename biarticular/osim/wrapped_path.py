@@ -49,8 +49,6 @@ point is computed by ``StraightPath`` itself (the same numbers).
 
 from __future__ import annotations
 
-import itertools
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -59,21 +57,17 @@ import pinocchio as pin
 
 from .._validation import as_array
 from ..errors import ModelError
-from ..wrap_cylinder import INSIDE_RADIUS, MANDATORY_WRAP, NO_WRAP, WRAPPED, cylinder_wrap_cs
-from ..wrap_ellipsoid import ellipsoid_wrap_cs
+from ..wrap_ellipsoid import METHODS
 from ..wrap_math import COMPLEX_STEP
-from ..wrap_pose import WrapPose
+from ..wrap_pose import WrapPose, parse_quadrant
 from .path3d import StraightPath
+from .path_kernel import path_rows, seeded_rows
 from .records import OsimModel, OsimMuscle
-
-#: GeometryPath::applyWrapObjects' pass limit and convergence threshold (m).
-_MAX_PASSES = 8
-_CONVERGED = 0.0005
 
 
 @dataclass(frozen=True)
 class _Wrap:
-    """One PathWrap: its object's frame, pose and segment function, and its 0-based range."""
+    """One PathWrap: its object's frame, pose and parameters, and its 0-based range."""
 
     name: str
     active: bool
@@ -81,7 +75,10 @@ class _Wrap:
     pose: WrapPose
     first: int
     last: int
-    wrap: Callable  # (a (K, 3), b (K, 3)) in the wrap frame -> (status, t1, t2, surface)
+    kind: int  # 0 WrapCylinder, 1 WrapEllipsoid
+    quadrant: tuple[int, int]  # (axis, sign), parse_quadrant's
+    method: int  # an index of wrap_ellipsoid.METHODS
+    parameters: tuple[float, float, float]  # (radius, length, 0) m, or the semi-axes m
 
 
 class WrappedPathResult(NamedTuple):
@@ -91,11 +88,6 @@ class WrappedPathResult(NamedTuple):
     moment_arms: np.ndarray | None
     segments: np.ndarray
     passes: np.ndarray
-
-
-def _norm(v):
-    # sqrt(v . v), analytic under the complex step (np.linalg.norm takes abs()).
-    return np.sqrt(np.sum(v * v, axis=-1))
 
 
 class WrappedPath:
@@ -142,10 +134,30 @@ class WrappedPath:
                 pose=WrapPose.from_opensim(obj.translation, obj.xyz_body_rotation),
                 first=0 if first < 1 else first - 1,
                 last=n_points - 1 if last < 1 else last - 1,
-                wrap=_segment_function(obj, pw.method, several),
+                **_wrap_parameters(obj, pw.method),
             ))
-        self._several = several
         self._frames = sorted({*self._straight._frames, *(w.frame for w in self._wraps)})
+        self._arrays = self._kernel_arrays(several)
+        # the placements and Jacobians of one posture, filled in place (frame slots)
+        self._rot = np.zeros((1, len(self._frames), 3, 3))
+        self._org = np.zeros((1, len(self._frames), 3))
+        self._jac = np.zeros((len(self._frames), 6, model.nv))
+
+    def _kernel_arrays(self, several: bool) -> tuple:
+        """The muscle as ``path_kernel`` reads it (its module docstring), before ``segments``."""
+        slot = {f: k for k, f in enumerate(self._frames)}
+        w = self._wraps
+        return (
+            np.array([slot[f] for f in self._straight._frames], dtype=np.int64),
+            np.ascontiguousarray(self._straight._locations, dtype=float),
+            np.array([slot[x.frame] for x in w], dtype=np.int64),
+            np.array([x.pose.rotation for x in w], dtype=float).reshape(len(w), 3, 3),
+            np.array([x.pose.translation for x in w], dtype=float).reshape(len(w), 3),
+            np.array([(x.kind, x.active, *x.quadrant, x.method, x.first, x.last) for x in w],
+                     dtype=np.int64).reshape(len(w), 7),
+            np.array([x.parameters for x in w], dtype=float).reshape(len(w), 3),
+            bool(several),
+        )
 
     # ------------------------------------------------------------ public
     def lengths(self, q) -> np.ndarray:
@@ -195,137 +207,53 @@ class WrappedPath:
         )
 
     # ------------------------------------------------------------ one posture
-    def _placements(self, q, moment_arms):
-        """frame id -> (R (K, 3, 3), o (K, 3)): row 0 real, row 1 + j seeded along q_j."""
+    def _one(self, q: np.ndarray, moment_arms: bool):
+        """(L m, r (nq,) m or None, segments (n_wraps,), passes) at one posture q (nq,)."""
         model, data = self.model, self.data
         if moment_arms:
-            pin.computeJointJacobians(model, data, q)
+            pin.computeJointJacobians(model, data, q)  # also the forward kinematics
         else:
             pin.forwardKinematics(model, data, q)
         pin.updateFramePlacements(model, data)
-        out = {}
-        for f in self._frames:
-            rot, org = data.oMf[f].rotation, data.oMf[f].translation
-            if not moment_arms:
-                out[f] = (rot[None], org[None])
-                continue
-            jac = pin.getFrameJacobian(model, data, f, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-            v, w = jac[:3].T, jac[3:].T  # (nq, 3)
-            # d(R s)/dq_j = w_j x (R s): R seeded with i h [w_j]x R.
-            skew = np.zeros((len(w), 3, 3))
-            skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -w[:, 2], w[:, 1], -w[:, 0]
-            skew -= skew.transpose(0, 2, 1)
-            h = 1j * COMPLEX_STEP
-            out[f] = (np.concatenate([rot[None], rot + h * skew @ rot]).astype(complex),
-                      np.concatenate([org[None], org + h * v]).astype(complex))
-        return out
-
-    def _one(self, q: np.ndarray, moment_arms: bool):
-        place = self._placements(q, moment_arms)
-        st = self._straight
-        points = [np.einsum("kij,j->ki", place[f][0], s) + place[f][1]
-                  for f, s in zip(st._frames, st._locations, strict=True)]
-        length, current, segments, passes = self._apply_wraps(place, points)
-        if all(e[0] is None for e in current):
-            total, r = st._one(q, moment_arms)
+        rot, org = self._rot, self._org
+        for slot, f in enumerate(self._frames):
+            placement = data.oMf[f]
+            rot[0, slot] = placement.rotation
+            org[0, slot] = placement.translation
+        segments = np.empty(len(self._wraps), dtype=np.int64)
+        lengths, passes, wrapped = path_rows(rot, org, *self._arrays, segments)
+        if not wrapped:
+            # no wrap point in the final path: StraightPath's numbers, exactly
+            total, r = self._straight._one(q, moment_arms)
             return total, r, segments, passes
-        if not np.isfinite(length.real[0]):
+        length = float(lengths[0])
+        if not np.isfinite(length):
             raise ModelError(f"{self.path}: muscle {self.muscle.name!r}: OpenSim's wrap "
                              f"algorithm gives no finite length at q = {q.tolist()}")
-        r = -np.imag(length[1:]) / COMPLEX_STEP if moment_arms else None
-        if moment_arms and not np.all(np.isfinite(r)):
+        if not moment_arms:
+            return length, None, segments, passes
+        jac = self._jac
+        for slot, f in enumerate(self._frames):
+            jac[slot] = pin.getFrameJacobian(model, data, f, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        rc, oc = seeded_rows(rot[0], org[0], jac)
+        seeded = path_rows(rc, oc, *self._arrays, np.empty_like(segments))[0]
+        r = -seeded.imag / COMPLEX_STEP
+        if not np.all(np.isfinite(r)):
             # a zero-length straight piece (a point on a tangent point): no derivative
             raise ModelError(f"{self.path}: muscle {self.muscle.name!r}: the wrapped path has "
                              f"no finite moment arm at q = {q.tolist()}")
-        return float(length.real[0]), r, segments, passes
-
-    def _apply_wraps(self, place, points):
-        """GeometryPath::applyWrapObjects on rows of (seeded) points: (L (K,), final path,
-        segments (n_wraps,), passes)."""
-        wraps, n_wraps = self._wraps, len(self._wraps)
-        # entries: (wrap index or None, point index or 1 / 2 for T1 / T2, ground (K, 3),
-        # surface length (K,) carried by T2)
-        current = [(None, k, p, 0.0) for k, p in enumerate(points)]
-        cached = {}
-
-        def ground(e):  # the stale cache: a wrap point's first ground position in this state
-            return e[2] if e[0] is None else cached.setdefault(e[:2], e[2])
-
-        def total(path):
-            out = 0.0
-            for a, b in itertools.pairwise(path):
-                same = a[0] is not None and a[0] == b[0]
-                out = out + (b[3] if same else _norm(ground(b) - ground(a)))
-            return out
-
-        order, last, passes = list(range(n_wraps)), np.inf, 0
-        length = total(current)
-        for kk in range(_MAX_PASSES if self._several else min(1, n_wraps)):
-            passes += 1
-            result = [NO_WRAP] * n_wraps
-            for i, w in enumerate(order):
-                spec = wraps[w]
-                rot, org = place[spec.frame]
-                pr, pt = spec.pose.rotation, spec.pose.translation
-
-                def to_wrap(g, rot=rot, org=org, pr=pr, pt=pt):
-                    return (np.einsum("kji,kj->ki", rot, g - org) - pt) @ pr
-
-                def to_ground(x, rot=rot, org=org, pr=pr, pt=pt):
-                    return np.einsum("kij,kj->ki", rot, x @ pr.T + pt) + org
-
-                current = [e for e in current if e[0] != w]
-                if not spec.active:
-                    continue  # GeometryPath: result NO_WRAP, no points
-                fixed = [(j, e[1]) for j, e in enumerate(current) if e[0] is None]
-                start = next(j for j, k in fixed if k == spec.first)
-                end = next(j for j, k in fixed if k == spec.last)
-                best, least = None, np.inf
-                for j in range(start, end):
-                    a, b = current[j], current[j + 1]
-                    if a[0] is not None and a[0] == b[0]:
-                        continue  # inside another wrap's surface path
-                    status, t1, t2, surface = spec.wrap(to_wrap(a[2]), to_wrap(b[2]))
-                    result[i] = int(status[0])
-                    if result[i] == MANDATORY_WRAP:
-                        best = (j + 1, t1, t2, surface)
-                        break
-                    if result[i] == WRAPPED:
-                        ga, gb = ground(a), ground(b)
-                        change = (_norm(ga - to_ground(t1)) + surface
-                                  + _norm(gb - to_ground(t2)) - _norm(gb - ga))
-                        if change.real[0] < least:
-                            best, least = (j + 1, t1, t2, surface), change.real[0]
-                if best is not None:
-                    j, t1, t2, surface = best
-                    current[j:j] = [(w, 1, to_ground(t1), 0.0), (w, 2, to_ground(t2), surface)]
-            length = total(current)
-            if abs(length.real[0] - last) < _CONVERGED:
-                break
-            last = length.real[0]
-            if kk == 0 and n_wraps > 1 and result[0] == NO_WRAP and result[1] == INSIDE_RADIUS:
-                order[:2] = [1, 0]
-                current = [e for e in current if e[0] != 0]
-        segments = np.full(n_wraps, -1, dtype=int)
-        fixed = -1
-        for e in current:
-            if e[0] is None:
-                fixed = e[1]
-            elif e[1] == 1:
-                segments[e[0]] = fixed
-        return np.broadcast_to(length, (len(points[0]),)), current, segments, passes
+        return length, r, segments, passes
 
 
-def _segment_function(obj, method: str, several: bool):
-    """(a, b) (K, 3) in the wrap frame -> (status (K,), t1, t2 (K, 3), surface (K,))."""
+def _wrap_parameters(obj, method: str) -> dict:
+    """A wrap object's kernel fields of ``_Wrap`` (kind, quadrant, method, parameters)."""
+    quadrant = parse_quadrant(obj.quadrant)
+    index = METHODS.index(method) if method in METHODS else 0
     if obj.type == "WrapCylinder":
-        def wrap(a, b):
-            return cylinder_wrap_cs(a, b, obj.radius, obj.length, obj.quadrant,
-                                    adjust_tangents=several)
-    else:
-        def wrap(a, b):
-            return ellipsoid_wrap_cs(a, b, obj.dimensions, obj.quadrant, method)
-    return wrap
+        return dict(kind=0, quadrant=quadrant, method=index,
+                    parameters=(float(obj.radius), float(obj.length), 0.0))
+    return dict(kind=1, quadrant=quadrant, method=index,
+                parameters=tuple(float(x) for x in obj.dimensions))
 
 
 def muscle_path(model: pin.Model, osim: OsimModel, muscle: str | OsimMuscle):
