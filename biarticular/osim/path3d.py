@@ -8,11 +8,12 @@ Path point k is fixed on body b_k at ``location`` s_k (body frame); in ground
     dL/dq  = sum_k u_k^T (J_{k+1}(q) - J_k(q)),  u_k = (p_{k+1} - p_k) / |p_{k+1} - p_k|,
     r(q)   = -dL/dq                                            (m, per coordinate),
 
-J_k (3, nq) the translation Jacobian of the point p_k in ground: for each
-revolute joint i that moves b_k, column i is w_i x (p_k - c_i) (w_i the
-joint's axis, c_i its origin, both in ground), taken from Pinocchio's joint
-Jacobians (``LOCAL_WORLD_ALIGNED``: the joint origin's velocity v_i and w_i,
-so J_k = v + w x (p_k - c)). r is OpenSim's moment arm (``computeMomentArm``):
+J_k (3, nq) the translation Jacobian of the point p_k in ground,
+J_k = v_k + w_k x (R_k s_k), from Pinocchio's Jacobian of b_k's frame
+(``LOCAL_WORLD_ALIGNED``: the frame origin's velocity v_k and the angular
+velocity w_k, per coordinate). The sums run in a compiled kernel
+(``straight_path``) on the frames' placements and Jacobians, the Python layer
+only asks Pinocchio for them. r is OpenSim's moment arm (``computeMomentArm``):
 a muscle shortening as q_i grows has r_i > 0, and its tension F gives the
 joint torque r F. Two consecutive points on the same body make a segment of
 constant length: it adds |s_{k+1} - s_k| to L and nothing to dL/dq.
@@ -30,6 +31,7 @@ import itertools
 import numpy as np
 import pinocchio as pin
 
+from .._jit import kernel
 from .._validation import as_array
 from ..errors import ModelError
 from .records import OsimModel, OsimMuscle
@@ -75,6 +77,14 @@ class StraightPath:
         self._locations = np.array([p.location for p in self.muscle.path_points], dtype=float)
         # a segment between two points on one body has a constant length
         self._moving = [a != b for a, b in itertools.pairwise(frames)]
+        # the kernel's inputs: each point's frame slot, placements and Jacobians per slot
+        self._slot_frames = sorted(set(frames))
+        slot = {f: k for k, f in enumerate(self._slot_frames)}
+        self._point_slot = np.array([slot[f] for f in frames], dtype=np.int64)
+        self._moving_array = np.array(self._moving, dtype=np.bool_)
+        n = len(self._slot_frames)
+        self._rot, self._org = np.zeros((n, 3, 3)), np.zeros((n, 3))
+        self._jac = np.zeros((n, 6, model.nv))
 
     # ------------------------------------------------------------ public
     def lengths(self, q) -> np.ndarray:
@@ -88,6 +98,10 @@ class StraightPath:
     def lengths_and_moment_arms(self, q, moment_arms: bool = True):
         """(L (...,) m, r (..., nq) m or None) of q (..., nq) rad, one evaluation."""
         nq = self.model.nq
+        if _one_posture(q, nq):
+            # a control loop's call: no batch bookkeeping (the same values)
+            length, r = self._one(q, moment_arms)
+            return np.array(length), r
         q = as_array("q", q, (nq,))
         rows = q.reshape(-1, nq)
         length = np.empty(len(rows))
@@ -107,29 +121,79 @@ class StraightPath:
         else:
             pin.forwardKinematics(model, data, q)
         pin.updateFramePlacements(model, data)
-        points = np.array([data.oMf[f].act(s)
-                           for f, s in zip(self._frames, self._locations, strict=True)])
-        jacobians = None
+        rot, org, jac = self._rot, self._org, self._jac
+        world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        for k, f in enumerate(self._slot_frames):
+            placement = data.oMf[f]
+            rot[k], org[k] = placement.rotation, placement.translation
+            if moment_arms:
+                jac[k] = pin.getFrameJacobian(model, data, f, world)
+        return self._sums(q, rot, org, jac, moment_arms)
+
+    def _sums(self, q, rot, org, jac, moment_arms: bool):
+        """(L m, r (nq,) m or None) of the frame placements ``rot`` (F, 3, 3), ``org``
+        (F, 3) m and Jacobians ``jac`` (F, 6, nv) of ``self._slot_frames``."""
+        arms = np.zeros(self.model.nq)
+        total, zero = straight_path(rot, org, jac, self._point_slot, self._locations,
+                                    self._moving_array, moment_arms, arms)
+        if zero >= 0:
+            pts = self.muscle.path_points
+            raise ModelError(
+                f"{self.path}: muscle {self.muscle.name!r}: points {pts[zero].name!r} and "
+                f"{pts[zero + 1].name!r} coincide at q = {q.tolist()}: zero-length segment"
+            )
+        return total, (arms if moment_arms else None)
+
+
+def _one_posture(q, nq: int) -> bool:
+    """Whether q is one finite posture, a float64 ndarray (nq,): ``as_array`` would
+    return it unchanged, so the batch bookkeeping can be skipped."""
+    return (type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (nq,)
+            and bool(np.isfinite(q).all()))
+
+
+@kernel
+def straight_path(rot, org, jac, point_slot, locations, moving, moment_arms, arms):
+    """(L m, index of a zero-length segment or -1) of a path of straight segments.
+
+    ``rot`` (F, 3, 3), ``org`` (F, 3) m, ``jac`` (F, 6, nv) the placements and
+    Jacobians (LOCAL_WORLD_ALIGNED) of the F frames; ``point_slot`` (P,) each
+    point's frame, ``locations`` (P, 3) m in it; ``moving`` (P - 1,) whether a
+    segment joins two frames. With ``moment_arms``, ``arms`` (nq,) receives
+    r = -dL/dq (m). Stops at the first zero-length segment.
+    """
+    n_pts, nv = locations.shape[0], jac.shape[2]
+    pts = np.empty((n_pts, 3))
+    jp = np.zeros((n_pts, 3, nv))
+    for k in range(n_pts):
+        f = point_slot[k]
+        rs = np.empty(3)
+        for i in range(3):
+            rs[i] = rot[f, i, 0] * locations[k, 0] + rot[f, i, 1] * locations[k, 1] \
+                + rot[f, i, 2] * locations[k, 2]
+            pts[k, i] = rs[i] + org[f, i]
         if moment_arms:
-            jacobians = []
-            for j, p in zip(self._joints, points, strict=True):
-                jac = pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-                c = data.oMi[j].translation
-                jacobians.append(jac[:3] + np.cross(jac[3:].T, p - c).T)
-        total, dldq = 0.0, np.zeros(model.nq)
-        for k, moving in enumerate(self._moving):
-            d = points[k + 1] - points[k]
-            seg = float(np.linalg.norm(d))
-            if seg == 0.0:
-                pts = self.muscle.path_points
-                raise ModelError(
-                    f"{self.path}: muscle {self.muscle.name!r}: points {pts[k].name!r} and "
-                    f"{pts[k + 1].name!r} coincide at q = {q.tolist()}: zero-length segment"
-                )
-            total += seg
-            if moving and moment_arms:
-                dldq += (d / seg) @ (jacobians[k + 1] - jacobians[k])
-        return total, -dldq
+            for j in range(nv):  # v_j + w_j x (R s)
+                w0, w1, w2 = jac[f, 3, j], jac[f, 4, j], jac[f, 5, j]
+                jp[k, 0, j] = jac[f, 0, j] + (w1 * rs[2] - w2 * rs[1])
+                jp[k, 1, j] = jac[f, 1, j] + (w2 * rs[0] - w0 * rs[2])
+                jp[k, 2, j] = jac[f, 2, j] + (w0 * rs[1] - w1 * rs[0])
+    total = 0.0
+    for j in range(arms.shape[0]):
+        arms[j] = 0.0
+    for k in range(n_pts - 1):
+        d0, d1, d2 = pts[k + 1, 0] - pts[k, 0], pts[k + 1, 1] - pts[k, 1], pts[k + 1, 2] - pts[k, 2]
+        seg = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        if seg == 0.0:
+            return total, k
+        total += seg
+        if moving[k] and moment_arms:
+            u0, u1, u2 = d0 / seg, d1 / seg, d2 / seg
+            for j in range(arms.shape[0]):
+                arms[j] -= (u0 * (jp[k + 1, 0, j] - jp[k, 0, j])
+                        + u1 * (jp[k + 1, 1, j] - jp[k, 1, j])
+                        + u2 * (jp[k + 1, 2, j] - jp[k, 2, j]))
+    return total, -1
 
 
 def path_lengths(model: pin.Model, osim: OsimModel, muscle, q) -> np.ndarray:

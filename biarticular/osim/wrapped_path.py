@@ -60,7 +60,7 @@ from ..errors import ModelError
 from ..wrap_ellipsoid import METHODS
 from ..wrap_math import COMPLEX_STEP
 from ..wrap_pose import WrapPose, parse_quadrant
-from .path3d import StraightPath
+from .path3d import StraightPath, _one_posture
 from .path_kernel import path_rows, seeded_rows
 from .records import OsimModel, OsimMuscle
 
@@ -142,6 +142,8 @@ class WrappedPath:
         self._rot = np.zeros((1, len(self._frames), 3, 3))
         self._org = np.zeros((1, len(self._frames), 3))
         self._jac = np.zeros((len(self._frames), 6, model.nv))
+        slot = {f: k for k, f in enumerate(self._frames)}
+        self._straight_slots = np.array([slot[f] for f in self._straight._slot_frames])
 
     def _kernel_arrays(self, several: bool) -> tuple:
         """The muscle as ``path_kernel`` reads it (its module docstring), before ``segments``."""
@@ -170,6 +172,10 @@ class WrappedPath:
 
     def lengths_and_moment_arms(self, q, moment_arms: bool = True):
         """(L (...,) m, r (..., nq) m or None) of q (..., nq) rad, one evaluation."""
+        if _one_posture(q, self.model.nq):
+            # a control loop's call: no batch bookkeeping (same values as ``evaluate``)
+            length, r, _, _ = self._one(q, moment_arms)
+            return np.array(length), r
         res = self.evaluate(q, moment_arms)
         return res.length, res.moment_arms
 
@@ -215,16 +221,20 @@ class WrappedPath:
         else:
             pin.forwardKinematics(model, data, q)
         pin.updateFramePlacements(model, data)
-        rot, org = self._rot, self._org
+        rot, org, jac = self._rot, self._org, self._jac
+        world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         for slot, f in enumerate(self._frames):
             placement = data.oMf[f]
             rot[0, slot] = placement.rotation
             org[0, slot] = placement.translation
+            if moment_arms:
+                jac[slot] = pin.getFrameJacobian(model, data, f, world)
         segments = np.empty(len(self._wraps), dtype=np.int64)
         lengths, passes, wrapped = path_rows(rot, org, *self._arrays, segments)
         if not wrapped:
-            # no wrap point in the final path: StraightPath's numbers, exactly
-            total, r = self._straight._one(q, moment_arms)
+            # no wrap point in the final path: StraightPath's kernel on the same numbers
+            s = self._straight_slots
+            total, r = self._straight._sums(q, rot[0, s], org[0, s], jac[s], moment_arms)
             return total, r, segments, passes
         length = float(lengths[0])
         if not np.isfinite(length):
@@ -232,9 +242,6 @@ class WrappedPath:
                              f"algorithm gives no finite length at q = {q.tolist()}")
         if not moment_arms:
             return length, None, segments, passes
-        jac = self._jac
-        for slot, f in enumerate(self._frames):
-            jac[slot] = pin.getFrameJacobian(model, data, f, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
         rc, oc = seeded_rows(rot[0], org[0], jac)
         seeded = path_rows(rc, oc, *self._arrays, np.empty_like(segments))[0]
         r = -seeded.imag / COMPLEX_STEP
