@@ -27,11 +27,13 @@ name or an ``OsimMuscle``); ``lengths(q)`` (..., nq) -> (...,) m,
 from __future__ import annotations
 
 import itertools
+import math
 
 import numpy as np
 import pinocchio as pin
+from numba import boolean, float64, int64, types
 
-from .._jit import kernel
+from .._jit import EntryPoint, kernel
 from .._validation import as_array
 from ..errors import ModelError
 from .records import OsimModel, OsimMuscle
@@ -128,14 +130,15 @@ class StraightPath:
             rot[k], org[k] = placement.rotation, placement.translation
             if moment_arms:
                 jac[k] = pin.getFrameJacobian(model, data, f, world)
-        return self._sums(q, rot, org, jac, moment_arms)
+        return self._sums(q, rot, org, jac, self._point_slot, moment_arms)
 
-    def _sums(self, q, rot, org, jac, moment_arms: bool):
+    def _sums(self, q, rot, org, jac, point_slot, moment_arms: bool):
         """(L m, r (nq,) m or None) of the frame placements ``rot`` (F, 3, 3), ``org``
-        (F, 3) m and Jacobians ``jac`` (F, 6, nv) of ``self._slot_frames``."""
+        (F, 3) m and Jacobians ``jac`` (F, 6, nv) of F frames, ``point_slot`` (P,) int64
+        the frame of each point among them (``WrappedPath`` passes its own frames)."""
         arms = np.zeros(self.model.nq)
-        total, zero = straight_path(rot, org, jac, self._point_slot, self._locations,
-                                    self._moving_array, moment_arms, arms)
+        total, zero = straight_entry.call(rot, org, jac, point_slot, self._locations,
+                                          self._moving_array, moment_arms, arms)
         if zero >= 0:
             pts = self.muscle.path_points
             raise ModelError(
@@ -148,8 +151,9 @@ class StraightPath:
 def _one_posture(q, nq: int) -> bool:
     """Whether q is one finite posture, a float64 ndarray (nq,): ``as_array`` would
     return it unchanged, so the batch bookkeeping can be skipped."""
+    # q . q is finite only if every entry is (a huge q overflows: the batch path then)
     return (type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (nq,)
-            and bool(np.isfinite(q).all()))
+            and math.isfinite(q @ q))
 
 
 @kernel
@@ -194,6 +198,14 @@ def straight_path(rot, org, jac, point_slot, locations, moving, moment_arms, arm
                         + u1 * (jp[k + 1, 1, j] - jp[k, 1, j])
                         + u2 * (jp[k + 1, 2, j] - jp[k, 2, j]))
     return total, -1
+
+
+# The types ``_sums`` calls the kernel with (``EntryPoint``: no per-call typing): the
+# placements and Jacobians any layout (WrappedPath passes views), its own arrays C.
+straight_entry = EntryPoint(straight_path, types.Tuple((float64, int64))(
+    types.Array(float64, 3, "A"), types.Array(float64, 2, "A"), types.Array(float64, 3, "A"),
+    types.Array(int64, 1, "C"), types.Array(float64, 2, "C"), types.Array(boolean, 1, "C"),
+    boolean, types.Array(float64, 1, "C")))
 
 
 def path_lengths(model: pin.Model, osim: OsimModel, muscle, q) -> np.ndarray:

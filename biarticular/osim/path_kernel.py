@@ -1,7 +1,9 @@
 """One posture of a wrapped muscle path, compiled: OpenSim 4.6's ``applyWrapObjects`` as a kernel.
 
-``wrapped_path.WrappedPath`` describes one muscle by arrays (below) and calls
-``path_rows`` once per posture with the placements of the frames it needs;
+``wrapped_path.WrappedPath`` describes one muscle by arrays (below, passed
+as one tuple ``muscle``) and calls ``path_rows`` once per posture with the
+placements of the frames it needs (through ``path_rows_entry`` /
+``path_rows_complex_entry``: ``_jit.EntryPoint``, no per-call typing);
 the kernel places the path points in ground, runs the passes over the
 PathWraps (each segment wrapped by ``wrap_cylinder.cylinder_segment`` or
 ``wrap_ellipsoid.ellipsoid_segment`` in its object's frame), keeps OpenSim's
@@ -31,8 +33,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import boolean, complex128, float64, int64, types
 
-from .._jit import kernel
+from .._jit import EntryPoint, kernel
 from ..wrap_cylinder import INSIDE_RADIUS, MANDATORY_WRAP, NO_WRAP, WRAPPED, cylinder_segment
 from ..wrap_ellipsoid import ellipsoid_segment
 from ..wrap_math import COMPLEX_STEP, norm3, sub3
@@ -238,11 +241,12 @@ def path_length(rot, org, point_frame, point_loc, wrap_frame, wrap_rot, wrap_tra
 
 
 @kernel
-def path_rows(rot, org, point_frame, point_loc, wrap_frame, wrap_rot, wrap_trans, wrap_int,
-              wrap_par, several, segments):
+def path_rows(rot, org, muscle, segments):
     """``path_length`` on K rows of placements ``rot`` (K, F, 3, 3), ``org`` (K, F, 3):
     (L (K,) of their dtype, passes and wrapped of the last row); ``segments`` (W,)
-    receives the last row's."""
+    receives the last row's. ``muscle``: the tuple (point_frame, point_loc, wrap_frame,
+    wrap_rot, wrap_trans, wrap_int, wrap_par, several)."""
+    point_frame, point_loc, wrap_frame, wrap_rot, wrap_trans, wrap_int, wrap_par, several = muscle
     n = rot.shape[0]
     lengths = np.empty(n, rot.dtype)
     passes, wrapped = 0, False
@@ -278,3 +282,26 @@ def seeded_rows(rot, org, jac):
             for r in range(3):
                 oc[j, f, r] = org[f, r] + h * jac[f, r, j]
     return rc, oc
+
+
+# The types ``WrappedPath`` calls the kernels with (``EntryPoint``): its own arrays, made
+# by ``WrappedPath._kernel_arrays`` and ``seeded_rows``, all C-contiguous.
+_C = "C"
+MUSCLE = types.Tuple((
+    types.Array(int64, 1, _C), types.Array(float64, 2, _C), types.Array(int64, 1, _C),
+    types.Array(float64, 3, _C), types.Array(float64, 2, _C), types.Array(int64, 2, _C),
+    types.Array(float64, 2, _C), boolean,
+))
+
+
+def _rows_signature(dtype):
+    out = types.Tuple((types.Array(dtype, 1, _C), int64, boolean))
+    return out(types.Array(dtype, 4, _C), types.Array(dtype, 3, _C), MUSCLE,
+               types.Array(int64, 1, _C))
+
+
+path_rows_entry = EntryPoint(path_rows, _rows_signature(float64))
+path_rows_complex_entry = EntryPoint(path_rows, _rows_signature(complex128))
+seeded_rows_entry = EntryPoint(seeded_rows, types.Tuple((
+    types.Array(complex128, 4, _C), types.Array(complex128, 3, _C)))(
+    types.Array(float64, 3, _C), types.Array(float64, 2, _C), types.Array(float64, 3, _C)))

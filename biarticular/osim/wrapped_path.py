@@ -61,7 +61,7 @@ from ..wrap_ellipsoid import METHODS
 from ..wrap_math import COMPLEX_STEP
 from ..wrap_pose import WrapPose, parse_quadrant
 from .path3d import StraightPath, _one_posture
-from .path_kernel import path_rows, seeded_rows
+from .path_kernel import path_rows_complex_entry, path_rows_entry, seeded_rows_entry
 from .records import OsimModel, OsimMuscle
 
 
@@ -142,8 +142,6 @@ class WrappedPath:
         self._rot = np.zeros((1, len(self._frames), 3, 3))
         self._org = np.zeros((1, len(self._frames), 3))
         self._jac = np.zeros((len(self._frames), 6, model.nv))
-        slot = {f: k for k, f in enumerate(self._frames)}
-        self._straight_slots = np.array([slot[f] for f in self._straight._slot_frames])
 
     def _kernel_arrays(self, several: bool) -> tuple:
         """The muscle as ``path_kernel`` reads it (its module docstring), before ``segments``."""
@@ -230,11 +228,11 @@ class WrappedPath:
             if moment_arms:
                 jac[slot] = pin.getFrameJacobian(model, data, f, world)
         segments = np.empty(len(self._wraps), dtype=np.int64)
-        lengths, passes, wrapped = path_rows(rot, org, *self._arrays, segments)
+        lengths, passes, wrapped = path_rows_entry.call(rot, org, self._arrays, segments)
         if not wrapped:
             # no wrap point in the final path: StraightPath's kernel on the same numbers
-            s = self._straight_slots
-            total, r = self._straight._sums(q, rot[0, s], org[0, s], jac[s], moment_arms)
+            total, r = self._straight._sums(q, rot[0], org[0], jac, self._arrays[0],
+                                            moment_arms)
             return total, r, segments, passes
         length = float(lengths[0])
         if not np.isfinite(length):
@@ -242,8 +240,8 @@ class WrappedPath:
                              f"algorithm gives no finite length at q = {q.tolist()}")
         if not moment_arms:
             return length, None, segments, passes
-        rc, oc = seeded_rows(rot[0], org[0], jac)
-        seeded = path_rows(rc, oc, *self._arrays, np.empty_like(segments))[0]
+        rc, oc = seeded_rows_entry.call(rot[0], org[0], jac)
+        seeded = path_rows_complex_entry.call(rc, oc, self._arrays, np.empty_like(segments))[0]
         r = -seeded.imag / COMPLEX_STEP
         if not np.all(np.isfinite(r)):
             # a zero-length straight piece (a point on a tangent point): no derivative
