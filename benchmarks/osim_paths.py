@@ -10,7 +10,8 @@ grid x grid set of postures over the coordinate ranges, each ``repeats``
 times, after one untimed call per posture (the kernels compiled or loaded
 from their cache). Printed: the median over postures and repeats (us) per
 muscle, and the median of the time of all six muscles called one after the
-other at one posture, all in this process. Only the public API is used, so
+other at one posture, and the slowest posture's median for all six, all in
+this process. Only the public API is used, so
 the same script times any version of the package.
 """
 
@@ -27,21 +28,27 @@ from biarticular.osim import muscle_path, osim_pinocchio_model, read_osim
 ARM26 = Path(__file__).resolve().parents[1] / "tests" / "data" / "arm26.osim"
 
 
-def _median_us(fn, postures, repeats: int) -> float:
-    """Median time (us) of fn(q) over postures x repeats, after one untimed call each."""
-    times = []
-    for q in postures:
+def _times_us(fn, postures, repeats: int) -> np.ndarray:
+    """Times (us) of fn(q), (postures, repeats), after one untimed call per posture."""
+    times = np.empty((len(postures), repeats))
+    for k, q in enumerate(postures):
         fn(q)
-        for _ in range(repeats):
+        for r in range(repeats):
             t0 = time.perf_counter_ns()
             fn(q)
-            times.append(time.perf_counter_ns() - t0)
-    return float(np.median(times)) / 1e3
+            times[k, r] = (time.perf_counter_ns() - t0) / 1e3
+    return times
+
+
+def _median_us(fn, postures, repeats: int) -> float:
+    """Median time (us) of fn(q) over postures x repeats."""
+    return float(np.median(_times_us(fn, postures, repeats)))
 
 
 def run(grid: int = 5, repeats: int = 20) -> list[tuple[str, str, float, float]]:
-    """Rows (muscle, path class, lengths us, lengths and moment arms us); the last row
-    is "all six" (one posture, the muscles one after the other)."""
+    """Rows (muscle, path class, lengths us, lengths and moment arms us); the last two
+    are "all six" (one posture, the muscles one after the other): the median over
+    postures and repeats, and the slowest posture's median over its repeats."""
     data = read_osim(ARM26)
     model = osim_pinocchio_model(data)
     axes = [np.linspace(*c.range, grid) for c in data.coordinates]
@@ -61,8 +68,11 @@ def run(grid: int = 5, repeats: int = 20) -> list[tuple[str, str, float, float]]
         for p in paths.values():
             p.lengths_and_moment_arms(q)
 
-    rows.append(("all six", "", _median_us(all_lengths, postures, repeats),
-                 _median_us(all_both, postures, repeats)))
+    lengths, both = (_times_us(f, postures, repeats) for f in (all_lengths, all_both))
+    rows.append(("all six", "", float(np.median(lengths)), float(np.median(both))))
+    # a control loop's budget is set by its slowest posture (the median of its repeats)
+    rows.append(("all six, slowest posture", "", float(np.median(lengths, axis=1).max()),
+                 float(np.median(both, axis=1).max())))
     return rows
 
 

@@ -55,6 +55,7 @@ from .wrap_math import (
     atan2_cs,
     axpy3,
     closest_point_on_line,
+    cos_cs,
     cross3,
     dot3,
     dsign,
@@ -63,6 +64,8 @@ from .wrap_math import (
     norm3,
     normalize_or_zero,
     scale3,
+    sin_cs,
+    sqrt_cs,
     sub3,
 )
 from .wrap_pose import parse_quadrant
@@ -91,7 +94,7 @@ def _dist2_to_axis(point):
 @kernel
 def _rot_z(angle, v):
     """SimTK::Rotation(angle, z) * v."""
-    c, s = np.cos(angle), np.sin(angle)
+    c, s = cos_cs(angle), sin_cs(angle)
     return (c * v[0] - s * v[1], s * v[0] + c * v[1], v[2] + 0.0 * c)
 
 
@@ -113,7 +116,7 @@ def _tangent_candidates(p, radius):
     vv, dist_axis = normalize_or_zero(sub3(p, foot))
     h = radius * (radius / dist_axis)
     pp = axpy3(foot, h, vv)
-    w = np.sqrt(radius * radius - h * h)
+    w = sqrt_cs(radius * radius - h * h)
     uu = cross3(_Z, vv)
     return foot, dist_axis, add3(pp, scale3(w, uu)), sub3(pp, scale3(w, uu))
 
@@ -226,7 +229,7 @@ def _spiral(r1, r2, radius, long_wrap):
     if long_wrap:
         theta = 2.0 * np.pi - theta
     x = radius * theta
-    return theta, axial, np.sqrt(x * x + axial * axial)
+    return theta, axial, sqrt_cs(x * x + axial * axial)
 
 
 @kernel

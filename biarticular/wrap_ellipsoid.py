@@ -54,12 +54,14 @@ from .wrap_cylinder import INSIDE_RADIUS, MANDATORY_WRAP, NO_WRAP
 from .wrap_math import (
     COMPLEX_STEP,
     acos_cs,
+    cos_cs,
     cross3,
     div_ieee,
     dot3,
     fabs_cs,
     norm3,
     normalize_or_zero,
+    sin_cs,
     sqrt_cs,
     sub3,
 )
@@ -119,7 +121,7 @@ def _surface_path(r1, r2, a, vs, vs4, far, factor):
     length = chord * 0.0
     prev, second = r1, r2
     for i in range(n - 1):
-        c, s = np.cos((i + 1) * dphi), np.sin((i + 1) * dphi)
+        c, s = cos_cs((i + 1) * dphi), sin_cs((i + 1) * dphi)
         r = (ar1[0] * c + vsy[0] * s, ar1[1] * c + vsy[1] * s, ar1[2] * c + vsy[2] * s)
         f1 = (r[0] / a[0], r[1] / a[1], r[2] / a[2])
         aa, bb = dot3(f1, f1), 2.0 * dot3(f1, f2)

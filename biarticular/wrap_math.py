@@ -32,6 +32,10 @@ _ROUNDOFF = 2e-13
 _LINE_EPS = 1e-5
 #: The complex step h: h^2 is far below double precision next to O(1) values.
 COMPLEX_STEP = 1e-100
+#: |Im z| below which cosh(Im z) rounds to 1 and sinh(Im z) to Im z (both within
+#: 1.5e-8): there the complex sqrt, cos and sin reduce to their first-order forms,
+#: bit for bit, and skip the general algorithm's hypot, cosh and sinh.
+_SMALL_IMAG = 1e-8
 
 
 @kernel
@@ -71,15 +75,44 @@ def cross3(a, b):
 
 
 @kernel
-def norm3(a):
-    """|a| = sqrt(a . a) (analytic in a complex step, unlike abs())."""
-    return np.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+def sqrt_cs(x):
+    """sqrt: NaN for a negative float as in C, the principal root of a complex number.
+
+    For a complex step (Re z > 0, |Im z| tiny next to it) the root is
+    sqrt(Re z) + i Im z / (2 sqrt(Re z)), which is what the general algorithm
+    returns there (its hypot(Re z, Im z) rounds to Re z), computed directly.
+    """
+    if isinstance(x, complex):
+        re = x.real
+        if re > 0.0 and abs(x.imag) < _SMALL_IMAG * re:
+            s = np.sqrt(re)
+            return s + 1j * (x.imag / (2.0 * s))
+    return np.sqrt(x)
 
 
 @kernel
-def sqrt_cs(x):
-    """sqrt: NaN for a negative float as in C, the principal root of a complex number."""
-    return np.sqrt(x)
+def cos_cs(x):
+    """cos; for a complex step (|Im z| < 1e-8) cos(Re z) - i sin(Re z) Im z, which is the
+    general formula's value there (cosh(Im z) = 1, sinh(Im z) = Im z in doubles)."""
+    if isinstance(x, complex):
+        if abs(x.imag) < _SMALL_IMAG:
+            return np.cos(x.real) - 1j * (np.sin(x.real) * x.imag)
+    return np.cos(x)
+
+
+@kernel
+def sin_cs(x):
+    """sin; for a complex step (|Im z| < 1e-8) sin(Re z) + i cos(Re z) Im z (``cos_cs``)."""
+    if isinstance(x, complex):
+        if abs(x.imag) < _SMALL_IMAG:
+            return np.sin(x.real) + 1j * (np.cos(x.real) * x.imag)
+    return np.sin(x)
+
+
+@kernel
+def norm3(a):
+    """|a| = sqrt(a . a) (analytic in a complex step, unlike abs())."""
+    return sqrt_cs(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
 
 
 @kernel
