@@ -19,6 +19,8 @@ from biarticular import _jit
 from biarticular.adaptation import base_update
 from biarticular.box_qp import dual_newton_kernel
 from biarticular.muscle_kernel import one_posture_geometry
+from biarticular.osim.path_kernel import path_rows
+from biarticular.wrap_ellipsoid import ellipsoid_segment
 
 PACKAGE = Path(biarticular.__file__).resolve().parent
 
@@ -43,7 +45,8 @@ def test_editing_any_module_changes_the_cache_directory(tmp_path):
 def test_kernels_are_cached_in_the_hashed_directory():
     directory = _jit.cache_dir()
     assert directory is not None and directory.name == _jit._source_tag()
-    for kernel in (base_update, dual_newton_kernel, one_posture_geometry):
+    for kernel in (base_update, dual_newton_kernel, one_posture_geometry, path_rows,
+                   ellipsoid_segment):
         # numba's FunctionCache keeps the locator's path (private, but the point here)
         assert Path(kernel._cache._cache_path).resolve().is_relative_to(directory.resolve())
 

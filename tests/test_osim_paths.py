@@ -254,6 +254,27 @@ def test_batches_and_the_one_posture_forms_agree(arm26, grid):
         path.lengths([0.1, np.nan])
 
 
+def test_one_posture_calls_equal_the_batch_and_refuse_bad_input(arm26, grid):
+    """A float64 posture (nq,) takes the compiled single-posture path; it gives the
+    batch's numbers exactly, so does a list or an int array, and a NaN is refused."""
+    data, model = arm26
+    q = grid[7:9, 11]  # (2, 2)
+    for mu in data.muscles:
+        path = muscle_path(model, data, mu)
+        length, arms = path.lengths_and_moment_arms(q)
+        for k in range(len(q)):
+            one = path.lengths_and_moment_arms(q[k])
+            assert one[0].shape == () and one[1].shape == (2,)
+            np.testing.assert_array_equal(one[0], length[k])
+            np.testing.assert_array_equal(one[1], arms[k])
+            np.testing.assert_array_equal(path.lengths(q[k].tolist()), length[k])
+        np.testing.assert_array_equal(path.lengths(np.array([0, 1])), path.lengths([0.0, 1.0]))
+        with pytest.raises(ValueError, match="q has a non-finite entry"):
+            path.lengths(np.array([0.1, np.nan]))
+        with pytest.raises(ValueError, match="q must have shape"):
+            path.moment_arms(np.zeros(3))
+
+
 def test_bad_path_wraps_are_refused_naming_the_element(arm26):
     data, model = arm26
     mu = data.muscle("BRA")

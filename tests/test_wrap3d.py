@@ -28,9 +28,10 @@ from biarticular.wrap_cylinder import (
     MANDATORY_WRAP,
     WRAPPED,
     cylinder_wrap,
+    cylinder_wrap_cs,
     cylinder_wrap_gradient,
 )
-from biarticular.wrap_ellipsoid import ellipsoid_wrap, ellipsoid_wrap_gradient
+from biarticular.wrap_ellipsoid import ellipsoid_wrap, ellipsoid_wrap_cs, ellipsoid_wrap_gradient
 from biarticular.wrap_pose import WrapPose, body_fixed_xyz, parse_quadrant
 
 osim = pytest.importorskip("opensim")
@@ -464,3 +465,39 @@ def test_arm26_whole_paths_match_opensim(muscle):
     if muscle == "TRIlong":
         assert most_points == 5 + 2 * 3, "some posture should wrap all three objects"
     assert max(errors) < 1e-9, f"{muscle}: max |L - L_opensim| = {max(errors):.2e} m"
+
+
+# --- the complex-step entry points (a caller carrying its own step) -------------
+
+
+def test_cs_entry_points_carry_a_complex_step_like_central_differences():
+    """``*_wrap_cs`` on points moved by i h along a direction d: the real parts are the
+    float kernels' (``*_wrap``; to round-off: a complex acos or division may round
+    differently) and Im(total length) / h the directional derivative of the length,
+    checked against central differences of the float length."""
+    rng = np.random.default_rng(5)
+    h, step = 1e-100, 1e-7
+    for name, wrap, wrap_cs, args in (
+        ("cylinder", cylinder_wrap, cylinder_wrap_cs, (0.03, 0.2, "+x", True)),
+        ("ellipsoid", ellipsoid_wrap, ellipsoid_wrap_cs, (DIMS, "-y", "hybrid")),
+    ):
+        if name == "cylinder":
+            p1, p2 = rng.normal(size=(40, 3)) * 0.08, None
+            p2 = -p1 + rng.normal(size=(40, 3)) * 0.05
+        else:
+            p1, p2 = _wrapping_ellipsoid_segments("-y", "hybrid", n=12, seed=7)
+        d1, d2 = rng.normal(size=p1.shape), rng.normal(size=p2.shape)
+        status, t1, t2, surface = wrap_cs(p1 + 1j * h * d1, p2 + 1j * h * d2, *args)
+        ref = wrap(p1, p2, *args)
+        np.testing.assert_array_equal(status, ref.status)
+        np.testing.assert_allclose(t1.real, ref.tangent1, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(surface.real, ref.surface_length, rtol=1e-13)
+        a, b = p1 + 1j * h * d1, p2 + 1j * h * d2
+        wraps = ref.wrapped
+        total = np.where(wraps, np.sqrt(np.sum((t1 - a) ** 2, -1)) + surface
+                         + np.sqrt(np.sum((b - t2) ** 2, -1)), np.sqrt(np.sum((b - a) ** 2, -1)))
+        fd = (wrap(p1 + step * d1, p2 + step * d2, *args).length
+              - wrap(p1 - step * d1, p2 - step * d2, *args).length) / (2 * step)
+        err = np.abs(total.imag / h - fd)
+        assert wraps.sum() >= 10, name
+        assert np.median(err) < 1e-7, f"{name}: median {np.median(err):.2e}"
