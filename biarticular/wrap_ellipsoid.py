@@ -347,7 +347,12 @@ def ellipsoid_wrap(p1, p2, dimensions, quadrant="all", method="hybrid") -> Ellip
             or a segment where OpenSim's algorithm itself gives no finite path.
     """
     fa, fb, lead, d, axis, sign, code = _checked(p1, p2, dimensions, quadrant, method)
-    status, t1, t2, surface, total = ellipsoid_rows(fa, fb, d, axis, sign, code)
+    try:
+        status, t1, t2, surface, total = ellipsoid_rows(fa, fb, d, axis, sign, code)
+    except ZeroDivisionError as exc:
+        # the kernel raises where the C++ divides by zero (numba's Python error model)
+        raise ValueError(f"OpenSim's ellipsoid algorithm gives no finite path for one of "
+                         f"these segments (a division by zero), dimensions {d.tolist()}") from exc
     if not np.all(np.isfinite(total)):
         k = int(np.flatnonzero(~np.isfinite(total))[0])
         raise ValueError(

@@ -38,7 +38,15 @@ piece of q where the discrete choices (segment chosen per pass, pass count,
 the cylinder's refinement rounds, the ellipsoid's piece count and Newton
 iteration counts) stay fixed; at a switch between pieces L steps or kinks
 and r is that of the piece taken. A posture whose final path holds no wrap
-point is computed by ``StraightPath`` itself (the same numbers).
+point is computed by ``StraightPath``'s kernel (the same numbers).
+
+This module is the Python layer: it checks the input, asks Pinocchio for the
+placements (and, for the moment arms, the Jacobians) of the frames the path
+uses, and calls the compiled loop ``path_kernel.path_rows`` once for the
+float row, which gives L and the discrete choices, and once for the nq
+seeded complex rows (``path_kernel.seeded_rows``), which give r. A single
+float64 posture of shape (nq,) skips the batch bookkeeping
+(docs/wrapping3d.md, "Speed").
 
 ``WrappedPath(model, osim, muscle)``: ``lengths(q)`` (..., nq) -> (...,) m,
 ``moment_arms(q)`` -> (..., nq) m, ``lengths_and_moment_arms(q)`` both,
@@ -228,7 +236,11 @@ class WrappedPath:
             if moment_arms:
                 jac[slot] = pin.getFrameJacobian(model, data, f, world)
         segments = np.empty(len(self._wraps), dtype=np.int64)
-        lengths, passes, wrapped = path_rows_entry.call(rot, org, self._arrays, segments)
+        try:
+            lengths, passes, wrapped = path_rows_entry.call(rot, org, self._arrays, segments)
+        except ZeroDivisionError:
+            # the kernels raise where the C++ divides by zero (numba's Python error model)
+            lengths, passes, wrapped = np.array([np.nan]), 0, True
         if not wrapped:
             # no wrap point in the final path: StraightPath's kernel on the same numbers
             total, r = self._straight._sums(q, rot[0], org[0], jac, self._arrays[0],
@@ -241,7 +253,11 @@ class WrappedPath:
         if not moment_arms:
             return length, None, segments, passes
         rc, oc = seeded_rows_entry.call(rot[0], org[0], jac)
-        seeded = path_rows_complex_entry.call(rc, oc, self._arrays, np.empty_like(segments))[0]
+        try:
+            seeded = path_rows_complex_entry.call(rc, oc, self._arrays,
+                                                  np.empty_like(segments))[0]
+        except ZeroDivisionError:
+            seeded = np.full(model.nq, np.nan + 1j * np.nan)
         r = -seeded.imag / COMPLEX_STEP
         if not np.all(np.isfinite(r)):
             # a zero-length straight piece (a point on a tangent point): no derivative
