@@ -35,6 +35,7 @@ from .errors import (
 from .export import export_mjcf, export_model, export_osim
 from .loop import ControlLoop
 from .model import Arm, ArmParams, default_urdf, example_robot_urdf, load_arm
+from .model_verification import verify_model
 from .muscles import MuscleSet, load_muscles
 from .osim import import_osim
 from .scenario import Scenario
@@ -87,4 +88,5 @@ __all__ = [
     "run_sweep",
     "simulate",
     "verify",
+    "verify_model",
 ]

@@ -49,19 +49,30 @@ length and constant fibre thickness, ``l_M = sqrt((l_MT - l_s)^2 +
     F = F_max (a f_L(l~) f_V(v~) + f_PE(l~)) cos(alpha)              (eq. S1)
 
 ``activation_from_force`` inverts this exactly for the activation ``a``.
+
+The tendon is rigid here. OpenSim's DeGrooteFregly2016Muscle gives it the
+force-strain curve f_T(e) = c1 exp(kT e) - c3 (e = l_T / l_s - 1, c1 = c3 =
+0.2, kT = ln((1 + c3) / c1) / e0), which reaches F_max at the strain e0
+(``tendon_strain_at_one_norm_force``, default 0.049): at full force a real
+tendon is l_s e0 longer than the rigid one, and the fibre that much shorter
+(``degroote_tendon_force_length``, ``degroote_tendon_strain_at``; the muscle
+checks report l_s e0 per muscle).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validation import as_array, as_vector, first_index
+from ._validation import as_array, as_number, as_vector, first_index
 
 __all__ = [
     "ACTIVE_FORCE_LENGTH_PARAMS",
     "DEFAULT_MAX_CONTRACTION_VELOCITY",
+    "DEGROOTE_TENDON",
+    "DEGROOTE_TENDON_STRAIN",
     "FORCE_VELOCITY_PARAMS",
     "MIN_ACTIVE_FORCE",
     "OPENSIM_MIN_NORM_FIBER_LENGTH",
@@ -74,6 +85,8 @@ __all__ = [
     "activation_or_nan",
     "active_force_length",
     "active_force_length_derivative",
+    "degroote_tendon_force_length",
+    "degroote_tendon_strain_at",
     "fiber_state",
     "force_from_activation",
     "force_velocity",
@@ -119,6 +132,43 @@ MIN_ACTIVE_FORCE = 1e-6
 
 
 # --------------------------------------------------------------------------- curves
+
+
+#: (c1, c2, c3) of the DeGrooteFregly2016Muscle tendon curve (OpenSim 4.6).
+DEGROOTE_TENDON = (0.2, 1.0, 0.2)
+#: OpenSim 4.6's default ``tendon_strain_at_one_norm_force`` of a DeGrooteFregly2016Muscle.
+DEGROOTE_TENDON_STRAIN = 0.049
+
+
+def _k_t(strain_at_one: float) -> float:
+    c1, c2, c3 = DEGROOTE_TENDON
+    e0 = as_number("strain_at_one", strain_at_one, low=0.0, what="a tendon strain")
+    return math.log((1.0 + c3) / c1) / (1.0 + e0 - c2)
+
+
+def degroote_tendon_force_length(strain, strain_at_one: float = DEGROOTE_TENDON_STRAIN
+                                 ) -> np.ndarray:
+    """De Groote's tendon force over F_max at tendon strain e = l_T / l_s - 1 (any shape):
+    c1 exp(kT e) - c3 (c2 = 1), OpenSim's ``calcTendonForceMultiplier(1 + e)``.
+
+    Raises ValueError: a strain that is not finite, ``strain_at_one`` not > 0."""
+    c1, c2, c3 = DEGROOTE_TENDON
+    e = as_array("strain", strain)
+    return c1 * np.exp(_k_t(strain_at_one) * (1.0 + e - c2)) - c3
+
+
+def degroote_tendon_strain_at(force_norm, strain_at_one: float = DEGROOTE_TENDON_STRAIN
+                              ) -> np.ndarray:
+    """The tendon strain e where ``degroote_tendon_force_length`` is ``force_norm``
+    (> -c3, any shape): c2 - 1 + ln((f + c3) / c1) / kT.
+
+    Raises ValueError: a force that is not finite or <= -c3, ``strain_at_one`` not > 0."""
+    c1, c2, c3 = DEGROOTE_TENDON
+    f = as_array("force_norm", force_norm)
+    if np.any(f <= -c3):
+        raise ValueError(f"force_norm must be > {-c3} (the curve's floor), got {f.min()!r}")
+    return c2 - 1.0 + np.log((f + c3) / c1) / _k_t(strain_at_one)
+
 
 
 def active_force_length(l_norm) -> np.ndarray:

@@ -347,6 +347,11 @@ def assess_fibers(
     l_grid, _, _ = _fiber_lengths(grid_lengths, muscles)
     names = getattr(muscles, "names", None)
     n = l_motion.shape[-1]
+    # the rigid tendon's neglected stretch at F_max, from the DeGroote tendon curve
+    at_one = np.broadcast_to(getattr(muscles, "tendon_strain_at_one_norm_force",
+                                     hill.DEGROOTE_TENDON_STRAIN), (n,))
+    strain = np.array([float(hill.degroote_tendon_strain_at(1.0, e0)) for e0 in at_one])
+    stretch = strain * np.asarray(muscles.tendon_slack_length, dtype=float)
     return FiberCheck(
         names=tuple(names) if names is not None else tuple(f"muscle {i}" for i in range(n)),
         motion=np.asarray(motion, dtype=float),
@@ -359,6 +364,9 @@ def assess_fibers(
         max_passive=float(max_passive),
         min_torque=float(min_torque),
         passive_form=getattr(muscles, "passive_form", None) or "degroote2016",
+        tendon_strain=strain,
+        tendon_stretch=stretch,
+        tendon_stretch_norm=stretch / np.asarray(muscles.optimal_fiber_length, dtype=float),
     )
 
 
@@ -387,6 +395,14 @@ class FiberCheck:
         max_passive: the largest allowed passive force along the motion, F_max.
         min_torque: the required isometric weakest torque, N m.
         passive_form: the passive curve used (``hill.PASSIVE_FORMS``).
+        tendon_strain: (n,) the tendon strain at F_max that the rigid tendon
+            neglects (``hill.degroote_tendon_strain_at(1)`` of each muscle's
+            ``tendon_strain_at_one_norm_force``, OpenSim's default 0.049 when
+            the set has none), or None.
+        tendon_stretch: (n,) l_s times that strain, m: how much shorter the
+            fibre of a real tendon would be at F_max; None with ``tendon_strain``.
+        tendon_stretch_norm: (n,) the same in optimal fibre lengths (the error
+            of l~ at F_max); None with ``tendon_strain``.
     """
 
     names: tuple[str, ...]
@@ -400,6 +416,9 @@ class FiberCheck:
     max_passive: float
     min_torque: float
     passive_form: str = "degroote2016"
+    tendon_strain: np.ndarray | None = None
+    tendon_stretch: np.ndarray | None = None
+    tendon_stretch_norm: np.ndarray | None = None
 
     @property
     def motion_fiber_range(self) -> np.ndarray:
@@ -492,7 +511,7 @@ class FiberCheck:
             f"max {float(self.motion_weakest.max()):.2f} N m",
             "",
             f"{'muscle':<22}{'l~ along motion':>17}{'l~ over range':>17}"
-            f"{'peak passive (F_max)':>22}",
+            f"{'peak passive (F_max)':>22}{'tendon at F_max (mm, l_opt)':>30}",
         ]
 
         def defined(x: np.ndarray, i: int) -> tuple[np.ndarray, str]:
@@ -511,10 +530,17 @@ class FiberCheck:
                 slack |= mark == "*"
             values, mark = defined(self.motion_passive, i)
             row += f"{values.max():>21.4g}{mark}" if values.size else f"{'no fibre':>21}*"
+            if self.tendon_stretch is not None:
+                row += (f"{1e3 * float(self.tendon_stretch[i]):>19.2f} mm "
+                        f"{float(self.tendon_stretch_norm[i]):>6.3f}")
             lines.append(row.rstrip())
         if slack:
             lines.append("* or no fibre: at some postures the path is not longer than the tendon "
                          "(no fibre with a rigid tendon)")
+        if self.tendon_strain is not None:
+            lines.append("tendon at F_max: how much a tendon with the strain "
+                         f"{', '.join(sorted({f'{e:g}' for e in self.tendon_strain}))} at F_max "
+                         "would shorten the fibre, which the rigid tendon neglects")
         lines.append(f"fibre targets: {'met' if self.ok else 'NOT met'}")
         return lines
 def refuse_degenerate_paths(

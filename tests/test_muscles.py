@@ -399,6 +399,22 @@ def test_fibre_check_of_any_number_of_muscles():
                       range_window=(0.2, 1.8), max_passive=0.1, min_torque=1.0)
 
 
+def test_check_reports_the_tendon_stretch_the_rigid_tendon_neglects(default):
+    """Per muscle, the strain at which OpenSim's DeGrooteFregly2016Muscle tendon curve
+    reaches F_max (``calcTendonForceMultiplier(1 + e) = 1``), and l_s e in m and l_opt."""
+    osim = pytest.importorskip("opensim")
+    fib = default.check(n=5).fibers
+    reference = osim.DeGrooteFregly2016Muscle()  # tendon_strain_at_one_norm_force 0.049
+    for e in fib.tendon_strain:
+        assert abs(reference.calcTendonForceMultiplier(1.0 + float(e)) - 1.0) < 1e-12
+    np.testing.assert_allclose(fib.tendon_stretch, fib.tendon_strain
+                               * default.tendon_slack_length, rtol=1e-15)
+    np.testing.assert_allclose(fib.tendon_stretch_norm,
+                               fib.tendon_stretch / default.optimal_fiber_length, rtol=1e-15)
+    table = default.check(n=5).table()
+    assert "tendon at F_max" in table and "0.049" in table
+
+
 def test_check_motion_argument(default):
     from biarticular.trajectory import BendStretch
 

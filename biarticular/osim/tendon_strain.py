@@ -16,58 +16,25 @@ reaches 1 (force over F_max), in OpenSim 4.6's curves:
 * DeGrooteFregly2016Muscle: f_T(l~_T) = c1 exp(kT (l~_T - c2)) - c3, with
   c1 = 0.2, c2 = 1, c3 = 0.2 and kT = ln((1 + c3) / c1) / (1 + e0 - c2),
   e0 = ``tendon_strain_at_one_norm_force`` (default 0.049); its inverse at 1
-  (``degroote_tendon_strain_at``) is e_max = e0.
+  (``hill.degroote_tendon_strain_at``, the De Groote module's) is e_max = e0.
 """
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from .. import thelen
-from .._validation import as_array, as_number
 from ..errors import ModelError
+from ..hill import (
+    DEGROOTE_TENDON,
+    DEGROOTE_TENDON_STRAIN,
+    degroote_tendon_force_length,
+    degroote_tendon_strain_at,
+)
 from .records import OsimModel, OsimMuscle
 
 __all__ = ["DEGROOTE_TENDON", "DEGROOTE_TENDON_STRAIN", "degroote_tendon_force_length",
            "degroote_tendon_strain_at", "tendon_strain_at_f_max"]
-
-#: (c1, c2, c3) of the DeGrooteFregly2016Muscle tendon curve (OpenSim 4.6).
-DEGROOTE_TENDON = (0.2, 1.0, 0.2)
-#: OpenSim 4.6's default ``tendon_strain_at_one_norm_force`` of a DeGrooteFregly2016Muscle.
-DEGROOTE_TENDON_STRAIN = 0.049
-
-
-def _k_t(strain_at_one: float) -> float:
-    c1, c2, c3 = DEGROOTE_TENDON
-    e0 = as_number("strain_at_one", strain_at_one, low=0.0, what="a tendon strain")
-    return math.log((1.0 + c3) / c1) / (1.0 + e0 - c2)
-
-
-def degroote_tendon_force_length(strain, strain_at_one: float = DEGROOTE_TENDON_STRAIN
-                                 ) -> np.ndarray:
-    """De Groote's tendon force over F_max at tendon strain e = l_T / l_s - 1 (any shape):
-    c1 exp(kT e) - c3 (c2 = 1), OpenSim's ``calcTendonForceMultiplier(1 + e)``.
-
-    Raises ValueError: a strain that is not finite, ``strain_at_one`` not > 0."""
-    c1, c2, c3 = DEGROOTE_TENDON
-    e = as_array("strain", strain)
-    return c1 * np.exp(_k_t(strain_at_one) * (1.0 + e - c2)) - c3
-
-
-def degroote_tendon_strain_at(force_norm, strain_at_one: float = DEGROOTE_TENDON_STRAIN
-                              ) -> np.ndarray:
-    """The tendon strain e where ``degroote_tendon_force_length`` is ``force_norm``
-    (> -c3, any shape): c2 - 1 + ln((f + c3) / c1) / kT.
-
-    Raises ValueError: a force that is not finite or <= -c3, ``strain_at_one`` not > 0."""
-    c1, c2, c3 = DEGROOTE_TENDON
-    f = as_array("force_norm", force_norm)
-    if np.any(f <= -c3):
-        raise ValueError(f"force_norm must be > {-c3} (the curve's floor), got {f.min()!r}")
-    return c2 - 1.0 + np.log((f + c3) / c1) / _k_t(strain_at_one)
-
 
 def tendon_strain_at_f_max(osim: OsimModel, m: OsimMuscle,
                            params: thelen.ThelenCurveParameters | None = None) -> float:
