@@ -72,10 +72,15 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("out", help="the file to write: NAME.osim (OpenSim) or NAME.xml (MuJoCo MJCF)")
     which = p.add_mutually_exclusive_group()
     which.add_argument(
-        "--preset", default="default", help="muscle preset: default or paper (default: default)"
+        "--preset", default=None, help="muscle preset: default or paper (default: default)"
     )
     which.add_argument("--muscles", default=None, help="a muscle TOML file instead of a preset")
     p.add_argument("--urdf", default=None, help="URDF of a planar two-link arm (default: ours)")
+    p.add_argument("--from", dest="source", default=None, metavar="MODEL",
+                   help="export an imported model instead of the arm: an OpenSim model (.osim) "
+                        "or the muscle TOML `biarticular import` wrote; OUT must be .osim")
+    p.add_argument("--force", action="store_true",
+                   help="with --from: replace OUT if it exists (the arm's export always does)")
     p.add_argument(
         "--reserves", type=float, nargs="?", const=1.0, default=None, metavar="N",
         help="OpenSim only: a CoordinateActuator per joint, optimal force N N m (default 1)",

@@ -385,6 +385,8 @@ def write_osim(osim: OsimModel, path, overwrite: bool = False,
     text = osim_model_text(osim, model)
     target = Path(path)
     directory = target.parent
+    if directory.exists() and not directory.is_dir():
+        raise NotADirectoryError(f"{target}: cannot write: {directory} is not a directory")
     if not directory.is_dir():
         raise FileNotFoundError(f"{target}: cannot write: directory {directory} does not exist")
     try:
