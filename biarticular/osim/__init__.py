@@ -17,7 +17,9 @@ report of both (``set_check``: ``OsimMuscleCheck``); ``osim_urdf_text``
 (``urdf_writer``) and ``write_muscles_toml`` /
 ``read_muscles_toml`` (``muscle_toml``) write it in our own formats, and
 ``write_imported`` / ``read_imported`` / ``import_osim`` (``imported``) write
-both files and load them back. OpenSim itself is not needed (tests use it as the reference).
+both files and load them back; ``write_osim`` / ``osim_model_text``
+(``osim_writer``) write an ``OsimModel`` back as an .osim file. OpenSim
+itself is not needed (tests use it as the reference).
 docs/osim.md says what is read, what is refused and how closely the results
 agree with OpenSim 4.6.
 """
@@ -26,6 +28,7 @@ from .imported import import_osim, read_imported, write_imported
 from .muscle_roles import MuscleRoles, muscle_roles
 from .muscle_set import OsimArm, OsimMuscleSet
 from .muscle_toml import read_muscles_toml, write_muscles_toml
+from .osim_writer import osim_model_text, write_osim
 from .path3d import StraightPath, path_lengths, path_moment_arms
 from .pinocchio_model import osim_pinocchio_model
 from .reader import read_osim
@@ -36,6 +39,7 @@ from .wrapped_path import WrappedPath, WrappedPathResult, muscle_path
 
 __all__ = ["MuscleRoles", "OsimArm", "OsimModel", "OsimMuscleCheck", "OsimMuscleSet",
            "StraightPath", "WrappedPath", "WrappedPathResult", "import_osim", "muscle_path",
-           "muscle_roles", "osim_pinocchio_model",
+           "muscle_roles", "osim_model_text", "osim_pinocchio_model",
            "osim_urdf_text", "path_lengths", "path_moment_arms", "read_imported",
-           "read_muscles_toml", "read_osim", "write_imported", "write_muscles_toml"]
+           "read_muscles_toml", "read_osim", "write_imported", "write_muscles_toml",
+           "write_osim"]
