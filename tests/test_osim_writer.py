@@ -334,9 +334,11 @@ def test_cli_refuses_arm_options_with_from(tmp_path, extra, message):
     assert not out.exists()
 
 
-def test_cli_refuses_mjcf_of_an_imported_model(tmp_path):
-    out = tmp_path / "a.xml"
-    run = _cli(str(out), "--from", str(ARM26), cwd=tmp_path)
+def test_cli_refuses_wraps_for_an_osim_output(tmp_path):
+    """--wraps chooses an MJCF file's wraps (tests/test_export_mjcf_imported.py); OpenSim
+    keeps every wrap, so with an .osim OUT it is refused and nothing is written."""
+    out = tmp_path / "a.osim"
+    run = _cli(str(out), "--from", str(ARM26), "--wraps", "none", cwd=tmp_path)
     assert run.returncode == 1
-    assert "MJCF (.xml) export of an imported model is not supported yet" in run.stderr
+    assert "--wraps is for an MJCF (.xml) OUT" in run.stderr
     assert not out.exists()

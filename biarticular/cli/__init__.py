@@ -78,7 +78,10 @@ def _build_parser() -> argparse.ArgumentParser:
     p.add_argument("--urdf", default=None, help="URDF of a planar two-link arm (default: ours)")
     p.add_argument("--from", dest="source", default=None, metavar="MODEL",
                    help="export an imported model instead of the arm: an OpenSim model (.osim) "
-                        "or the muscle TOML `biarticular import` wrote; OUT must be .osim")
+                        "or the muscle TOML `biarticular import` wrote; OUT .osim or .xml")
+    p.add_argument("--wraps", choices=("all", "cylinders", "none"), default=None,
+                   help="with --from and an .xml OUT: export every wrap (MuJoCo has no "
+                        "ellipsoids: refused), the cylinders only, or none (default: all)")
     p.add_argument("--force", action="store_true",
                    help="with --from: replace OUT if it exists (the arm's export always does)")
     p.add_argument(
