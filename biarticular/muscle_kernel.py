@@ -120,17 +120,22 @@ def one_posture_geometry(
 
 @kernel
 def _posture_geometry(
-    q1, q2, elbow_sign, elbow0_x, elbow0_y, seg_int, seg_real, lengths, grads, with_grads
+    q1, q2, elbow_sign, elbow0_x, elbow0_y, seg_int, seg_real, lengths, grads, with_grads,
+    with_lengths=True,
 ) -> None:
     """``one_posture_geometry``; with ``with_grads`` False only the lengths are computed
     (``grads`` is not touched): the wrap's tangent points, the unit vectors and the
-    gradient sums are skipped, about a quarter of the work of a posture."""
+    gradient sums are skipped, about a quarter of the work of a posture. With
+    ``with_lengths`` False only the gradients are (``lengths`` is not touched: any
+    float64 1-D array, e.g. an empty one, so that one posture's moment arms need no
+    scratch allocation)."""
     es = elbow_sign
     c1, s1 = math.cos(q1), math.sin(q1)
     th2 = q1 + es * q2
     c2, s2 = math.cos(th2), math.sin(th2)
     ex, ey = c1 * elbow0_x - s1 * elbow0_y, s1 * elbow0_x + c1 * elbow0_y
-    lengths[:] = 0.0
+    if with_lengths:
+        lengths[:] = 0.0
     if with_grads:
         grads[:] = 0.0
     for k in range(seg_int.shape[0]):
@@ -191,7 +196,8 @@ def _posture_geometry(
                 upx, upy = uqx, uqy = dx / L, dy / L
             else:
                 upx = upy = uqx = uqy = 0.0
-        lengths[owner] += L
+        if with_lengths:
+            lengths[owner] += L
         grads[owner, 0] += (
             uqx * b1x + uqy * b1y - upx * a1x - upy * a1y
             + (upx - uqx) * c1x + (upy - uqy) * c1y
@@ -278,7 +284,9 @@ def moment_arms_one(q, tables, out) -> bool:
     """Moment arms R = -dL/dq (M, 2) m at one posture q (2,) rad, into ``out``."""
     if not _pair(q):
         return False
-    _geometry(q[0], q[1], tables, np.empty(out.shape[0]), out)
+    es, ex, ey, seg_int, seg_real = tables
+    # the lengths are not wanted: out[:, 0] stands in for them, never written
+    _posture_geometry(q[0], q[1], es, ex, ey, seg_int, seg_real, out[:, 0], out, True, False)
     for i in range(out.shape[0]):
         out[i, 0], out[i, 1] = -out[i, 0], -out[i, 1]
     return True
