@@ -33,6 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .._xml_text import num as _num
+from .._xml_text import vec as _vec
 from ..errors import ModelError
 from ..muscle_check import posture_grid
 from .atomic import header_lines, write_atomically, xml_comment
@@ -55,13 +57,8 @@ MAX_ARC = math.pi
 LENGTH_RANGE_GRID = 61
 
 
-def _num(x: float) -> str:
-    x = float(x)
-    return "0" if x == 0.0 else repr(x)
 
 
-def _vec(v) -> str:
-    return " ".join(_num(x) for x in np.asarray(v, dtype=float).ravel())
 
 
 def _quat(rotation: np.ndarray) -> np.ndarray:

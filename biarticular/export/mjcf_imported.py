@@ -43,11 +43,13 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .._xml_text import num as _num
+from .._xml_text import vec as _vec
 from ..errors import ModelError
 from ..osim.records import OsimModel, OsimMuscle
 from ..wrap_pose import WrapPose, parse_quadrant
 from .atomic import package_version, write_atomically, xml_comment
-from .mjcf import SIDE_SITE_RADII, _num, _quat, _vec
+from .mjcf import SIDE_SITE_RADII, _quat
 
 #: The choices of ``wraps``.
 WRAP_CHOICES = ("all", "cylinders", "none")

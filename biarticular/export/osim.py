@@ -33,6 +33,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .._xml_text import num as _num
+from .._xml_text import object_set as _objects
+from .._xml_text import sub as _sub
+from .._xml_text import vec as _vec
 from ..errors import ModelError
 from .atomic import header_lines, write_atomically, xml_comment
 from .engine_wraps import opensim_quadrant_length
@@ -51,28 +55,12 @@ CYLINDER_LENGTH_RADII = 10.0
 _MAX_PENNATION = math.pi / 2
 
 
-def _num(x: float) -> str:
-    """A float with round-trip precision (repr), "0" for zero."""
-    x = float(x)
-    return "0" if x == 0.0 else repr(x)
 
 
-def _vec(v) -> str:
-    return " ".join(_num(x) for x in np.asarray(v, dtype=float).ravel())
 
 
-def _sub(parent: ET.Element, tag: str, text: str | None = None, **attrs: str) -> ET.Element:
-    el = ET.SubElement(parent, tag, attrs)
-    if text is not None:
-        el.text = text
-    return el
 
 
-def _objects(parent: ET.Element, tag: str, name: str) -> ET.Element:
-    s = _sub(parent, tag, name=name)
-    objs = _sub(s, "objects")
-    _sub(s, "groups")
-    return objs
 
 
 def check_osim(model: ExportModel) -> None:

@@ -51,6 +51,10 @@ import numpy as np
 import pinocchio as pin
 
 from .._files import check_output, staged
+from .._xml_text import num as _num
+from .._xml_text import object_set as _objects
+from .._xml_text import sub as _sub
+from .._xml_text import vec as _vec
 from ..errors import ModelError
 from ._xml import xyz_from_rotation
 from .records import (
@@ -70,32 +74,16 @@ _HILL_FIELDS = ("max_isometric_force", "optimal_fiber_length", "tendon_slack_len
 
 
 # ------------------------------------------------------------------ XML helpers
-def _num(x: float) -> str:
-    """A float with round-trip precision (repr), "0" for zero."""
-    x = float(x)
-    return "0" if x == 0.0 else repr(x)
 
 
-def _vec(v) -> str:
-    return " ".join(_num(x) for x in np.asarray(v, dtype=float).ravel())
 
 
 def _flag(b: bool) -> str:
     return "true" if b else "false"
 
 
-def _sub(parent: ET.Element, tag: str, text: str | None = None, **attrs: str) -> ET.Element:
-    el = ET.SubElement(parent, tag, attrs)
-    if text is not None:
-        el.text = text
-    return el
 
 
-def _objects(parent: ET.Element, tag: str, name: str) -> ET.Element:
-    s = _sub(parent, tag, name=name)
-    objs = _sub(s, "objects")
-    _sub(s, "groups")
-    return objs
 
 
 def _socket(body: str) -> str:
