@@ -202,6 +202,14 @@ class Scenario:
         """
         if self.arm is not None:
             self.arm = check.path_text("arm", self.arm, "a URDF path (str) or None")
+            if self.arm.lower().endswith((".osim", ".toml")):
+                # an imported model (biarticular.osim) has no closed forms and no
+                # controller yet: say so here, not as a URDF parser's error
+                raise ValueError(
+                    f"Scenario.arm: {self.arm!r} is an OpenSim model or an imported muscle "
+                    "file; the closed loop runs on a planar two-link URDF only for now "
+                    "(an imported model works with import_osim, StaticOptimization, "
+                    "biarticular verify --osim and biarticular export --from)")
         self.gravity = check.flag("gravity", self.gravity)
         self.muscle_preset = check.muscle_preset(self.muscle_preset)
         self.amplitude = check.pair("amplitude", self.amplitude, "rad")

@@ -360,3 +360,11 @@ def test_the_experiment_scenario_files_are_shipped():
     for path in SHIPPED:
         expected = "muscle" if path.stem.endswith("_muscle") else "force"
         assert Scenario.load(path).actuation == expected, path.name
+
+
+def test_an_imported_model_as_arm_is_refused_naming_the_field():
+    """Scenario.arm takes a URDF; an .osim (or an imported muscle TOML) gets a message that
+    says what an imported model works with, not a URDF parser's error."""
+    for path in ("tests/data/arm26.osim", "out/arm26_muscles.toml"):
+        with pytest.raises(ValueError, match=r"Scenario\.arm: .*closed loop runs on a planar"):
+            Scenario(arm=path)
