@@ -24,9 +24,11 @@ from ..model import Arm
 from ..muscles import MuscleSet
 from .geometry import describe
 from .mjcf import write_mjcf
+from .mjcf_imported import imported_mjcf_text, write_imported_mjcf
 from .osim import write_osim
 
-__all__ = ["FORMATS", "export_mjcf", "export_model", "export_osim"]
+__all__ = ["FORMATS", "export_mjcf", "export_model", "export_osim", "imported_mjcf_text",
+           "write_imported_mjcf"]
 
 #: File suffix -> format name.
 FORMATS: dict[str, str] = {".osim": "OpenSim", ".xml": "MuJoCo", ".mjcf": "MuJoCo"}
