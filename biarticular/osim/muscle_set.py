@@ -27,9 +27,9 @@ The same interface as ``biarticular.muscles.MuscleSet`` where
 * ``roles`` / ``crosses`` (n, nq): each muscle's role on each coordinate (+1
   flexor, -1 extensor, 0 sign changes or not crossed) and whether it crosses
   it, from the moment arms over the joint range (``muscle_roles``, its default
-  grid), computed on first use and kept (``range_roles``): a wrapped path costs
-  tens of ms per posture (arm26: about 15 s for the 64 postures), which the
-  static optimization, the set's main use, never needs;
+  grid), computed on first use and kept (``range_roles``): every path at every
+  posture of the grid (arm26: 0.08 s for the 64 postures), which the static
+  optimization, the set's main use, never needs;
 * the geometry: muscle i's path is an object with
   ``lengths_and_moment_arms(q) -> (L (...,) m, r (..., nq) m)`` (r = -dL/dq,
   OpenSim's sign); by default ``wrapped_path.muscle_path`` (a ``StraightPath``,
