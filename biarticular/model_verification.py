@@ -27,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from . import numeric_regressor as nr
-from .verification import A_MAX, V_MAX, Check, VerificationReport
+from .verification import A_MAX, V_MAX, Check, VerificationReport, crba_matrix
 
 #: Absolute tolerance of the regressor rows (N m): round-off of torques of
 #: O(10) N m through a (nv, b) regressor is about 1e-13.
@@ -46,11 +46,6 @@ def _limits(model: pin.Model) -> tuple[np.ndarray, np.ndarray]:
     unlimited = ~(np.isfinite(lo) & np.isfinite(hi)) | (hi <= lo)
     lo[unlimited], hi[unlimited] = -np.pi, np.pi
     return lo, hi
-
-
-def _mass_matrix(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
-    H = pin.crba(model, data, q).copy()
-    return np.triu(H) + np.triu(H, 1).T  # crba fills the upper triangle
 
 
 def verify_model(model: pin.Model, n: int = 1000, seed: int = 0, source: str = "",
@@ -100,14 +95,14 @@ def verify_model(model: pin.Model, n: int = 1000, seed: int = 0, source: str = "
         tau = pin.rnea(model, data, q, v, a).copy()
         errors[0] = max(errors[0], np.abs(nr.base_regressor_numeric(model, base, q, v, a) @ theta
                                           - tau).max())
-        H = _mass_matrix(model, data, q)
+        H = crba_matrix(model, data, q)
         C = pin.computeCoriolisMatrix(model, data, q, v).copy()
         G = pin.computeGeneralizedGravity(model, data, q).copy()
         Y_r = nr.reference_regressor(model, base, q, v, v_r, a_r)
         errors[1] = max(errors[1], np.abs(Y_r @ theta - (H @ a_r + C @ v_r + G)).max())
         errors[2] = max(errors[2], -np.linalg.eigvalsh(H)[0])
-        H_dot = (_mass_matrix(model, data, pin.integrate(model, q, v * FD_STEP))
-                 - _mass_matrix(model, data, pin.integrate(model, q, -v * FD_STEP))) / (2 * FD_STEP)
+        H_dot = (crba_matrix(model, data, pin.integrate(model, q, v * FD_STEP))
+                 - crba_matrix(model, data, pin.integrate(model, q, -v * FD_STEP))) / (2 * FD_STEP)
         errors[3] = max(errors[3], np.abs(H_dot - C - C.T).max())
     checks = [
         Check("base regressor Y_b(q, q', q'') theta_b", float(errors[0]), REGRESSOR_TOLERANCE,

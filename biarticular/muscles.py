@@ -70,14 +70,14 @@ def _rows(x: np.ndarray, shape: tuple) -> np.ndarray:
     return np.ascontiguousarray(x).reshape(-1, k)
 
 
-def _batched(serial, parallel, n: int):
-    """The compiled loop for a batch of n postures: ``parallel`` (on numba's threads,
-    four blocks a thread) from ``muscle_kernel.ROWS_PARALLEL_MIN`` postures on, where
-    it pays for starting."""
-    if n < mk.ROWS_PARALLEL_MIN:
-        return serial
-    blocks = 4 * numba.get_num_threads()
-    return lambda *args: parallel(*args, blocks)
+def _run_rows(serial, parallel, q: np.ndarray, *args) -> None:
+    """A batch kernel on postures q (N, 2) and ``args``: ``parallel`` (on numba's
+    threads, four blocks a thread) from ``muscle_kernel.ROWS_PARALLEL_MIN`` postures
+    on, where it pays for starting; ``serial`` below."""
+    if q.shape[0] < mk.ROWS_PARALLEL_MIN:
+        serial(q, *args)
+    else:
+        parallel(q, *args, 4 * numba.get_num_threads())
 
 
 def _geometry_rows(tables: tuple, m: int, q: np.ndarray, lengths: bool, moment_arms: bool):
@@ -88,7 +88,7 @@ def _geometry_rows(tables: tuple, m: int, q: np.ndarray, lengths: bool, moment_a
     n = int(np.prod(shape)) if shape else 1
     L = np.empty((n if lengths else 0, m))
     R = np.empty((n if moment_arms else 0, m, 2))
-    _batched(mk.geometry_rows, mk.geometry_rows_parallel, n)(_rows(q, shape), tables, L, R)
+    _run_rows(mk.geometry_rows, mk.geometry_rows_parallel, _rows(q, shape), tables, L, R)
     return (L.reshape(shape + (m,)) if lengths else None,
             R.reshape(shape + (m, 2)) if moment_arms else None)
 
@@ -366,8 +366,8 @@ class MuscleSet:
         v = as_array("v", v, (2,))
         shape = batch_shape(q, v, names=("q", "v"))
         out = np.empty((int(np.prod(shape)) if shape else 1, len(self._muscles)))
-        _batched(mk.velocities_rows, mk.velocities_rows_parallel, out.shape[0])(
-            _rows(q, shape), _rows(v, shape), self._kernel_tables, out)
+        _run_rows(mk.velocities_rows, mk.velocities_rows_parallel, _rows(q, shape),
+                  _rows(v, shape), self._kernel_tables, out)
         return out.reshape(shape + out.shape[1:])
 
     def torque(self, q, F) -> np.ndarray:
@@ -383,8 +383,8 @@ class MuscleSet:
         F = as_array("F", F, (m,))
         shape = batch_shape(q, F, names=("q", "F"))
         out = np.empty((int(np.prod(shape)) if shape else 1, 2))
-        _batched(mk.torque_rows, mk.torque_rows_parallel, out.shape[0])(
-            _rows(q, shape), _rows(F, shape), self._kernel_tables, out)
+        _run_rows(mk.torque_rows, mk.torque_rows_parallel, _rows(q, shape), _rows(F, shape),
+                  self._kernel_tables, out)
         return out.reshape(shape + (2,))
 
     def path_points(self, q) -> list[np.ndarray]:

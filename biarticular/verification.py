@@ -142,7 +142,13 @@ def _draw_states(arm: Arm, n: int, rng: np.random.Generator) -> dict[str, np.nda
 
 def pinocchio_mass_matrix(arm: Arm, q: np.ndarray) -> np.ndarray:
     """H from Pinocchio's CRBA, symmetrised (CRBA fills the upper triangle)."""
-    M = np.array(pin.crba(arm.model, arm.data, q))
+    return crba_matrix(arm.model, arm.data, q)
+
+
+def crba_matrix(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
+    """H (nv, nv) kg m^2 of any Pinocchio model at q (nq,) rad: its CRBA, whose upper
+    triangle is filled, mirrored."""
+    M = np.array(pin.crba(model, data, q))
     return np.triu(M) + np.triu(M, 1).T
 
 

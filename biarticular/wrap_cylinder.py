@@ -309,15 +309,24 @@ def cylinder_rows(p1, p2, radius, length, axis, sign, adjust):
         status[k], surface[k] = code, s
         for i in range(3):
             t1[k, i], t2[k, i] = r1[i], r2[i]
-        if code >= WRAPPED:
-            total[k] = norm3(sub3(r1, a)) + s + norm3(sub3(b, r2))
-        else:
-            total[k] = norm3(sub3(b, a))
+        total[k] = segment_length(code >= WRAPPED, a, b, r1, r2, s)
     return status, t1, t2, surface, total
 
 
-class CylinderWrap(NamedTuple):
-    """``cylinder_wrap``'s result; shapes as its docstring says."""
+# ------------------------------------------------ shared by the segment wraps (and wrap_ellipsoid)
+@kernel
+def segment_length(wrapped, a, b, t1, t2, surface):
+    """The path length of a segment a -> b (3-tuples, m): |t1 - a| + surface + |b - t2|
+    when it wraps (tangent points t1, t2, surface length m), else |b - a|."""
+    if wrapped:
+        return norm3(sub3(t1, a)) + surface + norm3(sub3(b, t2))
+    return norm3(sub3(b, a))
+
+
+class SegmentWrap(NamedTuple):
+    """A segment wrap's result (``cylinder_wrap``, ``ellipsoid_wrap``): ``wrapped`` (...,)
+    bool, ``length`` (...,) m, ``tangent1``, ``tangent2`` (..., 3) m,
+    ``surface_length`` (...,) m, ``status`` (...,) OpenSim's code."""
 
     wrapped: np.ndarray
     length: np.ndarray
@@ -327,21 +336,36 @@ class CylinderWrap(NamedTuple):
     status: np.ndarray
 
 
-def _checked(p1, p2, radius, length, quadrant):
+def segment_points(p1, p2) -> tuple[np.ndarray, np.ndarray, tuple]:
+    """A segment wrap's checked end points: (p1 (N, 3), p2 (N, 3)) C-contiguous, of
+    p1, p2 (..., 3) m broadcast together, and their batch shape (...).
+
+    Raises ValueError naming p1 or p2: not finite or not (..., 3), or not broadcasting.
+    """
     a = as_array("p1", p1, (3,))
     b = as_array("p2", p2, (3,))
     try:
         shape = np.broadcast_shapes(a.shape, b.shape)
     except ValueError as exc:
         raise ValueError(f"p1 {a.shape} and p2 {b.shape} do not broadcast") from exc
+    return (np.ascontiguousarray(np.broadcast_to(a, shape).reshape(-1, 3)),
+            np.ascontiguousarray(np.broadcast_to(b, shape).reshape(-1, 3)), shape[:-1])
+
+
+class CylinderWrap(SegmentWrap):
+    """``cylinder_wrap``'s result (a ``SegmentWrap``); shapes as its docstring says."""
+
+    __slots__ = ()
+
+
+def _checked(p1, p2, radius, length, quadrant):
+    a, b, lead = segment_points(p1, p2)
     for name, value, low in (("radius", radius, "> 0"), ("length", length, ">= 0")):
         v = as_array(name, value)
         if v.shape != () or (v <= 0 if low == "> 0" else v < 0):
             raise ValueError(f"{name} must be a number {low} (m), got {value!r}")
     axis, sign = parse_quadrant(quadrant)
-    flat = (np.ascontiguousarray(np.broadcast_to(a, shape).reshape(-1, 3)),
-            np.ascontiguousarray(np.broadcast_to(b, shape).reshape(-1, 3)))
-    return flat, shape[:-1], float(radius), float(length), axis, sign
+    return (a, b), lead, float(radius), float(length), axis, sign
 
 
 def cylinder_wrap(p1, p2, radius, length, quadrant="all", adjust_tangents=False) -> CylinderWrap:

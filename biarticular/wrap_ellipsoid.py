@@ -43,14 +43,20 @@ at the 90th percentile: OpenSim's planar path is not a shortest path.)
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 
 from ._jit import kernel
 from ._validation import as_array
 from .ellipsoid_points import closest_point, tangent_point
-from .wrap_cylinder import INSIDE_RADIUS, MANDATORY_WRAP, NO_WRAP
+from .wrap_cylinder import (
+    INSIDE_RADIUS,
+    MANDATORY_WRAP,
+    NO_WRAP,
+    SegmentWrap,
+    segment_length,
+    segment_points,
+)
 from .wrap_math import (
     COMPLEX_STEP,
     acos_cs,
@@ -289,40 +295,25 @@ def ellipsoid_rows(p1, p2, dims, axis, sign, method):
         status[k], surface[k] = code, s
         for i in range(3):
             t1[k, i], t2[k, i] = r1[i], r2[i]
-        if code == MANDATORY_WRAP:
-            total[k] = norm3(sub3(r1, a)) + s + norm3(sub3(b, r2))
-        else:
-            total[k] = norm3(sub3(b, a))
+        total[k] = segment_length(code == MANDATORY_WRAP, a, b, r1, r2, s)
     return status, t1, t2, surface, total
 
 
-class EllipsoidWrap(NamedTuple):
-    """``ellipsoid_wrap``'s result; shapes as its docstring says."""
+class EllipsoidWrap(SegmentWrap):
+    """``ellipsoid_wrap``'s result (a ``SegmentWrap``); shapes as its docstring says."""
 
-    wrapped: np.ndarray
-    length: np.ndarray
-    tangent1: np.ndarray
-    tangent2: np.ndarray
-    surface_length: np.ndarray
-    status: np.ndarray
+    __slots__ = ()
 
 
 def _checked(p1, p2, dimensions, quadrant, method):
-    a = as_array("p1", p1, (3,))
-    b = as_array("p2", p2, (3,))
-    try:
-        shape = np.broadcast_shapes(a.shape, b.shape)
-    except ValueError as exc:
-        raise ValueError(f"p1 {a.shape} and p2 {b.shape} do not broadcast") from exc
+    fa, fb, lead = segment_points(p1, p2)
     dims = as_array("dimensions", dimensions, (3,))
     if dims.shape != (3,) or np.any(dims <= 0.0):
         raise ValueError(f"dimensions must be 3 semi-axes > 0 (m), got {dimensions!r}")
     axis, sign = parse_quadrant(quadrant)
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    fa = np.ascontiguousarray(np.broadcast_to(a, shape).reshape(-1, 3))
-    fb = np.ascontiguousarray(np.broadcast_to(b, shape).reshape(-1, 3))
-    return fa, fb, shape[:-1], np.array(dims, dtype=float), axis, sign, METHODS.index(method)
+    return fa, fb, lead, np.array(dims, dtype=float), axis, sign, METHODS.index(method)
 
 
 def ellipsoid_wrap(p1, p2, dimensions, quadrant="all", method="hybrid") -> EllipsoidWrap:

@@ -61,7 +61,7 @@ LENGTH_RANGE_GRID = 61
 
 
 
-def _quat(rotation: np.ndarray) -> np.ndarray:
+def quaternion_wxyz(rotation: np.ndarray) -> np.ndarray:
     """Unit quaternion (w, x, y, z) of a rotation matrix (3, 3), MuJoCo's order."""
     r = np.asarray(rotation, dtype=float)
     tr = r[0, 0] + r[1, 1] + r[2, 2]
@@ -134,7 +134,7 @@ def mjcf_text(model: ExportModel) -> str:
     for i, b in enumerate(model.bodies, start=1):
         body = ET.SubElement(
             parents[b.parent], "body", name=b.name,
-            pos=_vec(b.placement[:3, 3]), quat=_vec(_quat(b.placement[:3, :3])),
+            pos=_vec(b.placement[:3, 3]), quat=_vec(quaternion_wxyz(b.placement[:3, :3])),
         )
         inertia = b.inertia
         ET.SubElement(
@@ -166,7 +166,7 @@ def mjcf_text(model: ExportModel) -> str:
             ET.SubElement(
                 parents[c.joint], "geom", name=gname, type="cylinder",
                 size=_vec([c.radius, CYLINDER_HALF_LENGTH_RADII * c.radius]),
-                pos=_vec(c.centre), quat=_vec(_quat(rotation)),
+                pos=_vec(c.centre), quat=_vec(quaternion_wxyz(rotation)),
                 contype="0", conaffinity="0", group="1", rgba="0.2 0.6 0.9 0.3",
             )
             ET.SubElement(parents[c.joint], "site", name=f"{gname}_side",

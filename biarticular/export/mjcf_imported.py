@@ -49,7 +49,7 @@ from ..errors import ModelError
 from ..osim.records import OsimModel, OsimMuscle
 from ..wrap_pose import WrapPose, parse_quadrant
 from .atomic import package_version, write_atomically, xml_comment
-from .mjcf import SIDE_SITE_RADII, _quat
+from .mjcf import SIDE_SITE_RADII, quaternion_wxyz
 
 #: The choices of ``wraps``.
 WRAP_CHOICES = ("all", "cylinders", "none")
@@ -143,7 +143,7 @@ def imported_mjcf_text(model: pin.Model, osim: OsimModel, muscles, wraps: str = 
         placement = model.jointPlacements[j]
         body = ET.SubElement(parents[model.parents[j]], "body", name=f"{name}_body",
                              pos=_vec(placement.translation),
-                             quat=_vec(_quat(placement.rotation)))
+                             quat=_vec(quaternion_wxyz(placement.rotation)))
         I = inertia.inertia
         ET.SubElement(body, "inertial", pos=_vec(inertia.lever), mass=_num(inertia.mass),
                       fullinertia=_vec([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]))
@@ -153,9 +153,10 @@ def imported_mjcf_text(model: pin.Model, osim: OsimModel, muscles, wraps: str = 
                       range=_vec([model.lowerPositionLimit[iq], model.upperPositionLimit[iq]]))
         parents[j] = body
 
-    def in_joint_frame(body: str, point) -> tuple[int, np.ndarray]:
+    def body_frame(body: str) -> tuple[int, pin.SE3]:
+        """(the joint moving ``body``, the body frame's placement in that joint's frame)."""
         frame = model.frames[model.getFrameId(body)]
-        return frame.parentJoint, frame.placement.act(np.asarray(point, dtype=float))
+        return frame.parentJoint, frame.placement
 
     tendons = ET.SubElement(root, "tendon")
     actuators = ET.SubElement(root, "actuator")
@@ -164,22 +165,23 @@ def imported_mjcf_text(model: pin.Model, osim: OsimModel, muscles, wraps: str = 
     for i, m in enumerate(osim.muscles):
         spatial = ET.SubElement(tendons, "spatial", name=m.name, width="0.003")
         for k, p in enumerate(m.path_points):
-            joint, pos = in_joint_frame(p.body, p.location)
+            joint, placement = body_frame(p.body)
+            pos = placement.act(np.asarray(p.location, dtype=float))
             site = f"{m.name}-{p.name}-{k + 1}"
             ET.SubElement(parents[joint], "site", name=site, pos=_vec(pos), size="0.004")
             ET.SubElement(spatial, "site", site=site)
             obj = segment_wraps[m.name].get(k)
             if obj is None or k == len(m.path_points) - 1:
                 continue
-            joint, centre = in_joint_frame(obj.body, obj.translation)
-            frame = model.frames[model.getFrameId(obj.body)]
-            rotation = frame.placement.rotation @ WrapPose.from_opensim(
+            joint, placement = body_frame(obj.body)
+            centre = placement.act(np.asarray(obj.translation, dtype=float))
+            rotation = placement.rotation @ WrapPose.from_opensim(
                 obj.translation, obj.xyz_body_rotation).rotation
             if obj.name not in geoms:
                 geoms.add(obj.name)
                 ET.SubElement(parents[joint], "geom", name=obj.name, type="cylinder",
                               size=_vec([obj.radius, obj.length / 2.0]), pos=_vec(centre),
-                              quat=_vec(_quat(rotation)), contype="0", conaffinity="0",
+                              quat=_vec(quaternion_wxyz(rotation)), contype="0", conaffinity="0",
                               group="1", rgba="0.2 0.6 0.9 0.3")
             side = {}
             axis, sign = parse_quadrant(obj.quadrant)

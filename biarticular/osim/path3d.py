@@ -100,7 +100,7 @@ class StraightPath:
     def lengths_and_moment_arms(self, q, moment_arms: bool = True):
         """(L (...,) m, r (..., nq) m or None) of q (..., nq) rad, one evaluation."""
         nq = self.model.nq
-        if _one_posture(q, nq):
+        if is_one_posture(q, nq):
             # a control loop's call: no batch bookkeeping (the same values)
             length, r = self._one(q, moment_arms)
             return np.array(length), r
@@ -117,25 +117,29 @@ class StraightPath:
 
     # ------------------------------------------------------------ one posture
     def _one(self, q: np.ndarray, moment_arms: bool):
-        model, data = self.model, self.data
-        if moment_arms:
-            pin.computeJointJacobians(model, data, q)  # also the forward kinematics
-        else:
-            pin.forwardKinematics(model, data, q)
-        pin.updateFramePlacements(model, data)
         rot, org, jac = self._rot, self._org, self._jac
-        world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        for k, f in enumerate(self._slot_frames):
-            placement = data.oMf[f]
-            rot[k], org[k] = placement.rotation, placement.translation
-            if moment_arms:
-                jac[k] = pin.getFrameJacobian(model, data, f, world)
-        return self._sums(q, rot, org, jac, self._point_slot, moment_arms)
+        place_frames(self.model, self.data, q, self._slot_frames, rot, org, jac, moment_arms)
+        return self.length_from_frames(q, rot, org, jac, self._point_slot, moment_arms)
 
-    def _sums(self, q, rot, org, jac, point_slot, moment_arms: bool):
+    @property
+    def point_frames(self) -> list[int]:
+        """The Pinocchio frame id of each path point, in path order."""
+        return list(self._frames)
+
+    @property
+    def point_locations(self) -> np.ndarray:
+        """(P, 3) m: each path point in its body's frame (read-only)."""
+        view = self._locations.view()
+        view.flags.writeable = False
+        return view
+
+    def length_from_frames(self, q, rot, org, jac, point_slot, moment_arms: bool):
         """(L m, r (nq,) m or None) of the frame placements ``rot`` (F, 3, 3), ``org``
-        (F, 3) m and Jacobians ``jac`` (F, 6, nv) of F frames, ``point_slot`` (P,) int64
-        the frame of each point among them (``WrappedPath`` passes its own frames)."""
+        (F, 3) m and Jacobians ``jac`` (F, 6, nv) of F frames (``place_frames``),
+        ``point_slot`` (P,) int64 the frame of each point among them: the path's own
+        frames, or those of a ``WrappedPath`` at a posture where nothing wraps (the
+        declared entry it shares this path's kernel through). q (nq,) rad names the
+        posture in the error of a zero-length segment."""
         arms = np.zeros(self.model.nq)
         total, zero = straight_entry.call(rot, org, jac, point_slot, self._locations,
                                           self._moving_array, moment_arms, arms)
@@ -148,7 +152,25 @@ class StraightPath:
         return total, (arms if moment_arms else None)
 
 
-def _one_posture(q, nq: int) -> bool:
+def place_frames(model: pin.Model, data: pin.Data, q: np.ndarray, frames, rot: np.ndarray,
+                 org: np.ndarray, jac: np.ndarray, moment_arms: bool) -> None:
+    """Pinocchio's placements of ``frames`` (F frame ids) at q (nq,) rad into ``rot``
+    (F, 3, 3) and ``org`` (F, 3) m, and with ``moment_arms`` their Jacobians
+    (LOCAL_WORLD_ALIGNED) into ``jac`` (F, 6, nv): what a path's kernels read."""
+    if moment_arms:
+        pin.computeJointJacobians(model, data, q)  # also the forward kinematics
+    else:
+        pin.forwardKinematics(model, data, q)
+    pin.updateFramePlacements(model, data)
+    world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    for k, f in enumerate(frames):
+        placement = data.oMf[f]
+        rot[k], org[k] = placement.rotation, placement.translation
+        if moment_arms:
+            jac[k] = pin.getFrameJacobian(model, data, f, world)
+
+
+def is_one_posture(q, nq: int) -> bool:
     """Whether q is one finite posture, a float64 ndarray (nq,): ``as_array`` would
     return it unchanged, so the batch bookkeeping can be skipped."""
     # q . q is finite only if every entry is (a huge q overflows: the batch path then)
@@ -200,7 +222,7 @@ def straight_path(rot, org, jac, point_slot, locations, moving, moment_arms, arm
     return total, -1
 
 
-# The types ``_sums`` calls the kernel with (``EntryPoint``: no per-call typing): the
+# The types ``length_from_frames`` calls the kernel with (``EntryPoint``: no per-call typing): the
 # placements and Jacobians any layout (WrappedPath passes views), its own arrays C.
 straight_entry = EntryPoint(straight_path, types.Tuple((float64, int64))(
     types.Array(float64, 3, "A"), types.Array(float64, 2, "A"), types.Array(float64, 3, "A"),

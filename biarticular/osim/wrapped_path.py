@@ -68,7 +68,7 @@ from ..errors import ModelError
 from ..wrap_ellipsoid import METHODS
 from ..wrap_math import COMPLEX_STEP
 from ..wrap_pose import WrapPose, parse_quadrant
-from .path3d import StraightPath, _one_posture
+from .path3d import StraightPath, is_one_posture, place_frames
 from .path_kernel import path_rows_complex_entry, path_rows_entry, seeded_rows_entry
 from .records import OsimModel, OsimMuscle
 
@@ -144,7 +144,7 @@ class WrappedPath:
                 last=n_points - 1 if last < 1 else last - 1,
                 **_wrap_parameters(obj, pw.method),
             ))
-        self._frames = sorted({*self._straight._frames, *(w.frame for w in self._wraps)})
+        self._frames = sorted({*self._straight.point_frames, *(w.frame for w in self._wraps)})
         self._arrays = self._kernel_arrays(several)
         # the placements and Jacobians of one posture, filled in place (frame slots)
         self._rot = np.zeros((1, len(self._frames), 3, 3))
@@ -156,8 +156,8 @@ class WrappedPath:
         slot = {f: k for k, f in enumerate(self._frames)}
         w = self._wraps
         return (
-            np.array([slot[f] for f in self._straight._frames], dtype=np.int64),
-            np.ascontiguousarray(self._straight._locations, dtype=float),
+            np.array([slot[f] for f in self._straight.point_frames], dtype=np.int64),
+            np.ascontiguousarray(self._straight.point_locations, dtype=float),
             np.array([slot[x.frame] for x in w], dtype=np.int64),
             np.array([x.pose.rotation for x in w], dtype=float).reshape(len(w), 3, 3),
             np.array([x.pose.translation for x in w], dtype=float).reshape(len(w), 3),
@@ -178,7 +178,7 @@ class WrappedPath:
 
     def lengths_and_moment_arms(self, q, moment_arms: bool = True):
         """(L (...,) m, r (..., nq) m or None) of q (..., nq) rad, one evaluation."""
-        if _one_posture(q, self.model.nq):
+        if is_one_posture(q, self.model.nq):
             # a control loop's call: no batch bookkeeping (same values as ``evaluate``)
             length, r, _, _ = self._one(q, moment_arms)
             return np.array(length), r
@@ -221,20 +221,9 @@ class WrappedPath:
     # ------------------------------------------------------------ one posture
     def _one(self, q: np.ndarray, moment_arms: bool):
         """(L m, r (nq,) m or None, segments (n_wraps,), passes) at one posture q (nq,)."""
-        model, data = self.model, self.data
-        if moment_arms:
-            pin.computeJointJacobians(model, data, q)  # also the forward kinematics
-        else:
-            pin.forwardKinematics(model, data, q)
-        pin.updateFramePlacements(model, data)
+        model = self.model
         rot, org, jac = self._rot, self._org, self._jac
-        world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        for slot, f in enumerate(self._frames):
-            placement = data.oMf[f]
-            rot[0, slot] = placement.rotation
-            org[0, slot] = placement.translation
-            if moment_arms:
-                jac[slot] = pin.getFrameJacobian(model, data, f, world)
+        place_frames(model, self.data, q, self._frames, rot[0], org[0], jac, moment_arms)
         segments = np.empty(len(self._wraps), dtype=np.int64)
         try:
             lengths, passes, wrapped = path_rows_entry.call(rot, org, self._arrays, segments)
@@ -243,7 +232,7 @@ class WrappedPath:
             lengths, passes, wrapped = np.array([np.nan]), 0, True
         if not wrapped:
             # no wrap point in the final path: StraightPath's kernel on the same numbers
-            total, r = self._straight._sums(q, rot[0], org[0], jac, self._arrays[0],
+            total, r = self._straight.length_from_frames(q, rot[0], org[0], jac, self._arrays[0],
                                             moment_arms)
             return total, r, segments, passes
         length = float(lengths[0])
