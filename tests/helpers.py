@@ -60,3 +60,37 @@ def without_wraps(text: str) -> str:
     out = re.sub(r"<PathWrap name=.*?</PathWrap>", "", text, flags=re.S)
     assert "<PathWrap " not in out
     return out
+
+
+def arm26_with_constants(text: str, off_axis_mass_centre: bool = False) -> str:
+    """arm26's .osim text with constants on the unused axes of both CustomJoints, the
+    elbow's child offset frame rotated and displaced, products of inertia on one body
+    and, if asked, an off-axis mass centre (arm26's are all zero): what the URDF's
+    fixed child joints, rpy origins and inertia convention must carry."""
+    for joint, values in (("r_shoulder", ("0.3", "-0.2", "0.01", "-0.02", "0.03")),
+                          ("r_elbow", ("-0.4", "0.25", "0.02", "0.01", "-0.015"))):
+        start = text.index(f'<CustomJoint name="{joint}">')
+        end = text.index("</CustomJoint>", start)
+        block = text[start:end]
+        for axis, value in zip(("rotation2", "rotation3", "translation1", "translation2",
+                                "translation3"), values, strict=True):
+            at = block.index(f'<TransformAxis name="{axis}">')
+            v = block.index("<value>0</value>", at)
+            block = block[:v] + f"<value>{value}</value>" + block[v + len("<value>0</value>"):]
+        text = text[:start] + block + text[end:]
+    anchor = text.index('<PhysicalOffsetFrame name="r_ulna_radius_hand_offset">')
+    for old, new in (("<translation>0 0 0</translation>",
+                      "<translation>0.01 0.02 -0.03</translation>"),
+                     ("<orientation>0 0 0</orientation>",
+                      "<orientation>0.2 -0.3 0.5</orientation>")):
+        at = text.index(old, anchor)
+        text = text[:at] + new + text[at + len(old):]
+    edits = [("<inertia>0.01481 0.0045510000000000004 0.013193 0 0 0</inertia>",
+              "<inertia>0.01481 0.004551 0.013193 0.001 -0.0008 0.0005</inertia>")]
+    if off_axis_mass_centre:
+        edits.append(("<mass_center>0 -0.18049599999999999 0</mass_center>",
+                      "<mass_center>0.01 -0.18 0.02</mass_center>"))
+    for old, new in edits:
+        assert text.count(old) == 1
+        text = text.replace(old, new)
+    return text

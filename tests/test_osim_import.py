@@ -20,6 +20,7 @@ from types import MappingProxyType
 import numpy as np
 import pinocchio as pin
 import pytest
+from helpers import arm26_with_constants
 
 import biarticular
 from biarticular.errors import ModelError
@@ -201,32 +202,6 @@ def test_the_written_urdf_mass_matrix_is_opensims(imported, tmp_path):
 # ----------------------------------------------------------------- other joint layouts
 
 
-def _edit_constants(text: str) -> str:
-    """arm26 with constants on the unused axes, a rotated and displaced child offset
-    frame and products of inertia (the URDF's fixed child joints and rpy origins)."""
-    for joint, values in (("r_shoulder", ("0.3", "-0.2", "0.01", "-0.02", "0.03")),
-                          ("r_elbow", ("-0.4", "0.25", "0.02", "0.01", "-0.015"))):
-        start = text.index(f'<CustomJoint name="{joint}">')
-        end = text.index("</CustomJoint>", start)
-        block = text[start:end]
-        for axis, value in zip(("rotation2", "rotation3", "translation1", "translation2",
-                                "translation3"), values, strict=True):
-            at = block.index(f'<TransformAxis name="{axis}">')
-            v = block.index("<value>0</value>", at)
-            block = block[:v] + f"<value>{value}</value>" + block[v + len("<value>0</value>"):]
-        text = text[:start] + block + text[end:]
-    anchor = text.index('<PhysicalOffsetFrame name="r_ulna_radius_hand_offset">')
-    for old, new in (("<translation>0 0 0</translation>",
-                      "<translation>0.01 0.02 -0.03</translation>"),
-                     ("<orientation>0 0 0</orientation>",
-                      "<orientation>0.2 -0.3 0.5</orientation>")):
-        at = text.index(old, anchor)
-        text = text[:at] + new + text[at + len(old):]
-    old = "<inertia>0.01481 0.0045510000000000004 0.013193 0 0 0</inertia>"
-    assert text.count(old) == 1
-    return text.replace(old, "<inertia>0.01481 0.004551 0.013193 0.001 -0.0008 0.0005</inertia>")
-
-
 def _edit_two_coordinates(text: str) -> str:
     """arm26 whose shoulder's rotation3 carries a second coordinate."""
     start = text.index('<CustomJoint name="r_shoulder">')
@@ -256,7 +231,7 @@ def _edit_pin_joint(text: str) -> str:
     return text[:start] + block + text[end:]
 
 
-@pytest.mark.parametrize("edit", [_edit_constants, _edit_two_coordinates, _edit_pin_joint])
+@pytest.mark.parametrize("edit", [arm26_with_constants, _edit_two_coordinates, _edit_pin_joint])
 def test_other_joint_layouts_give_the_same_model(edit, tmp_path):
     path = tmp_path / f"arm26{edit.__name__}.osim"
     path.write_text(edit(ARM26.read_text()))

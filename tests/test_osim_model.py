@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import without_wraps
+from helpers import arm26_with_constants, without_wraps
 
 from biarticular.errors import ModelError
 from biarticular.osim import (
@@ -30,6 +30,7 @@ from biarticular.osim import (
 )
 
 osim = pytest.importorskip("opensim")
+from opensim_reference import OpenSimArm  # noqa: E402 (needs opensim)
 
 ARM26 = Path(__file__).parent / "data" / "arm26.osim"
 GRID = 30
@@ -59,47 +60,6 @@ def grid(ours) -> np.ndarray:
     """(GRID**2, 2) postures over the coordinate ranges, rad."""
     axes = [np.linspace(*c.range, GRID) for c in ours[0].coordinates]
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 2)
-
-
-class OpenSimArm:
-    """An OpenSim model of a file, muscles not applying force, posed by ``set``."""
-
-    def __init__(self, path: Path):
-        self.model = osim.Model(str(path))
-        for i in range(self.model.getMuscles().getSize()):
-            self.model.getMuscles().get(i).set_appliesForce(False)
-        self.state = self.model.initSystem()
-        self.coords = [self.model.getCoordinateSet().get(i)
-                       for i in range(self.model.getCoordinateSet().getSize())]
-
-    def set(self, q) -> None:
-        for c, v in zip(self.coords, q, strict=True):
-            c.setValue(self.state, float(v), False)
-        self.model.realizePosition(self.state)
-
-    def mass_matrix(self) -> np.ndarray:
-        m = osim.Matrix()
-        self.model.getMatterSubsystem().calcM(self.state, m)
-        n = len(self.coords)
-        return np.array([[m.get(i, j) for j in range(n)] for i in range(n)])
-
-    def gravity_torque(self) -> np.ndarray:
-        # speeds are zero (never set), accelerations zero: tau = g(q)
-        self.model.realizeDynamics(self.state)
-        tau = osim.InverseDynamicsSolver(self.model).solve(
-            self.state, osim.Vector(len(self.coords), 0.0))
-        return np.array([tau.get(i) for i in range(len(self.coords))])
-
-    def body_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
-        x = self.model.getBodySet().get(name).getTransformInGround(self.state)
-        p, r = x.p(), x.R()
-        return (np.array([p.get(i) for i in range(3)]),
-                np.array([[r.get(i, j) for j in range(3)] for i in range(3)]))
-
-    def muscle(self, name: str) -> tuple[float, np.ndarray]:
-        m = self.model.getMuscles().get(name)
-        return m.getLength(self.state), np.array(
-            [m.computeMomentArm(self.state, c) for c in self.coords])
 
 
 def _compare_dynamics(model, data, ref: OpenSimArm, postures, bodies) -> dict:
@@ -153,33 +113,7 @@ def test_constant_axes_compose_as_opensim(tmp_path):
     """Constant rotations and translations on the unused axes of both CustomJoints,
     a rotated, displaced offset frame, products of inertia: OpenSim's
     SpatialTransform order and inertia convention."""
-    text = ARM26.read_text()
-    for joint, values in (("r_shoulder", ("0.3", "-0.2", "0.01", "-0.02", "0.03")),
-                          ("r_elbow", ("-0.4", "0.25", "0.02", "0.01", "-0.015"))):
-        start = text.index(f'<CustomJoint name="{joint}">')
-        end = text.index("</CustomJoint>", start)
-        block = text[start:end]
-        for axis, value in zip(("rotation2", "rotation3", "translation1", "translation2",
-                                "translation3"), values, strict=True):
-            at = block.index(f'<TransformAxis name="{axis}">')
-            v = block.index("<value>0</value>", at)
-            block = block[:v] + f"<value>{value}</value>" + block[v + len("<value>0</value>"):]
-        text = text[:start] + block + text[end:]
-    # the elbow's child offset frame rotated and displaced too
-    anchor = text.index('<PhysicalOffsetFrame name="r_ulna_radius_hand_offset">')
-    for old, new in (("<translation>0 0 0</translation>", "<translation>0.01 0.02 -0.03"
-                      "</translation>"),
-                     ("<orientation>0 0 0</orientation>", "<orientation>0.2 -0.3 0.5"
-                      "</orientation>")):
-        at = text.index(old, anchor)
-        text = text[:at] + new + text[at + len(old):]
-    # products of inertia and an off-axis mass centre (arm26's are zero)
-    for old, new in (("<inertia>0.01481 0.0045510000000000004 0.013193 0 0 0</inertia>",
-                      "<inertia>0.01481 0.004551 0.013193 0.001 -0.0008 0.0005</inertia>"),
-                     ("<mass_center>0 -0.18049599999999999 0</mass_center>",
-                      "<mass_center>0.01 -0.18 0.02</mass_center>")):
-        assert text.count(old) == 1
-        text = text.replace(old, new)
+    text = arm26_with_constants(ARM26.read_text(), off_axis_mass_centre=True)
     path = tmp_path / "arm26_constants.osim"
     path.write_text(text)
     osim_model = read_osim(path)

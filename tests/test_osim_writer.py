@@ -39,6 +39,7 @@ from biarticular.osim import import_osim, read_imported, read_osim, write_import
 from biarticular.osim.osim_writer import osim_model_text, write_osim
 
 osim = pytest.importorskip("opensim")
+from opensim_reference import OpenSimArm  # noqa: E402 (needs opensim)
 
 ROOT = Path(__file__).resolve().parents[1]
 ARM26 = ROOT / "tests" / "data" / "arm26.osim"
@@ -68,32 +69,10 @@ def _written(source: Path, route: str, directory: Path) -> Path:
     return write_osim(arm.osim, out, model=arm.model)
 
 
-class OpenSimArm:
-    """OpenSim's model of a file, muscles not applying force, posed by ``evaluate``."""
-
-    def __init__(self, path: Path):
-        self.model = osim.Model(str(path))
-        for i in range(self.model.getMuscles().getSize()):
-            self.model.getMuscles().get(i).set_appliesForce(False)
-        self.state = self.model.initSystem()
-        cs = self.model.getCoordinateSet()
-        self.coords = [cs.get(i) for i in range(cs.getSize())]
-        self.muscles = [self.model.getMuscles().get(i)
-                        for i in range(self.model.getMuscles().getSize())]
-
-    def evaluate(self, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(M (n, n) kg m^2, g (n,) N m, lengths (muscles,) m) at ``q`` (n,) rad."""
-        for c, v in zip(self.coords, q, strict=True):
-            c.setValue(self.state, float(v), False)
-        self.model.realizePosition(self.state)
-        n = len(self.coords)
-        m = osim.Matrix()
-        self.model.getMatterSubsystem().calcM(self.state, m)
-        mass = np.array([[m.get(i, j) for j in range(n)] for i in range(n)])
-        self.model.realizeDynamics(self.state)
-        tau = osim.InverseDynamicsSolver(self.model).solve(self.state, osim.Vector(n, 0.0))
-        lengths = np.array([mu.getLength(self.state) for mu in self.muscles])
-        return mass, np.array([tau.get(i) for i in range(n)]), lengths
+def _evaluate(arm: OpenSimArm, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(M (n, n) kg m^2, g (n,) N m, lengths (muscles,) m) of OpenSim at ``q`` (n,) rad."""
+    arm.set(q)
+    return arm.mass_matrix(), arm.gravity_torque(), arm.lengths()
 
 
 def _grid(path: Path) -> list[tuple[float, ...]]:
@@ -107,8 +86,8 @@ def _worst(original: Path, written: Path) -> dict[str, float]:
     assert [m.getName() for m in new.muscles] == [m.getName() for m in ref.muscles]
     worst = dict(M=0.0, g=0.0, L=0.0)
     for q in _grid(original):  # the same posture sequence for both models
-        m_ref, g_ref, l_ref = ref.evaluate(q)
-        m, g, lengths = new.evaluate(q)
+        m_ref, g_ref, l_ref = _evaluate(ref, q)
+        m, g, lengths = _evaluate(new, q)
         worst["M"] = max(worst["M"], np.abs(m - m_ref).max() / np.abs(m_ref).max())
         worst["g"] = max(worst["g"], np.abs(g - g_ref).max() / max(np.abs(g_ref).max(), 1e-300))
         worst["L"] = max(worst["L"], np.abs(lengths - l_ref).max())
@@ -135,8 +114,8 @@ def test_wrapped_lengths_do_not_depend_on_the_posture_order():
     forwards and backwards (so comparing along one sequence hides nothing here)."""
     grid = _grid(ARM26)
     forwards, backwards = OpenSimArm(ARM26), OpenSimArm(ARM26)
-    ahead = {q: forwards.evaluate(q)[2] for q in grid}
-    behind = {q: backwards.evaluate(q)[2] for q in grid[::-1]}
+    ahead = {q: _evaluate(forwards, q)[2] for q in grid}
+    behind = {q: _evaluate(backwards, q)[2] for q in grid[::-1]}
     assert max(np.abs(ahead[q] - behind[q]).max() for q in grid) <= LENGTH_TOL
 
 
